@@ -1,0 +1,54 @@
+# The two commands: `make demo` (the main job) and `make test`.
+# Both set up everything on a fresh machine: a virtual environment with the
+# pinned dependencies, then the colcon workspace.  Re-runs skip what is done.
+
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := $(CURDIR)/.venv
+STAMP := $(VENV)/.installed-$(shell cat requirements.txt constraints.txt | md5sum | cut -c1-12)
+WS := $(CURDIR)/ros_ws
+# The venv is the ROS prefix (the ROS wheels put their share/ there); the
+# workspace overlay goes on top of it.
+ROS_ENV := source $(VENV)/bin/activate && export AMENT_PREFIX_PATH=$(VENV) && \
+           export RMW_IMPLEMENTATION=rmw_fastrtps_cpp && source $(WS)/install/setup.bash
+
+.PHONY: all setup build test lint demo bench clean
+
+all: test
+
+setup: $(STAMP)
+
+$(STAMP): requirements.txt constraints.txt
+	test -x $(VENV)/bin/python || $(PYTHON) -m venv $(VENV)
+	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check pip==24.3.1
+	$(VENV)/bin/python -m pip install --quiet --disable-pip-version-check -r requirements.txt -c constraints.txt
+	rm -f $(VENV)/.installed-*
+	touch $@
+
+build: $(STAMP)
+	cd $(WS) && source $(VENV)/bin/activate && export AMENT_PREFIX_PATH=$(VENV) && \
+	  colcon --log-base log build --base-paths src --build-base build --install-base install \
+	    > $(WS)/log/last_build.txt 2>&1 \
+	  || { cat $(WS)/log/last_build.txt; exit 1; }
+
+$(WS)/log:
+	mkdir -p $@
+
+build: | $(WS)/log
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check chain_model_py test
+	$(VENV)/bin/ruff format --check chain_model_py test
+	$(VENV)/bin/mypy
+
+test: build lint
+	$(ROS_ENV) && python -m pytest
+
+demo: build
+	$(ROS_ENV) && chain-model cases
+
+bench: build
+	$(ROS_ENV) && python -m test.bench.bench_all
+
+clean:
+	rm -rf $(WS)/build $(WS)/install $(WS)/log out .pytest_cache .mypy_cache .ruff_cache .hypothesis

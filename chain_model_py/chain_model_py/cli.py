@@ -1,0 +1,329 @@
+"""``chain-model``: evaluate the chain model from the command line.
+
+Exit status: 0 on success, 2 for bad arguments or parameters (one line on
+standard error saying what is wrong), 1 for other failures.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import os
+import sys
+from collections.abc import Callable, Sequence
+from importlib import resources
+from typing import Any, NoReturn
+
+import numpy as np
+
+from . import geometry
+from .model import ChainModel, ChainResult, tabulate_efficiency
+from .parameters import PARAMETER_SPECS, ChainParams, ParameterError
+from .paramfile import ParameterFileError, load_params
+
+DEFAULT_PARAMS = os.path.join("params", "chain_drive.yaml")
+
+
+class UsageError(Exception):
+    """Bad command-line input: reported on one line, exit status 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number (got {text!r})")
+    return value
+
+
+def _ranged(name: str, convert: Callable[[str], Any]) -> Callable[[str], Any]:
+    """An argparse type that applies the parameter spec's range."""
+    spec = PARAMETER_SPECS[name]
+
+    def parse(text: str) -> Any:
+        value = convert(text)
+        try:
+            return spec.check(value)
+        except ParameterError as exc:
+            raise argparse.ArgumentTypeError(exc.message) from None
+
+    return parse
+
+
+def _whole(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+
+
+teeth_driving = _ranged("driving_teeth", _whole)
+teeth_driven = _ranged("driven_teeth", _whole)
+links_type = _ranged("chain_links", _whole)
+pitch_type = _ranged("pitch", finite_float)
+
+
+def default_params_path() -> str:
+    """``params/chain_drive.yaml`` in the working directory when there is one,
+    else the copy shipped with the package."""
+    if os.path.exists(DEFAULT_PARAMS):
+        return DEFAULT_PARAMS
+    return str(resources.files("chain_model_py") / "data" / "chain_drive.yaml")
+
+
+def params_from_args(args: argparse.Namespace) -> ChainParams:
+    overrides: dict[str, Any] = {}
+    for option, name in (("driving_teeth", "driving_teeth"), ("driven_teeth", "driven_teeth"), ("pitch", "pitch")):
+        value = getattr(args, option, None)
+        if value is not None:
+            overrides[name] = value
+    return load_params(args.params or default_params_path(), overrides=overrides)
+
+
+def result_json(model: ChainModel, r: ChainResult) -> dict[str, Any]:
+    """The documented JSON object of ``chain-model eval --json``."""
+    return {
+        "efficiency": r.efficiency,
+        "tension_efficiency": r.tension_efficiency,
+        "slack_tension_N": r.slack_tension_N,
+        "tight_tension_N": r.tight_tension_N,
+        "ideal_tension_N": r.ideal_tension_N,
+        "wheel_torque_Nm": r.wheel_torque_Nm,
+        "wheel_speed_rad_s": r.wheel_speed_rad_s,
+        "driving_pitch_radius_m": model.driving_pitch_radius_m,
+        "driven_pitch_radius_m": model.driven_pitch_radius_m,
+        "loss_power_W": r.loss_power_W,
+        "driving_loss_power_W": r.driving_loss_power_W,
+        "driven_loss_power_W": r.driven_loss_power_W,
+        "extrapolated": r.extrapolated,
+        "notes": r.notes,
+    }
+
+
+def cmd_eval(args: argparse.Namespace) -> int:
+    model = ChainModel(params_from_args(args))
+    error = model.input_error(args.speed, args.torque)
+    if error is not None:
+        raise UsageError(f"chain-model eval: {error}")
+    r = model.evaluate(args.speed, args.torque)
+    if args.json:
+        print(json.dumps(result_json(model, r), indent=2))
+        return 0
+    p = model.params
+    rows = [
+        (
+            "sprockets",
+            f"{p.driving_teeth}/{p.driven_teeth}" + (f" (set {p['sprocket_set']})" if p["sprocket_set"] else ""),
+        ),
+        ("driving speed", f"{r.speed_rad_s:.3f} rad/s"),
+        ("driving torque", f"{r.torque_Nm:.3f} N*m"),
+        ("efficiency", f"{100 * r.efficiency:.3f} %"),
+        ("tension efficiency", f"{r.tension_efficiency:.5f}"),
+        ("slack-span tension", f"{r.slack_tension_N:.2f} N"),
+        ("tight-span tension", f"{r.tight_tension_N:.2f} N"),
+        ("ideal tension", f"{r.ideal_tension_N:.2f} N"),
+        ("wheel torque", f"{r.wheel_torque_Nm:.3f} N*m"),
+        ("wheel speed", f"{r.wheel_speed_rad_s:.3f} rad/s"),
+        (
+            "loss",
+            f"{r.loss_power_W:.2f} W (driving {r.driving_loss_power_W:.2f} W, driven {r.driven_loss_power_W:.2f} W)",
+        ),
+    ]
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        print(f"{key:<{width}}  {value}")
+    for note in r.notes:
+        print(f"note: {note}")
+    return 0
+
+
+def cmd_geometry(args: argparse.Namespace) -> int:
+    n1, n2, p = args.driving_teeth, args.driven_teeth, args.pitch
+    out: dict[str, Any] = {
+        "driving_pitch_radius_m": geometry.pitch_radius_m(n1, p),
+        "driven_pitch_radius_m": geometry.pitch_radius_m(n2, p),
+        "ratio": geometry.velocity_ratio(n1, n2),
+        "driving_pitch_polygon_angle_rad": geometry.pitch_polygon_angle_rad(n1),
+        "driven_pitch_polygon_angle_rad": geometry.pitch_polygon_angle_rad(n2),
+        "driving_chordal_speed_variation": geometry.chordal_speed_variation(n1),
+        "driven_chordal_speed_variation": geometry.chordal_speed_variation(n2),
+    }
+    if args.links is not None:
+        try:
+            out["center_distance_m"] = geometry.center_distance_m(args.links, n1, n2, p)
+        except ValueError as exc:
+            raise UsageError(f"chain-model geometry: {exc}") from None
+    if args.json:
+        print(json.dumps(out, indent=2))
+    else:
+        width = max(len(k) for k in out)
+        for key, value in out.items():
+            print(f"{key:<{width}}  {value:.6g}")
+    return 0
+
+
+CASES: tuple[tuple[str, str, float, float], ...] = (
+    ("Table 5: 20/20 sprockets", "20-20", 308.0, 121.0),
+    ("reference pair", "16-40", 100.0, 50.0),
+    ("reference pair", "16-40", 300.0, 100.0),
+    ("reference pair", "16-40", 500.0, 100.0),
+    ("reference pair", "16-40", 700.0, 150.0),
+    ("300 km/h run (Table 4)", "15-36", 680.0, 150.0),
+    ("idle, clutch out", "16-40", 100.0, 0.0),
+    ("closed throttle", "16-40", 500.0, 5.0),
+    ("engine braking", "16-40", 500.0, -40.0),
+    ("standstill, torque held", "16-40", 0.0, 100.0),
+    ("rolling back", "16-40", -5.0, 30.0),
+)
+
+
+def cmd_cases(args: argparse.Namespace) -> int:
+    """The paper's validation cases and the operating points a simulator
+    meets outside the fitted envelope, in one table."""
+    base = load_params(args.params or default_params_path())
+    print(
+        f"{'case':<24} {'set':>6} {'w_p':>7} {'C_p':>7} {'eta %':>7} {'eta_T':>8} {'T_s N':>8} {'T_t N':>8} "
+        f"{'C_c N*m':>8} {'loss W':>8}  flags"
+    )
+    for title, name, speed, torque in CASES:
+        model = ChainModel(base.with_values({"sprocket_set": name}))
+        r = model.evaluate(speed, torque)
+        flag = ("extrapolated" if r.extrapolated else "") + (" limited" if r.limited else "")
+        print(
+            f"{title:<24} {name:>6} {speed:7.1f} {torque:7.1f} {100 * r.efficiency:7.3f} {r.tension_efficiency:8.5f} "
+            f"{r.slack_tension_N:8.2f} {r.tight_tension_N:8.2f} {r.wheel_torque_Nm:8.2f} {r.loss_power_W:8.1f}  "
+            f"{flag.strip() or 'in envelope'}"
+        )
+    return 0
+
+
+def grid(text: str) -> tuple[float, ...]:
+    """``START:STOP:COUNT`` (inclusive, evenly spaced) or ``A,B,C``."""
+    try:
+        if ":" in text:
+            start, stop, count = text.split(":")
+            n = int(count)
+            if n < 2:
+                raise ValueError
+            values = tuple(float(x) for x in np.linspace(float(start), float(stop), n))
+        else:
+            values = tuple(float(x) for x in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not START:STOP:COUNT (COUNT >= 2) or A,B,C") from None
+    if (
+        len(values) < 2
+        or not all(math.isfinite(v) for v in values)
+        or any(b <= a for a, b in itertools.pairwise(values))
+    ):
+        raise argparse.ArgumentTypeError(f"{text!r}: need at least two finite, increasing values")
+    return values
+
+
+def cmd_map(args: argparse.Namespace) -> int:
+    """Tabulate the efficiency map (the paper's Fig. 8) and write it as CSV."""
+    model = ChainModel(params_from_args(args))
+    table = tabulate_efficiency(model, args.speeds, args.torques)
+    p = model.params
+    comment = (
+        f"efficiency map of the {p.driving_teeth}/{p.driven_teeth} pair (fraction), rows: speed rad/s, columns: "
+        f"torque N*m\nwritten by: chain-model {' '.join(args.argv)}"
+    )
+    table.to_csv(args.csv, comment)
+    print(f"wrote {args.csv}: {len(args.speeds)} speeds x {len(args.torques)} torques")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(
+        prog="chain-model",
+        description="Roller-chain final drive: the phenomenological efficiency and tension model, from the "
+        "command line. Units: rad/s, N*m, N, W, m.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def params_option(p: argparse.ArgumentParser) -> None:
+        p.add_argument(
+            "--params",
+            metavar="FILE",
+            help=f"ROS 2 parameter file (default: {DEFAULT_PARAMS} here, else the packaged copy)",
+        )
+
+    ev = sub.add_parser("eval", help="evaluate the model at one operating point")
+    params_option(ev)
+    ev.add_argument("--driving-teeth", type=teeth_driving, metavar="N", help="driving sprocket teeth N1")
+    ev.add_argument("--driven-teeth", type=teeth_driven, metavar="N", help="driven sprocket teeth N2")
+    ev.add_argument("--pitch", type=pitch_type, metavar="M", help="chain pitch, m")
+    ev.add_argument("--speed", type=finite_float, required=True, metavar="W", help="driving-sprocket speed, rad/s")
+    ev.add_argument("--torque", type=finite_float, required=True, metavar="C", help="driving-sprocket torque, N*m")
+    ev.add_argument("--json", action="store_true", help="print one JSON object")
+    ev.set_defaults(func=cmd_eval)
+
+    geo = sub.add_parser("geometry", help="pitch radii, ratio and centre distance of a sprocket pair")
+    geo.add_argument("--driving-teeth", type=teeth_driving, required=True, metavar="N")
+    geo.add_argument("--driven-teeth", type=teeth_driven, required=True, metavar="N")
+    geo.add_argument("--links", type=links_type, metavar="L", help="chain links, for the centre distance")
+    geo.add_argument(
+        "--pitch",
+        type=pitch_type,
+        default=geometry.DEFAULT_PITCH_M,
+        metavar="M",
+        help="chain pitch, m (default 0.015875)",
+    )
+    geo.add_argument("--json", action="store_true", help="print one JSON object")
+    geo.set_defaults(func=cmd_geometry)
+
+    cases = sub.add_parser("cases", help="the paper's validation cases and off-envelope operating points")
+    params_option(cases)
+    cases.set_defaults(func=cmd_cases)
+
+    mp = sub.add_parser("map", help="tabulate the efficiency over a speed x torque grid (CSV)")
+    params_option(mp)
+    mp.add_argument("--driving-teeth", type=teeth_driving, metavar="N", help="driving sprocket teeth N1")
+    mp.add_argument("--driven-teeth", type=teeth_driven, metavar="N", help="driven sprocket teeth N2")
+    mp.add_argument("--pitch", type=pitch_type, metavar="M", help="chain pitch, m")
+    mp.add_argument(
+        "--speeds",
+        type=grid,
+        default=grid("50:1000:20"),
+        metavar="GRID",
+        help="speeds, rad/s: START:STOP:COUNT or A,B,C (default 50:1000:20)",
+    )
+    mp.add_argument(
+        "--torques",
+        type=grid,
+        default=grid("20:200:10"),
+        metavar="GRID",
+        help="torques, N*m: START:STOP:COUNT or A,B,C (default 20:200:10)",
+    )
+    mp.add_argument("--csv", required=True, metavar="FILE", help="CSV file to write (the map format the model reads)")
+    mp.set_defaults(func=cmd_map)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        args.argv = list(sys.argv[1:] if argv is None else argv)
+        return int(args.func(args))
+    except UsageError as exc:
+        print(exc, file=sys.stderr)
+        return 2
+    except (ParameterError, ParameterFileError) as exc:
+        print(f"chain-model: {exc}", file=sys.stderr)
+        return 2
+    except BrokenPipeError:
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

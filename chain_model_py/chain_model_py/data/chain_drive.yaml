@@ -1,0 +1,1 @@
+../../../params/chain_drive.yaml

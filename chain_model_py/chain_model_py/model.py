@@ -1,0 +1,539 @@
+"""The chain drive over its whole operating range: the paper's equations
+inside the fitted envelope and a documented continuation outside it.
+
+Inside the envelope (driving torque at least ``envelope.torque_min``, speed
+0 to ``envelope.speed_max``, power flowing from engine to wheel) the results
+are eq. 2-12 exactly, with two safeguards that act only where the bare
+equations stop being physical (both reported in ``flags``): eta_T is kept
+between eta and 1 so that neither sprocket gains energy, and eta is kept in
+[efficiency_min, efficiency_max].
+
+Outside it:
+
+* Torque below ``envelope.torque_min``: eta (eq. 8) is evaluated at
+  ``envelope.torque_min``, so the loss torque C_p (1 - eta) goes to zero
+  linearly instead of with the infinite slope of C_p^(1 + m2).
+* Slack tension (eq. 12) is evaluated at no less than
+  ``continuation.slack_torque_floor``, since C_p^n is infinite at zero.
+* Negative torque or speed: the equations take their magnitudes.  When the
+  power C_p w_p is negative the wheel drives the engine (engine braking,
+  rolling back against the throttle); as in Modelica's LossyGear the
+  efficiency then applies on the side that receives the power: the engine
+  side gets eta times the wheel's power, so C_c = C_p / (eta tau).
+* Near zero power, |C_p w_p| < ``continuation.power_threshold``, the loss
+  fraction 1 - eta is blended to zero with a smoothstep (as Simscape blends
+  its efficiency below a power threshold), which makes the wheel torque
+  continuous, with a bounded slope, through zero torque and zero speed
+  while losses stay non-negative.
+* The loss is split between the sprockets in the paper's proportion,
+  (1 - eta_T) : (eta_T - eta), in every quadrant.
+
+``tight_tension_N`` is the loaded span and ``slack_tension_N`` the unloaded
+one, whichever strand that is; ``tension_efficiency`` is eq. 3's
+(T_t - T_s) / T_ideal, which exceeds 1 when the wheel drives.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+
+from . import geometry
+from .efficiency import (
+    efficiency_offset_percent,
+    efficiency_percent,
+    reduced_tension_efficiency_coefficients,
+    teeth_angle_difference_rad,
+    tension_efficiency_coefficients,
+    tension_loss,
+)
+from .efficiency_map import EfficiencyMap
+from .parameters import ChainParams, ParameterError
+from .tension import (
+    ideal_tension_N,
+    slack_speed_coefficient,
+    slack_tension_N,
+    tight_tension_N,
+)
+
+FloatArray = npt.NDArray[np.float64]
+
+# Flags: why a result is extrapolated (outside the fitted envelope) ...
+DRIVING_TEETH_OUTSIDE = 1 << 0
+DRIVEN_TEETH_OUTSIDE = 1 << 1
+TORQUE_BELOW_ENVELOPE = 1 << 2
+SPEED_ABOVE_ENVELOPE = 1 << 3
+REVERSE = 1 << 4
+BACK_DRIVEN = 1 << 5
+MAP_EDGE = 1 << 6
+# ... or limited (the continuation changed what the equations give).
+SLACK_TORQUE_FLOOR = 1 << 7
+EFFICIENCY_CEILING = 1 << 8
+EFFICIENCY_FLOOR = 1 << 9
+LOSS_SHARE_LIMITED = 1 << 10
+LOW_POWER_BLEND = 1 << 11
+
+EXTRAPOLATED_MASK = (1 << 7) - 1
+LIMITED_MASK = ((1 << 12) - 1) & ~EXTRAPOLATED_MASK
+
+NoteTable = tuple[tuple[int, str], ...]
+
+
+def notes_for(flags: int, table: NoteTable) -> list[str]:
+    """The sentences of ``table`` whose flag is set in ``flags``."""
+    return [text for bit, text in table if flags & bit]
+
+
+class ChainResult(NamedTuple):
+    """The drive at one operating point.  Powers are magnitudes in W, torques
+    and speeds carry their signs (REP-103: rad/s, N*m)."""
+
+    speed_rad_s: float
+    """Driving-sprocket speed w_p (input)."""
+    torque_Nm: float
+    """Driving-sprocket torque C_p (input)."""
+    efficiency: float
+    """Power out / power in, fraction (eq. 8 inside the envelope)."""
+    tension_efficiency: float
+    """(T_t - T_s) / T_ideal (eq. 3; eq. 11 inside the envelope)."""
+    slack_tension_N: float
+    """Tension of the unloaded span (eq. 12)."""
+    tight_tension_N: float
+    """Tension of the loaded span, T_s + eta_T T_ideal (eq. 3)."""
+    ideal_tension_N: float
+    """|C_p| / R_p (eq. 4)."""
+    wheel_torque_Nm: float
+    """Torque delivered at the driven sprocket C_c (eq. 2)."""
+    wheel_speed_rad_s: float
+    """Driven-sprocket speed w_c = tau w_p."""
+    input_power_W: float
+    """Power entering the drive (from the engine, or from the wheel when back-driven)."""
+    output_power_W: float
+    """Power leaving the drive."""
+    loss_power_W: float
+    """input_power_W - output_power_W, never negative."""
+    driving_loss_power_W: float
+    """Loss on the driving sprocket, C_Rp w_p (eq. 5)."""
+    driven_loss_power_W: float
+    """Loss on the driven sprocket, C_Rc w_c (eq. 6)."""
+    driving_friction_torque_Nm: float
+    """|C_Rp|, the driving sprocket's fictitious friction torque (eq. 5)."""
+    driven_friction_torque_Nm: float
+    """|C_Rc|, the driven sprocket's fictitious friction torque (eq. 6)."""
+    flags: int
+    """Bit set of the module's flag constants."""
+    note_table: NoteTable
+    """The model's sentences for each flag (see :attr:`notes`)."""
+
+    @property
+    def extrapolated(self) -> bool:
+        """Whether the point lies outside the fitted envelope."""
+        return bool(self.flags & EXTRAPOLATED_MASK)
+
+    @property
+    def limited(self) -> bool:
+        """Whether the continuation changed what the bare equations give."""
+        return bool(self.flags & LIMITED_MASK)
+
+    @property
+    def notes(self) -> list[str]:
+        """Why the result is extrapolated or limited, one sentence each."""
+        return notes_for(self.flags, self.note_table)
+
+
+class ChainArrays(NamedTuple):
+    """:class:`ChainResult` for many operating points.  The stored fields are
+    what the model computes; the properties derive the rest on access."""
+
+    speed_rad_s: FloatArray
+    torque_Nm: FloatArray
+    efficiency: FloatArray
+    tension_efficiency: FloatArray
+    slack_tension_N: FloatArray
+    wheel_torque_Nm: FloatArray
+    input_power_W: FloatArray
+    loss_power_W: FloatArray
+    driving_loss_power_W: FloatArray
+    flags: npt.NDArray[np.uint16]
+    ratio: float
+    driving_pitch_radius_m: float
+
+    @property
+    def ideal_tension_N(self) -> FloatArray:
+        return ideal_tension_N(np.abs(self.torque_Nm), self.driving_pitch_radius_m)
+
+    @property
+    def tight_tension_N(self) -> FloatArray:
+        return tight_tension_N(self.slack_tension_N, self.tension_efficiency, self.ideal_tension_N)
+
+    @property
+    def wheel_speed_rad_s(self) -> FloatArray:
+        return self.speed_rad_s * self.ratio
+
+    @property
+    def output_power_W(self) -> FloatArray:
+        return self.input_power_W - self.loss_power_W
+
+    @property
+    def driven_loss_power_W(self) -> FloatArray:
+        return self.loss_power_W - self.driving_loss_power_W
+
+    @property
+    def driving_friction_torque_Nm(self) -> FloatArray:
+        return _per_speed(self.driving_loss_power_W, np.abs(self.speed_rad_s))
+
+    @property
+    def driven_friction_torque_Nm(self) -> FloatArray:
+        return _per_speed(self.driven_loss_power_W, np.abs(self.wheel_speed_rad_s))
+
+    @property
+    def extrapolated(self) -> npt.NDArray[np.bool_]:
+        mask: npt.NDArray[np.bool_] = (self.flags & EXTRAPOLATED_MASK) != 0
+        return mask
+
+    @property
+    def limited(self) -> npt.NDArray[np.bool_]:
+        mask: npt.NDArray[np.bool_] = (self.flags & LIMITED_MASK) != 0
+        return mask
+
+
+_COMPUTED_FLOATS = 7  # efficiency .. driving_loss_power_W
+
+
+def _per_speed(power_W: FloatArray, speed_rad_s: FloatArray) -> FloatArray:
+    """Torque from power and speed; zero at standstill, where the model's
+    losses are zero too (the low-power blend)."""
+    return np.divide(power_W, speed_rad_s, out=np.zeros_like(power_W), where=speed_rad_s > 0.0)
+
+
+class ChainModel:
+    """The drive for one parameter set.  Everything that depends only on the
+    parameters (radii, ratio, the teeth terms of eq. 8, k1 and k2, the teeth
+    factor of eq. 12) is computed once here, so a model is immutable and
+    cheap to evaluate; a parameter change builds a new model."""
+
+    def __init__(self, params: ChainParams, efficiency_map: EfficiencyMap | None = None) -> None:
+        self.params = params
+        n1, n2, pitch = params.driving_teeth, params.driven_teeth, params.pitch_m
+        self.driving_teeth = n1
+        self.driven_teeth = n2
+        self.driving_pitch_radius_m = geometry.pitch_radius_m(n1, pitch)
+        self.driven_pitch_radius_m = geometry.pitch_radius_m(n2, pitch)
+        self.center_distance_m = geometry.center_distance_m(params.chain_links, n1, n2, pitch)
+        self.ratio = geometry.velocity_ratio(n1, n2)
+        self._inv_ratio = 1.0 / self.ratio
+
+        n1_ref, n2_ref = params.number("reference_driving_teeth"), params.number("reference_driven_teeth")
+        if params.text("model.teeth_coefficient_form") == "shared":
+            a1 = a2 = params.number("efficiency.a")
+        else:
+            a1, a2 = params.number("efficiency.a1"), params.number("efficiency.a2")
+        self._eta_offset = efficiency_offset_percent(params.number("efficiency.c"), a1, a2, n1, n2, n1_ref, n2_ref)
+        self._m1 = params.number("efficiency.m1")
+        self._m2 = params.number("efficiency.m2")
+        self.efficiency_map = efficiency_map
+        if params.text("model.efficiency_source") == "map":
+            if efficiency_map is None:
+                efficiency_map = self.efficiency_map = load_efficiency_map(params)
+            # eq. 8's teeth terms shift the reference pair's map.
+            self._map_shift = 0.01 * (
+                a1 * teeth_angle_difference_rad(n1_ref, n1) + a2 * teeth_angle_difference_rad(n2_ref, n2)
+            )
+        else:
+            self.efficiency_map = None
+            self._map_shift = 0.0
+
+        te = [params.number(f"tension_efficiency.{k}") for k in ("c01", "c1", "c2", "c02", "c3", "c4")]
+        if params.text("model.tension_efficiency_form") == "reduced":
+            self.k1, self.k2 = reduced_tension_efficiency_coefficients(te[0], te[1], te[2], n1, n2)
+        else:
+            self.k1, self.k2 = tension_efficiency_coefficients(te[0], te[1], te[2], te[3], te[4], te[5], n1, n2)
+
+        self._ts_n = params.number("slack_tension.n")
+        self._ts_a = slack_speed_coefficient(params.number("slack_tension.a"), n1)
+        self._ts_b = params.number("slack_tension.b")
+        self._ts_c = params.number("slack_tension.c")
+        self._ts_teeth = n1 - params.number("slack_tension.d")
+
+        self.torque_min_Nm = params.number("envelope.torque_min")
+        self.speed_max_rad_s = params.number("envelope.speed_max")
+        self.power_threshold_W = params.number("continuation.power_threshold")
+        self._inv_power_threshold = 1.0 / self.power_threshold_W
+        self.efficiency_min = params.number("continuation.efficiency_min")
+        self.efficiency_max = params.number("continuation.efficiency_max")
+        self.slack_torque_floor_Nm = params.number("continuation.slack_torque_floor")
+        self.max_speed_rad_s = params.number("limits.max_speed")
+        self.max_torque_Nm = params.number("limits.max_torque")
+        self.chordal_ripple = params.flag("model.chordal_ripple")
+
+        flags = 0
+        d_lo, d_hi = params.integer("envelope.driving_teeth_min"), params.integer("envelope.driving_teeth_max")
+        c_lo, c_hi = params.integer("envelope.driven_teeth_min"), params.integer("envelope.driven_teeth_max")
+        if not d_lo <= n1 <= d_hi:
+            flags |= DRIVING_TEETH_OUTSIDE
+        if not c_lo <= n2 <= c_hi:
+            flags |= DRIVEN_TEETH_OUTSIDE
+        self.static_flags = flags
+        self.note_table: NoteTable = (
+            (
+                DRIVING_TEETH_OUTSIDE,
+                f"driving sprocket of {n1} teeth is outside the fitted {d_lo}-{d_hi}: equations extrapolated",
+            ),
+            (
+                DRIVEN_TEETH_OUTSIDE,
+                f"driven sprocket of {n2} teeth is outside the fitted {c_lo}-{c_hi}: equations extrapolated",
+            ),
+            (
+                TORQUE_BELOW_ENVELOPE,
+                f"torque below the fitted {self.torque_min_Nm:g} N*m: efficiency held at "
+                f"its {self.torque_min_Nm:g} N*m value",
+            ),
+            (SPEED_ABOVE_ENVELOPE, f"speed above the fitted {self.speed_max_rad_s:g} rad/s: equations extrapolated"),
+            (REVERSE, "reverse rotation: equations applied to the speed's magnitude"),
+            (BACK_DRIVEN, "wheel drives the engine: efficiency applied on the engine side"),
+            (MAP_EDGE, "outside the efficiency map's grid: map held at its edge"),
+            (
+                SLACK_TORQUE_FLOOR,
+                f"torque below {self.slack_torque_floor_Nm:g} N*m: slack tension evaluated at "
+                f"{self.slack_torque_floor_Nm:g} N*m",
+            ),
+            (EFFICIENCY_CEILING, f"efficiency limited to {self.efficiency_max:g}"),
+            (EFFICIENCY_FLOOR, f"efficiency limited to {self.efficiency_min:g}"),
+            (
+                LOSS_SHARE_LIMITED,
+                "tension efficiency limited to lie between the efficiency and 1, so that neither sprocket gains energy",
+            ),
+            (LOW_POWER_BLEND, f"transmitted power below {self.power_threshold_W:g} W: losses blended towards zero"),
+        )
+
+    def input_error(self, speed_rad_s: float, torque_Nm: float) -> str | None:
+        """Why an input pair cannot be used (non-finite or absurd), or None."""
+        if not math.isfinite(speed_rad_s):
+            return f"speed {speed_rad_s} is not finite"
+        if not math.isfinite(torque_Nm):
+            return f"torque {torque_Nm} is not finite"
+        if abs(speed_rad_s) > self.max_speed_rad_s:
+            return f"speed {speed_rad_s:g} rad/s exceeds limits.max_speed ({self.max_speed_rad_s:g})"
+        if abs(torque_Nm) > self.max_torque_Nm:
+            return f"torque {torque_Nm:g} N*m exceeds limits.max_torque ({self.max_torque_Nm:g})"
+        return None
+
+    def _bare_efficiency(self, speed: float, torque: float) -> float:
+        """Eq. 8 (or the shifted map) as a fraction at a positive torque."""
+        if self.efficiency_map is None:
+            return efficiency_percent(self._eta_offset, self._m1, self._m2, torque, speed) * 0.01
+        return self.efficiency_map.efficiency_at(speed, torque) + self._map_shift
+
+    def _bare_efficiency_array(self, speed: FloatArray, torque: FloatArray) -> FloatArray:
+        """:meth:`_bare_efficiency` on arrays."""
+        if self.efficiency_map is None:
+            bare = efficiency_percent(self._eta_offset, self._m1, self._m2, torque, speed)
+            bare *= 0.01
+            return bare
+        return self.efficiency_map.efficiency_array(speed, torque) + self._map_shift
+
+    def fitted_efficiency_array(self, speed_rad_s: npt.ArrayLike, torque_Nm: npt.ArrayLike) -> FloatArray:
+        """Steady efficiency by eq. 8 (or the map) with the torque held at the
+        envelope's edge and the efficiency limits, before the power-direction
+        rules and the low-power blend: what an efficiency map shows."""
+        w = np.abs(np.asarray(speed_rad_s, dtype=np.float64))
+        ce = np.maximum(np.abs(np.asarray(torque_Nm, dtype=np.float64)), self.torque_min_Nm)
+        eta: FloatArray = np.clip(self._bare_efficiency_array(w, ce), self.efficiency_min, self.efficiency_max)
+        return eta
+
+    def evaluate(self, speed_rad_s: float, torque_Nm: float) -> ChainResult:
+        """The drive at one operating point (the scalar fast path).
+
+        Inputs must be finite (see :meth:`input_error`).
+        """
+        w = speed_rad_s if speed_rad_s >= 0.0 else -speed_rad_s
+        c = torque_Nm if torque_Nm >= 0.0 else -torque_Nm
+        flags = self.static_flags
+        if speed_rad_s < 0.0:
+            flags |= REVERSE
+        if w > self.speed_max_rad_s:
+            flags |= SPEED_ABOVE_ENVELOPE
+        if c < self.torque_min_Nm:
+            ce = self.torque_min_Nm
+            flags |= TORQUE_BELOW_ENVELOPE
+        else:
+            ce = c
+        if self.efficiency_map is not None and not self.efficiency_map.contains(w, ce):
+            flags |= MAP_EDGE
+        eta = self._bare_efficiency(w, ce)
+        if eta > self.efficiency_max:
+            eta = self.efficiency_max
+            flags |= EFFICIENCY_CEILING
+        elif eta < self.efficiency_min:
+            eta = self.efficiency_min
+            flags |= EFFICIENCY_FLOOR
+        loss = 1.0 - eta
+        # Share of the loss on the driving sprocket, (1 - eta_T) / (1 - eta).
+        share = tension_loss(self.k1, self.k2, eta) / loss
+        if share < 0.0:
+            share = 0.0
+            flags |= LOSS_SHARE_LIMITED
+        elif share > 1.0:
+            share = 1.0
+            flags |= LOSS_SHARE_LIMITED
+        power = speed_rad_s * torque_Nm
+        ap = power if power >= 0.0 else -power
+        if ap < self.power_threshold_W:
+            x = ap * self._inv_power_threshold
+            loss *= x * x * (3.0 - 2.0 * x)
+            flags |= LOW_POWER_BLEND
+        eta_eff = 1.0 - loss
+        if c < self.slack_torque_floor_Nm:
+            slack = slack_tension_N(
+                self.slack_torque_floor_Nm, w, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth
+            )
+            flags |= SLACK_TORQUE_FLOOR
+        else:
+            slack = slack_tension_N(c, w, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth)
+        ideal = ideal_tension_N(c, self.driving_pitch_radius_m)
+        if power >= 0.0:
+            g = loss  # loss per unit of engine-side power
+            f = eta_eff
+            eta_t = 1.0 - share * g
+        else:
+            flags |= BACK_DRIVEN
+            g = loss / eta_eff
+            f = 1.0 / eta_eff
+            eta_t = 1.0 + share * g
+        lost = ap * g
+        drv_loss = share * lost
+        c_rp = c * share * g
+        return ChainResult(
+            speed_rad_s,
+            torque_Nm,
+            eta_eff,
+            eta_t,
+            slack,
+            slack + eta_t * ideal,  # eq. 3
+            ideal,
+            f * torque_Nm * self._inv_ratio,  # eq. 2 (and its mirror when back-driven)
+            speed_rad_s * self.ratio,
+            ap + lost if power < 0.0 else ap,
+            ap if power < 0.0 else ap - lost,
+            lost,
+            drv_loss,
+            lost - drv_loss,
+            c_rp,  # eq. 5
+            (c * g - c_rp) * self._inv_ratio,  # eq. 6
+            flags,
+            self.note_table,
+        )
+
+    def evaluate_array(self, speed_rad_s: npt.ArrayLike, torque_Nm: npt.ArrayLike) -> ChainArrays:
+        """The drive on arrays of operating points (broadcast together); the
+        same numbers as :meth:`evaluate`, point by point."""
+        s, t = np.broadcast_arrays(np.asarray(speed_rad_s, dtype=np.float64), np.asarray(torque_Nm, dtype=np.float64))
+        shape = s.shape
+        s = s.ravel()
+        t = t.ravel()
+        n = s.size
+        out = [np.empty(n) for _ in range(_COMPUTED_FLOATS)]
+        flags = np.empty(n, dtype=np.uint16)
+        # Blocks that fit in cache, written straight into the outputs: numpy's
+        # temporaries then cost a fraction of what whole-array ones cost.
+        for start in range(0, n, _BLOCK):
+            sl = slice(start, start + _BLOCK)
+            self._evaluate_block(s[sl], t[sl], [a[sl] for a in out], flags[sl])
+        eff, eta_t, slack, wheel, power_in, loss, drv_loss = (a.reshape(shape) for a in out)
+        return ChainArrays(
+            s.reshape(shape),
+            t.reshape(shape),
+            eff,
+            eta_t,
+            slack,
+            wheel,
+            power_in,
+            loss,
+            drv_loss,
+            flags.reshape(shape),
+            self.ratio,
+            self.driving_pitch_radius_m,
+        )
+
+    def _evaluate_block(
+        self, s: FloatArray, t: FloatArray, out: list[FloatArray], flags: npt.NDArray[np.uint16]
+    ) -> None:
+        o_eff, o_eta_t, o_slack, o_wheel, o_in, o_loss, o_drv = out
+        w = np.abs(s)
+        c = np.abs(t)
+        ce = np.maximum(c, self.torque_min_Nm)
+        bare = self._bare_efficiency_array(w, ce)
+        eta = np.clip(bare, self.efficiency_min, self.efficiency_max)
+        loss = 1.0 - eta
+        share_raw = tension_loss(self.k1, self.k2, eta) / loss
+        share = np.clip(share_raw, 0.0, 1.0)
+        power = s * t
+        ap = np.abs(power)
+        low_power = ap < self.power_threshold_W
+        # The blend touches few points; doing it on those alone saves passes.
+        blend_at = np.flatnonzero(low_power)
+        if blend_at.size:
+            x = ap[blend_at] * self._inv_power_threshold
+            loss[blend_at] *= x * x * (3.0 - 2.0 * x)
+        eta_eff = np.subtract(1.0, loss, out=o_eff)
+        back = power < 0.0
+        # Arithmetic blends with the 0/1 mask instead of np.where, which is
+        # several times slower when the mask changes from point to point.
+        bf = back.astype(np.float64)
+        inv_eta = 1.0 / eta_eff
+        q = 1.0 + bf * (inv_eta - 1.0)  # 1 driving, 1/eta back-driven
+        g = loss * q
+        o_slack[...] = slack_tension_N(
+            np.maximum(c, self.slack_torque_floor_Nm), w, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth
+        )
+        sg = share * g
+        # +sg back-driven, -sg driving; at zero power sg is zero either way.
+        np.add(1.0, np.copysign(sg, -power), out=o_eta_t)
+        lost = np.multiply(ap, g, out=o_loss)
+        np.multiply(share, lost, out=o_drv)
+        f = q - loss + bf * loss  # eta driving, 1/eta back-driven
+        np.multiply(f * t, self._inv_ratio, out=o_wheel)
+        np.add(ap, bf * lost, out=o_in)
+
+        u16 = np.uint16
+        flags[...] = self.static_flags
+        flags |= low_power * u16(LOW_POWER_BLEND)
+        flags |= (share_raw != share) * u16(LOSS_SHARE_LIMITED)
+        flags |= (bare < self.efficiency_min) * u16(EFFICIENCY_FLOOR)
+        flags |= (bare > self.efficiency_max) * u16(EFFICIENCY_CEILING)
+        flags |= (c < self.slack_torque_floor_Nm) * u16(SLACK_TORQUE_FLOOR)
+        if self.efficiency_map is not None:
+            flags |= ~self.efficiency_map.inside_array(w, ce) * u16(MAP_EDGE)
+        flags |= back * u16(BACK_DRIVEN)
+        flags |= (s < 0.0) * u16(REVERSE)
+        flags |= (w > self.speed_max_rad_s) * u16(SPEED_ABOVE_ENVELOPE)
+        flags |= (c < self.torque_min_Nm) * u16(TORQUE_BELOW_ENVELOPE)
+
+
+_BLOCK = 16384
+
+
+def tabulate_efficiency(
+    model: ChainModel, speeds_rad_s: tuple[float, ...], torques_Nm: tuple[float, ...]
+) -> EfficiencyMap:
+    """The model's :meth:`~ChainModel.fitted_efficiency_array` on a grid, as
+    an efficiency map."""
+    w, c = np.meshgrid(np.asarray(speeds_rad_s), np.asarray(torques_Nm), indexing="ij")
+    eta = model.fitted_efficiency_array(w, c)
+    return EfficiencyMap(tuple(speeds_rad_s), tuple(torques_Nm), tuple(tuple(float(e) for e in row) for row in eta))
+
+
+def load_efficiency_map(params: ChainParams) -> EfficiencyMap:
+    """The map named by ``model.efficiency_map_file``, relative paths taken
+    from the parameter file's folder."""
+    path = params.text("model.efficiency_map_file")
+    if params.base_dir and not os.path.isabs(path):
+        path = os.path.join(params.base_dir, path)
+    try:
+        return EfficiencyMap.from_csv(path)
+    except ValueError as exc:
+        raise ParameterError("model.efficiency_map_file", str(exc), params.source) from None

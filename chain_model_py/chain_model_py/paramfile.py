@@ -1,0 +1,102 @@
+"""Read ROS 2 parameter files (``<node>: ros__parameters: ...``) for the model.
+
+The same files configure the node (``--params-file``) and the command line,
+so both see one set of constants.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from typing import Any
+
+import yaml
+
+from .parameters import ChainParams, ParameterError
+
+DEFAULT_NODE_NAME = "chain_drive"
+
+
+class ParameterFileError(ValueError):
+    """The file cannot be read or does not have the ROS 2 parameter-file shape."""
+
+
+def _flatten(prefix: str, tree: Mapping[str, Any], out: dict[str, Any], source: str) -> None:
+    for key, value in tree.items():
+        if not isinstance(key, str):
+            raise ParameterFileError(f"{source}: {prefix}{key!r}: parameter names must be strings")
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            _flatten(name + ".", value, out, source)
+        else:
+            out[name] = value
+
+
+def _matches(key: str, node_name: str, namespace: str) -> bool:
+    """Whether a top-level key of a parameter file addresses the node
+    ``namespace``/``node_name`` (``/**`` wildcards allowed, as in rcl)."""
+    parts = [p for p in key.split("/") if p]
+    if not parts or parts[-1] not in (node_name, "**"):
+        return False
+    prefix = parts[:-1]
+    ns = [p for p in namespace.split("/") if p]
+    return all(p == "**" for p in prefix) or prefix == ns
+
+
+def read_parameter_file(path: str, node_name: str = DEFAULT_NODE_NAME, namespace: str = "/") -> dict[str, Any]:
+    """The parameters a ROS 2 parameter file gives the node ``node_name`` in
+    ``namespace``, by dotted name.
+
+    Entries for wildcards come first and the node's own entries override
+    them, as rcl applies them.
+    """
+    try:
+        with open(path, encoding="utf-8") as f:
+            doc = yaml.safe_load(f)
+    except FileNotFoundError:
+        raise ParameterFileError(f"{path}: no such parameter file") from None
+    except OSError as exc:
+        raise ParameterFileError(f"{path}: cannot read: {exc.strerror}") from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        problem = getattr(exc, "problem", None) or "malformed YAML"
+        raise ParameterFileError(f"{path}: not valid YAML{where}: {problem}") from None
+    if not isinstance(doc, Mapping):
+        raise ParameterFileError(f"{path}: a parameter file must map node names to 'ros__parameters'")
+    keys = sorted(
+        (k for k in doc if isinstance(k, str) and _matches(k, node_name, namespace)), key=lambda k: "**" not in k
+    )
+    if not keys:
+        raise ParameterFileError(
+            f"{path}: no entry for node '{node_name}' (expected '{node_name}:' or '/**:' at the top level)"
+        )
+    values: dict[str, Any] = {}
+    for key in keys:
+        entry = doc[key]
+        if not isinstance(entry, Mapping) or "ros__parameters" not in entry:
+            raise ParameterFileError(f"{path}: {key}: missing 'ros__parameters:'")
+        params = entry["ros__parameters"]
+        if params is None:
+            continue
+        if not isinstance(params, Mapping):
+            raise ParameterFileError(f"{path}: {key}.ros__parameters: must be a mapping of parameter names")
+        _flatten("", params, values, path)
+    return values
+
+
+def load_params(
+    path: str,
+    node_name: str = DEFAULT_NODE_NAME,
+    overrides: Mapping[str, Any] | None = None,
+    namespace: str = "/",
+) -> ChainParams:
+    """Validated model parameters from a parameter file, with ``overrides``
+    (dotted names) applied on top.  Raises ParameterFileError or
+    ParameterError, both naming the file and, where there is one, the key."""
+    values = read_parameter_file(path, node_name, namespace)
+    params = ChainParams.from_values(values, source=path, base_dir=os.path.dirname(os.path.abspath(path)))
+    return params.with_values(overrides) if overrides else params
+
+
+__all__ = ["DEFAULT_NODE_NAME", "ParameterError", "ParameterFileError", "load_params", "read_parameter_file"]

@@ -1,0 +1,40 @@
+"""Shared fixtures: the repository's paths and the default model."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+from chain_model_py import ChainModel, ChainParams, load_params
+
+ROOT = Path(__file__).resolve().parent.parent
+PARAMS_FILE = ROOT / "params" / "chain_drive.yaml"
+
+
+@pytest.fixture(scope="session")
+def default_params() -> ChainParams:
+    return load_params(str(PARAMS_FILE))
+
+
+@pytest.fixture(scope="session")
+def default_model(default_params: ChainParams) -> ChainModel:
+    return ChainModel(default_params)
+
+
+def model_for(driving_teeth: int, driven_teeth: int, **values: object) -> ChainModel:
+    """The default constants with custom sprockets (and any other values)."""
+    params = ChainParams.from_values(
+        {"sprocket_set": "", "driving_teeth": driving_teeth, "driven_teeth": driven_teeth, "chain_links": 200, **values}
+    )
+    return ChainModel(params)
+
+
+def installed(executable: str) -> str:
+    """An executable of the colcon install, as `make test` puts it on PATH."""
+    for folder in os.environ.get("PATH", "").split(os.pathsep):
+        candidate = Path(folder) / executable
+        if candidate.is_file() and os.access(candidate, os.X_OK):
+            return str(candidate)
+    pytest.fail(f"{executable} is not on PATH: run the tests with `make test`, which builds and sources ros_ws")

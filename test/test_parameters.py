@@ -1,0 +1,165 @@
+"""Parameter files and values: every malformed or out-of-range value gives
+an error that names the file and the key, and nothing half-applied."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from chain_model_py.parameters import PARAMETER_SPECS
+
+from chain_model_py import ChainModel, ChainParams, ParameterError, ParameterFileError, load_params
+
+from .conftest import PARAMS_FILE, ROOT
+
+GOOD = PARAMS_FILE.read_text()
+
+
+def write(tmp_path: Path, text: str) -> str:
+    path = tmp_path / "p.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+def replaced(old: str, new: str) -> str:
+    assert old in GOOD
+    return GOOD.replace(old, new, 1)
+
+
+def test_every_shipped_parameter_file_loads() -> None:
+    files = sorted((ROOT / "params").glob("*.yaml"))
+    assert files
+    for path in files:
+        ChainModel(load_params(str(path)))
+
+
+def test_default_file_matches_the_specs_defaults(default_params: ChainParams) -> None:
+    """params/chain_drive.yaml and the built-in defaults are the same model."""
+    assert default_params.to_values() == ChainParams.defaults().to_values()
+
+
+def test_sprocket_sets_cover_the_required_cases(default_params: ChainParams) -> None:
+    sets = {s.name: (s.driving_teeth, s.driven_teeth, s.chain_links) for s in default_params.sprocket_sets}
+    assert sets["16-40"] == (16, 40, 120)
+    assert sets["15-36"][:2] == (15, 36)
+    assert sets["20-20"][:2] == (20, 20)
+    assert {(n1, n2) for n1, n2, _ in sets.values()} >= {(16, 38), (16, 45), (18, 38), (18, 45)}
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "fragment"),
+    [
+        (replaced("c: 98.687", "c: 98"), "efficiency.c", "98.0"),
+        (replaced("c: 98.687", "c: high"), "efficiency.c", "must be a number"),
+        (replaced("m2: -0.90772", "m2: 1.5"), "efficiency.m2", "between"),
+        (replaced("n: -0.05334", "n: -1.5"), "slack_tension.n", "between"),
+        (replaced("driving_teeth: 16\n", "driving_teeth: -3\n"), "driving_teeth", "between"),
+        (replaced("driving_teeth: 16\n", "driving_teeth: 16.5\n"), "driving_teeth", "whole number"),
+        (replaced('sprocket_set: "16-40"', 'sprocket_set: "99-99"'), "sprocket_set", "no set named"),
+        (
+            replaced("chain_links:   [120, 118, 112, 118, 122, 120, 124]", "chain_links: [120]"),
+            "sprocket_sets.chain_links",
+            "entries",
+        ),
+        (replaced('names:         ["16-40",', 'names:         ["15-36",'), "sprocket_sets.names", "unique"),
+        (replaced("      c: 98.687", "      cc: 98.687"), "efficiency.cc", "not a parameter"),
+        (replaced("chordal_ripple: false", "chordal_ripple: 1"), "model.chordal_ripple", "true or false"),
+        (
+            replaced("tension_efficiency_form: full", "tension_efficiency_form: half"),
+            "model.tension_efficiency_form",
+            "one of",
+        ),
+        (replaced("torque_min: 20.0", "torque_min: .nan"), "envelope.torque_min", "finite"),
+        (replaced("driving_teeth_max: 18", "driving_teeth_max: 15"), "envelope.driving_teeth_max", "below"),
+        (replaced("efficiency_max: 0.999", "efficiency_max: 0.5"), "continuation.efficiency_max", "above"),
+        (replaced("efficiency_source: equation", "efficiency_source: map"), "model.efficiency_map_file", "name"),
+        (replaced("d: 144.1", "d: 10.0"), "sprocket_set", "d = 10"),
+    ],
+)
+def test_bad_values_name_file_and_key(tmp_path: Path, text: str, key: str, fragment: str) -> None:
+    path = write(tmp_path, text)
+    with pytest.raises(ParameterError) as info:
+        load_params(path)
+    assert info.value.key == key
+    message = str(info.value)
+    assert message.startswith(f"{path}: {key}: ")
+    assert fragment in message
+
+
+def test_chain_too_short_for_the_custom_sprockets(tmp_path: Path) -> None:
+    text = replaced('sprocket_set: "16-40"', 'sprocket_set: ""').replace("chain_links: 120", "chain_links: 30", 1)
+    with pytest.raises(ParameterError, match=r"chain_links: a chain of 30 links is too short"):
+        load_params(write(tmp_path, text))
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("chain_drive:\n  ros__parameters:\n    pitch: [1, 2\n", "not valid YAML at line"),
+        ("- just\n- a list\n", "must map node names"),
+        ("other_node:\n  ros__parameters:\n    pitch: 0.01\n", "no entry for node 'chain_drive'"),
+        ("chain_drive:\n  pitch: 0.01\n", "missing 'ros__parameters:'"),
+        ("chain_drive:\n  ros__parameters: 3\n", "must be a mapping"),
+    ],
+)
+def test_malformed_files(tmp_path: Path, text: str, fragment: str) -> None:
+    path = write(tmp_path, text)
+    with pytest.raises(ParameterFileError) as info:
+        load_params(path)
+    assert str(info.value).startswith(path)
+    assert fragment in str(info.value)
+
+
+def test_missing_file() -> None:
+    with pytest.raises(ParameterFileError, match="no such parameter file"):
+        load_params("/nonexistent/chain.yaml")
+
+
+def test_wildcard_and_namespaced_entries(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        "/**:\n  ros__parameters:\n    sprocket_set: ''\n    driving_teeth: 17\n"
+        "/vehicle/chain_drive:\n  ros__parameters:\n    driven_teeth: 42\n",
+    )
+    assert (load_params(path).driven_teeth, load_params(path, namespace="/vehicle").driven_teeth) == (40, 42)
+    assert load_params(path).driving_teeth == 17
+
+
+def test_node_entry_overrides_wildcard(tmp_path: Path) -> None:
+    path = write(
+        tmp_path,
+        "chain_drive:\n  ros__parameters:\n    pitch: 0.0127\n/**:\n  ros__parameters:\n    pitch: 0.019\n",
+    )
+    assert load_params(path).pitch_m == 0.0127
+
+
+def test_node_only_parameters_are_ignored_by_the_model(tmp_path: Path) -> None:
+    path = write(tmp_path, "chain_drive:\n  ros__parameters:\n    rate_hz: 500.0\n    frame_id: wheel\n")
+    assert load_params(path).driving_teeth == 16
+
+
+def test_with_values_validates_as_a_whole() -> None:
+    base = ChainParams.defaults()
+    with pytest.raises(ParameterError):
+        base.with_values({"driving_teeth": 17, "efficiency.m2": 3.0})
+    assert base.driving_teeth == 16  # untouched
+    custom = base.with_values({"driving_teeth": 17})
+    assert custom["sprocket_set"] == "" and (custom.driving_teeth, custom.driven_teeth) == (17, 40)
+    switched = custom.with_values({"sprocket_set": "15-36"})
+    assert (switched.driving_teeth, switched.driven_teeth, switched.chain_links) == (15, 36, 118)
+
+
+def test_overrides_on_top_of_a_file_switch_to_custom_teeth() -> None:
+    p = load_params(str(PARAMS_FILE), overrides={"driving_teeth": 20, "driven_teeth": 20})
+    assert (p.driving_teeth, p.driven_teeth) == (20, 20)
+
+
+def test_every_spec_is_described_with_a_range_or_choices() -> None:
+    for spec in PARAMETER_SPECS.values():
+        assert spec.description
+        if spec.kind in ("int", "float", "int[]"):
+            assert spec.low is not None and spec.high is not None, spec.name
+            defaults = spec.default if isinstance(spec.default, tuple) else (spec.default,)
+            assert all(isinstance(d, int | float) and spec.low <= d <= spec.high for d in defaults), spec.name
+        if spec.kind == "str" and spec.choices:
+            assert spec.default in spec.choices
