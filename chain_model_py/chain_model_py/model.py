@@ -310,17 +310,25 @@ class ChainModel:
             (LOW_POWER_BLEND, f"transmitted power below {self.power_threshold_W:g} W: losses blended towards zero"),
         )
 
-    def input_error(self, speed_rad_s: float, torque_Nm: float) -> str | None:
-        """Why an input pair cannot be used (non-finite or absurd), or None."""
+    def speed_error(self, speed_rad_s: float) -> str | None:
+        """Why a driving-sprocket speed cannot be used (non-finite or absurd), or None."""
         if not math.isfinite(speed_rad_s):
             return f"speed {speed_rad_s} is not finite"
-        if not math.isfinite(torque_Nm):
-            return f"torque {torque_Nm} is not finite"
         if abs(speed_rad_s) > self.max_speed_rad_s:
             return f"speed {speed_rad_s:g} rad/s exceeds limits.max_speed ({self.max_speed_rad_s:g})"
+        return None
+
+    def torque_error(self, torque_Nm: float) -> str | None:
+        """Why a driving-sprocket torque cannot be used (non-finite or absurd), or None."""
+        if not math.isfinite(torque_Nm):
+            return f"torque {torque_Nm} is not finite"
         if abs(torque_Nm) > self.max_torque_Nm:
             return f"torque {torque_Nm:g} N*m exceeds limits.max_torque ({self.max_torque_Nm:g})"
         return None
+
+    def input_error(self, speed_rad_s: float, torque_Nm: float) -> str | None:
+        """Why an input pair cannot be used, or None."""
+        return self.speed_error(speed_rad_s) or self.torque_error(torque_Nm)
 
     def _bare_efficiency(self, speed: float, torque: float) -> float:
         """Eq. 8 (or the shifted map) as a fraction at a positive torque."""

@@ -43,13 +43,8 @@ def _matches(key: str, node_name: str, namespace: str) -> bool:
     return all(p == "**" for p in prefix) or prefix == ns
 
 
-def read_parameter_file(path: str, node_name: str = DEFAULT_NODE_NAME, namespace: str = "/") -> dict[str, Any]:
-    """The parameters a ROS 2 parameter file gives the node ``node_name`` in
-    ``namespace``, by dotted name.
-
-    Entries for wildcards come first and the node's own entries override
-    them, as rcl applies them.
-    """
+def load_yaml(path: str) -> Any:
+    """The YAML document in ``path``; ParameterFileError says where it is broken."""
     try:
         with open(path, encoding="utf-8") as f:
             doc = yaml.safe_load(f)
@@ -62,6 +57,17 @@ def read_parameter_file(path: str, node_name: str = DEFAULT_NODE_NAME, namespace
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or "malformed YAML"
         raise ParameterFileError(f"{path}: not valid YAML{where}: {problem}") from None
+    return doc
+
+
+def read_parameter_file(path: str, node_name: str = DEFAULT_NODE_NAME, namespace: str = "/") -> dict[str, Any]:
+    """The parameters a ROS 2 parameter file gives the node ``node_name`` in
+    ``namespace``, by dotted name.
+
+    Entries for wildcards come first and the node's own entries override
+    them, as rcl applies them.
+    """
+    doc = load_yaml(path)
     if not isinstance(doc, Mapping):
         raise ParameterFileError(f"{path}: a parameter file must map node names to 'ros__parameters'")
     keys = sorted(

@@ -1,0 +1,392 @@
+"""chain_drive_node in a separate process over real DDS, as a user runs it:
+real publishers and subscribers, real parameter services, a private domain
+per test."""
+
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import threading
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from builtin_interfaces.msg import Time
+from chain_model_py.model import ChainResult
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from chain_model_py import ChainModel, ChainParams
+
+from .ros_graph import Inbox, Probe, Process, executable, ros_domain, wait_for
+
+pytestmark = pytest.mark.ros
+
+FLOAT_OUTPUTS = {
+    "wheel/torque": "wheel_torque_Nm",
+    "wheel/speed": "wheel_speed_rad_s",
+    "chain/efficiency": "efficiency",
+    "chain/tension_efficiency": "tension_efficiency",
+    "chain/tight_span_tension": "tight_tension_N",
+    "chain/slack_span_tension": "slack_tension_N",
+    "chain/loss_power": "loss_power_W",
+}
+
+
+class Graph:
+    """The node under test and a probe on its domain."""
+
+    def __init__(self, domain: int, tmp_path: Path) -> None:
+        self.domain = domain
+        self.tmp_path = tmp_path
+        self.process: Process | None = None
+        self.probe = Probe(domain)
+        self.outputs: dict[str, Inbox[Any]] = {}
+        self.pub_speed = self.probe.publisher(Float64, "engine/speed")
+        self.pub_torque = self.probe.publisher(Float64, "engine/torque")
+        self.diagnostics = self.probe.inbox(DiagnosticArray, "/diagnostics")
+        for topic in FLOAT_OUTPUTS:
+            self.outputs[topic] = self.probe.inbox(Float64, topic)
+        self.wrench = self.probe.inbox(WrenchStamped, "wheel/wrench")
+        self.twist = self.probe.inbox(TwistStamped, "wheel/twist")
+        self.joint = self.probe.inbox(JointState, "wheel/joint_state")
+        self._sender: Callable[[], None] | None = None
+        self._running = True
+        self._driver = threading.Thread(target=self._drive, daemon=True)
+        self._driver.start()
+
+    def _drive(self) -> None:
+        """Publish the current inputs at 50 Hz, as an engine model would."""
+        while self._running:
+            sender = self._sender
+            if sender is not None:
+                sender()
+            time.sleep(0.02)
+
+    def drive(self, sender: Callable[[], None] | None) -> None:
+        self._sender = sender
+
+    def start(self, *ros_args: str) -> Process:
+        args = [executable("chain_drive", "chain_drive_node")]
+        if ros_args:
+            args += ["--ros-args", *ros_args]
+        self.process = Process(args, self.domain, self.tmp_path / "node.log")
+        return self.process
+
+    def send(self, speed: float, torque: float) -> None:
+        self.pub_speed.publish(Float64(data=speed))
+        self.pub_torque.publish(Float64(data=torque))
+
+    def value(self, topic: str) -> float | None:
+        msg = self.outputs[topic].last()
+        return None if msg is None else msg.data
+
+    def settle(self, expected: ChainResult, send: Callable[[], None] | None = None, timeout: float = 15.0) -> None:
+        """Drive the node with the inputs (and keep driving it) until every
+        float output shows ``expected``."""
+        self.drive(send or (lambda: self.send(expected.speed_rad_s, expected.torque_Nm)))
+
+        def matches() -> bool:
+            return all(
+                (v := self.value(topic)) is not None and v == pytest.approx(getattr(expected, field), rel=1e-9)
+                for topic, field in FLOAT_OUTPUTS.items()
+            )
+
+        wait_for(matches, timeout, f"outputs for {expected.speed_rad_s} rad/s, {expected.torque_Nm} N*m")
+
+    def status(
+        self, predicate: Callable[[DiagnosticStatus], bool] = lambda s: True, timeout: float = 10.0
+    ) -> DiagnosticStatus:
+        def find() -> DiagnosticStatus | None:
+            msg = self.diagnostics.last()
+            if msg is None:
+                return None
+            mine = [s for s in msg.status if s.name == "chain_drive: model"]
+            return mine[0] if mine and predicate(mine[0]) else None
+
+        status: DiagnosticStatus = wait_for(find, timeout, "a matching diagnostics status")
+        return status
+
+    def close(self) -> int | None:
+        self._running = False
+        self._driver.join(timeout=5)
+        code = self.process.stop() if self.process else None
+        self.probe.close()
+        return code
+
+
+@pytest.fixture
+def graph(tmp_path: Path) -> Iterator[Graph]:
+    with ros_domain() as domain:
+        g = Graph(domain, tmp_path)
+        try:
+            yield g
+        finally:
+            g.close()
+
+
+def core(speed: float, torque: float, **values: Any) -> ChainResult:
+    return ChainModel(ChainParams.from_values(values)).evaluate(speed, torque)
+
+
+def values(status: DiagnosticStatus) -> dict[str, str]:
+    return {kv.key: kv.value for kv in status.values}
+
+
+def test_outputs_equal_the_core_on_every_topic(graph: Graph) -> None:
+    graph.start()
+    expected = core(300.0, 100.0)
+    graph.settle(expected)
+    wrench, twist, joint = (
+        wait_for(box.last, what=name)
+        for box, name in ((graph.wrench, "wrench"), (graph.twist, "twist"), (graph.joint, "joint state"))
+    )
+    assert wrench.wrench.torque.z == pytest.approx(expected.wheel_torque_Nm, rel=1e-9)
+    assert wrench.header.frame_id == "wheel_sprocket"
+    assert twist.twist.angular.z == pytest.approx(expected.wheel_speed_rad_s, rel=1e-9)
+    assert list(joint.name) == ["wheel_sprocket"]
+    assert joint.effort[0] == pytest.approx(expected.wheel_torque_Nm, rel=1e-9)
+    assert joint.velocity[0] == pytest.approx(expected.wheel_speed_rad_s, rel=1e-9)
+    assert 0.0 <= joint.position[0] < 2 * math.pi
+    status = graph.status(lambda s: s.level == DiagnosticStatus.OK)
+    assert status.hardware_id == "16-40"
+    assert float(values(status)["efficiency"]) == pytest.approx(expected.efficiency, rel=1e-5)
+    assert graph.close() == 0
+
+
+def test_engine_braking_and_standstill_through_the_node(graph: Graph) -> None:
+    graph.start()
+    for speed, torque in ((500.0, -40.0), (0.0, 80.0), (120.0, 0.0)):
+        graph.settle(core(speed, torque))
+    status = graph.status(lambda s: "ticks" in values(s) and values(s).get("torque_Nm") == "0")
+    assert status.level == DiagnosticStatus.WARN  # outside the envelope at zero torque
+    assert "torque below" in status.message
+
+
+def test_stamped_inputs_on_another_axis(graph: Graph) -> None:
+    # y alone is a YAML boolean: quoted, as on any ROS command line.
+    graph.start("-p", "axis:='y'", "-p", "wheel_frame_id:=rear_sprocket")
+    twist = graph.probe.publisher(TwistStamped, "engine/twist")
+    wrench = graph.probe.publisher(WrenchStamped, "engine/wrench")
+    expected = core(420.0, 90.0)
+
+    def send() -> None:
+        t, w = TwistStamped(), WrenchStamped()
+        t.twist.angular.y = 420.0
+        t.twist.angular.z = 999.0  # the other axes are ignored
+        w.wrench.torque.y = 90.0
+        twist.publish(t)
+        wrench.publish(w)
+
+    graph.settle(expected, send)
+    out = wait_for(
+        lambda: (m := graph.wrench.last()) is not None and m.header.frame_id == "rear_sprocket" and m,
+        what="wrench on rear_sprocket",
+    )
+    assert out.wrench.torque.y == pytest.approx(expected.wheel_torque_Nm, rel=1e-9)
+    assert out.wrench.torque.z == 0.0
+
+
+def test_joint_state_inputs(graph: Graph) -> None:
+    graph.start("-p", "engine_joint:=crankshaft_sprocket", "-p", "wheel_joint:=rear_wheel")
+    pub = graph.probe.publisher(JointState, "engine/joint_state")
+    expected = core(250.0, 60.0)
+
+    def send() -> None:
+        pub.publish(JointState(name=["gearbox", "crankshaft_sprocket"], velocity=[1.0, 250.0], effort=[2.0, 60.0]))
+
+    graph.settle(expected, send)
+    assert list(wait_for(graph.joint.last).name) == ["rear_wheel"]
+    pub.publish(JointState(name=["other"], velocity=[1.0], effort=[1.0]))
+    status = graph.status(lambda s: s.level == DiagnosticStatus.ERROR)
+    assert "no joint 'crankshaft_sprocket'" in status.message
+
+
+def test_sprocket_set_change_at_runtime(graph: Graph) -> None:
+    graph.start()
+    graph.settle(core(300.0, 100.0))
+    results = graph.probe.set_parameters(sprocket_set="15-36")
+    assert results[0].successful, results[0].reason
+    graph.settle(core(300.0, 100.0, sprocket_set="15-36"))
+    assert graph.probe.get_parameters("driving_teeth", "driven_teeth", "chain_links") == [15, 36, 118]
+    assert graph.status(lambda s: s.hardware_id == "15-36")
+    # Custom teeth leave the named set.
+    assert graph.probe.set_parameters(driving_teeth=17)[0].successful
+    graph.settle(core(300.0, 100.0, sprocket_set="", driving_teeth=17, driven_teeth=36, chain_links=118))
+    assert graph.probe.get_parameters("sprocket_set") == [""]
+    assert graph.status(lambda s: s.hardware_id == "custom 17/36")
+
+
+def test_atomic_multi_parameter_change(graph: Graph) -> None:
+    graph.start()
+    graph.settle(core(300.0, 100.0))
+    result = graph.probe.set_parameters_atomically(
+        sprocket_set="", driving_teeth=18, driven_teeth=45, **{"efficiency.c": 98.0}
+    )
+    assert result.successful, result.reason
+    graph.settle(core(300.0, 100.0, sprocket_set="", driving_teeth=18, driven_teeth=45, **{"efficiency.c": 98.0}))
+    # One bad value in an atomic change: nothing of it applies.
+    result = graph.probe.set_parameters_atomically(driving_teeth=16, **{"efficiency.m2": 2.0})
+    assert not result.successful and "efficiency.m2" in result.reason
+    assert graph.probe.get_parameters("driving_teeth", "efficiency.m2") == [18, -0.90772]
+    graph.settle(core(300.0, 100.0, sprocket_set="", driving_teeth=18, driven_teeth=45, **{"efficiency.c": 98.0}))
+
+
+@pytest.mark.parametrize(
+    ("change", "fragment"),
+    [
+        ({"driving_teeth": -3}, "out of range"),
+        ({"efficiency.m2": 2.0}, "out of range"),
+        ({"sprocket_set": "99-99"}, "no set named '99-99'"),
+        ({"slack_tension.d": 10.0}, "slack tension changes sign"),
+        ({"chain_links": 30}, "too short"),
+        ({"model.tension_efficiency_form": "half"}, "must be one of"),
+        ({"rate_hz": 50.0}, "read-only"),
+        ({"pitch": 1}, "type"),
+        ({"sprocket_sets.driving_teeth": [16, 15]}, "entries"),
+        ({"model.efficiency_source": "map", "model.efficiency_map_file": "missing.csv"}, "cannot read"),
+    ],
+)
+def test_invalid_changes_are_rejected_and_change_nothing(graph: Graph, change: dict[str, Any], fragment: str) -> None:
+    graph.start()
+    expected = core(300.0, 100.0)
+    graph.settle(expected)
+    before = graph.probe.get_parameters(*change)
+    result = graph.probe.set_parameters_atomically(**change)
+    assert not result.successful
+    assert fragment in result.reason
+    assert graph.probe.get_parameters(*change) == before
+    for topic in FLOAT_OUTPUTS:
+        graph.outputs[topic].clear()
+    graph.settle(expected)
+
+
+def test_nan_and_inf_inputs_are_rejected(graph: Graph) -> None:
+    graph.start()
+    expected = core(300.0, 100.0)
+    graph.settle(expected)
+    for bad in (math.nan, math.inf, -math.inf, 1e9):
+        graph.pub_speed.publish(Float64(data=bad))
+        graph.pub_torque.publish(Float64(data=bad))
+    status = graph.status(lambda s: s.level == DiagnosticStatus.ERROR)
+    counts = values(status)
+    assert int(counts["rejected engine/speed"]) == 4 and int(counts["rejected engine/torque"]) == 4
+    assert "rejected" in status.message
+    # Every output stayed finite and at the last good inputs' values.
+    for topic, field in FLOAT_OUTPUTS.items():
+        received = [m.data for m in graph.outputs[topic].messages]
+        assert all(math.isfinite(x) for x in received)
+        assert received[-1] == pytest.approx(getattr(expected, field), rel=1e-9)
+    assert graph.process is not None and graph.process.alive()
+    graph.settle(core(200.0, 50.0))
+
+
+def test_stale_before_input_then_stale_inputs(graph: Graph) -> None:
+    graph.start("-p", "input_timeout:=0.3")
+    first = graph.status()
+    assert first.level == DiagnosticStatus.STALE
+    assert "waiting for engine speed and engine torque" in first.message
+    assert not graph.outputs["wheel/torque"].messages  # nothing published before the first input
+    graph.settle(core(300.0, 100.0))
+    graph.drive(None)
+    status = graph.status(lambda s: s.level == DiagnosticStatus.WARN and "stale" in s.message)
+    assert "holding" in status.message
+    # hold: the outputs go on at the last values
+    graph.outputs["wheel/torque"].clear()
+    wait_for(lambda: len(graph.outputs["wheel/torque"].messages) > 50, what="held outputs")
+    assert graph.value("wheel/torque") == pytest.approx(core(300.0, 100.0).wheel_torque_Nm, rel=1e-9)
+
+
+def test_stale_inputs_fade_the_torque(graph: Graph) -> None:
+    graph.start("-p", "input_timeout:=0.2", "-p", "stale_input_action:=fade", "-p", "stale_fade_time:=0.3")
+    graph.settle(core(300.0, 100.0))
+    graph.drive(None)
+    wait_for(lambda: graph.value("wheel/torque") == 0.0, what="torque faded to zero")
+    assert graph.value("wheel/speed") == pytest.approx(120.0)
+    assert "fading" in graph.status(lambda s: s.level == DiagnosticStatus.WARN).message
+
+
+def test_sim_time_steps_with_the_clock(graph: Graph) -> None:
+    graph.start("-p", "use_sim_time:=true")
+    clock = graph.probe.publisher(Clock, "/clock")
+    expected = core(300.0, 100.0)
+    seconds = [0.0]
+
+    def send() -> None:
+        seconds[0] += 0.01
+        clock.publish(Clock(clock=Time(sec=int(seconds[0]), nanosec=int(seconds[0] % 1 * 1e9))))
+        graph.send(300.0, 100.0)
+
+    graph.settle(expected, send)
+    # The node steps only as /clock advances: the energy it has counted is
+    # the power times the sim time it has seen, never the wall time.
+    status = graph.status(lambda s: float(values(s).get("energy_in_J", "0")) > 0.0)
+    graph.drive(None)
+    energy = float(values(status)["energy_in_J"])
+    assert energy <= expected.input_power_W * seconds[0] * 1.0001
+    frozen = graph.status(lambda s: s is not status)
+    time.sleep(1.5)
+    assert float(values(graph.status())["energy_in_J"]) == float(values(frozen)["energy_in_J"])
+
+
+def test_descriptors_have_units_and_ranges(graph: Graph) -> None:
+    graph.start()
+    wait_for(lambda: graph.probe.get_parameters("rate_hz"), what="parameters")
+    names = ["driving_teeth", "pitch", "efficiency.m2", "rate_hz", "input_timeout", "envelope.torque_min"]
+    for name, d in zip(names, graph.probe.describe(*names), strict=True):
+        assert d.description, name
+        assert d.integer_range or d.floating_point_range, name
+    rate = graph.probe.describe("rate_hz")[0]
+    assert rate.read_only and "Hz" in rate.additional_constraints
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_clean_shutdown(graph: Graph, sig: int) -> None:
+    process = graph.start()
+    graph.settle(core(100.0, 50.0))
+    assert process.stop(sig) == 0
+    assert "Traceback" not in process.output()
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (("-p", "driving_teeth:=-3"), "parameter 'driving_teeth'"),
+        (("-p", "pitch:=1"), "parameter 'pitch'"),
+        (("-p", "sprocket_set:=nope"), "sprocket_set: no set named 'nope'"),
+    ],
+)
+def test_bad_start_exits_with_one_line(graph: Graph, args: tuple[str, ...], fragment: str) -> None:
+    process = graph.start(*args)
+    assert process.popen.wait(30) != 0
+    lines = [line for line in process.output().splitlines() if line.strip()]
+    assert len(lines) == 1 and fragment in lines[0], lines
+
+
+def test_malformed_parameter_file(graph: Graph, tmp_path: Path) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("chain_drive:\n  ros__parameters:\n    pitch: [1, 2\n")
+    process = graph.start("--params-file", str(bad))
+    assert process.popen.wait(30) == 2
+    assert process.output().strip() == (
+        f"chain_drive: cannot start: {bad}: not valid YAML at line 4, column 1: expected ',' or ']', but got "
+        "'<stream end>'"
+    )
+
+
+def test_help() -> None:
+    out = subprocess.run(
+        [executable("chain_drive", "chain_drive_node"), "--help"],
+        capture_output=True,
+        text=True,
+        timeout=30,
+        check=False,
+    )
+    assert out.returncode == 0
+    assert "engine/speed" in out.stdout and "sprocket_set" in out.stdout and "rate_hz [Hz] (read-only)" in out.stdout
