@@ -11,27 +11,36 @@ import platform
 import sys
 from pathlib import Path
 
-from . import bench_core
+from . import bench_core, bench_node
 
 TARGETS = {
     "scalar_step_us": ("<=", 3.0, "us"),
     "numpy_points_per_s": (">=", 20e6, "points/s"),
+    "node_ticks_per_s": (">=", 995.0, "ticks/s"),
+    "node_period_p50_ms": ("", 1.0, "ms"),
+    "node_period_p99_ms": ("<=", 1.5, "ms"),
+    "node_latency_p50_ms": ("", 1.0, "ms"),
+    "node_latency_p99_ms": ("<=", 2.0, "ms"),
+    "node_cpu_percent": ("<=", 50.0, "% core"),
 }
 
 
 def main() -> int:
-    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core, as the targets are stated
-    results: dict[str, float] = {}
-    results.update(bench_core.run())
     out = Path(__file__).resolve().parents[2] / "out"
     out.mkdir(exist_ok=True)
+    cores = os.sched_getaffinity(0)
+    results: dict[str, float] = {}
+    # The node on one core and its feeder on the other.
+    results.update(bench_node.run(out))
+    os.sched_setaffinity(0, {min(cores)})  # the model's figures are for one core
+    results.update(bench_core.run())
     (out / "bench.json").write_text(json.dumps(results, indent=2) + "\n")
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, Python {platform.python_version()}")
     for key, value in results.items():
         op, target, unit = TARGETS.get(key, ("", float("nan"), ""))
         met = (value <= target) if op == "<=" else (value >= target) if op == ">=" else None
-        verdict = "" if met is None else ("  (target met)" if met else "  (TARGET MISSED)")
-        print(f"{key:<24} {value:14.4g} {unit:<9} target {op} {target:g}{verdict}")
+        verdict = "" if met is None else (f"  target {op} {target:g}: " + ("met" if met else "MISSED"))
+        print(f"{key:<24} {value:14.4g} {unit:<9}{verdict}")
     print(f"wrote {out / 'bench.json'}")
     return 0
 

@@ -8,6 +8,7 @@ chain_model_py.  See ``chain_drive_node --help`` for topics and parameters.
 from __future__ import annotations
 
 import array
+import gc
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -158,9 +159,9 @@ class ChainDriveNode(Node):
         self.add_post_set_parameters_callback(self._on_post_set)
         self._timer = self.create_timer(1.0 / config.rate_hz, self._tick)
         # Diagnostics keep their 1 Hz on the steady clock even when sim time stands still.
-        self._diag_timer = self.create_timer(
-            1.0, self._publish_diagnostics, clock=Clock(clock_type=ClockType.STEADY_TIME)
-        )
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._diag_timer = self.create_timer(1.0, self._publish_diagnostics, clock=steady)
+        self._active_timer = self.create_timer(0.1, self._refresh_active, clock=steady)
         p = model.params
         self.get_logger().info(
             f"{p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)}), {config.rate_hz:g} Hz, "
@@ -274,13 +275,35 @@ class ChainDriveNode(Node):
         self._p_slack = pub(Float64, "chain/slack_span_tension", qos)
         self._p_loss = pub(Float64, "chain/loss_power", qos)
         self._p_diag = pub(DiagnosticArray, "/diagnostics", 10)
+        self._outputs = (
+            self._p_torque,
+            self._p_speed,
+            self._p_wrench,
+            self._p_twist,
+            self._p_joint,
+            self._p_eff,
+            self._p_eff_t,
+            self._p_tight,
+            self._p_slack,
+            self._p_loss,
+        )
+        self._active: frozenset[Any] = frozenset()
         # Messages are filled in place each tick; publish() serialises at once.
         self._m = Float64()
         self._m_wrench = WrenchStamped()
         self._m_twist = TwistStamped()
         self._m_joint = JointState()
 
+    def _refresh_active(self) -> None:
+        """Note which outputs have subscribers: a write to a topic nobody
+        reads costs as much as the step itself.  A new subscriber is served
+        within a tenth of a second."""
+        self._active = frozenset(p for p in self._outputs if p.get_subscription_count() > 0)
+
     def _publish(self, state: ChainState, now_ns: int) -> None:
+        active = self._active
+        if not active:
+            return
         r = state.result
         m = self._m
         for publisher, value in (
@@ -292,27 +315,31 @@ class ChainDriveNode(Node):
             (self._p_slack, r.slack_tension_N),
             (self._p_loss, r.loss_power_W),
         ):
-            m.data = value
-            publisher.publish(m)
+            if publisher in active:
+                m.data = value
+                publisher.publish(m)
         stamp = _stamp(now_ns)
         axis, frame = self._config.axis, self._config.wheel_frame_id
-        w = self._m_wrench
-        w.header.stamp = stamp
-        w.header.frame_id = frame
-        setattr(w.wrench.torque, axis, state.wheel_torque_Nm)
-        self._p_wrench.publish(w)
-        t = self._m_twist
-        t.header.stamp = stamp
-        t.header.frame_id = frame
-        setattr(t.twist.angular, axis, state.wheel_speed_rad_s)
-        self._p_twist.publish(t)
-        j = self._m_joint
-        j.header.stamp = stamp
-        j.name = [self._config.wheel_joint]
-        j.position = [state.driven_angle_rad]
-        j.velocity = [state.wheel_speed_rad_s]
-        j.effort = [state.wheel_torque_Nm]
-        self._p_joint.publish(j)
+        if self._p_wrench in active:
+            w = self._m_wrench
+            w.header.stamp = stamp
+            w.header.frame_id = frame
+            setattr(w.wrench.torque, axis, state.wheel_torque_Nm)
+            self._p_wrench.publish(w)
+        if self._p_twist in active:
+            t = self._m_twist
+            t.header.stamp = stamp
+            t.header.frame_id = frame
+            setattr(t.twist.angular, axis, state.wheel_speed_rad_s)
+            self._p_twist.publish(t)
+        if self._p_joint in active:
+            j = self._m_joint
+            j.header.stamp = stamp
+            j.name = [self._config.wheel_joint]
+            j.position = [state.driven_angle_rad]
+            j.velocity = [state.wheel_speed_rad_s]
+            j.effort = [state.wheel_torque_Nm]
+            self._p_joint.publish(j)
 
     # -- parameters ------------------------------------------------------------
 
@@ -537,9 +564,15 @@ def main(args: Sequence[str] | None = None) -> int:
     # one; its spin() does not return on SIGINT/SIGTERM, spin_once() does.
     executor = EventsExecutor()
     executor.add_node(node)
+    # Everything allocated so far lives as long as the node: keep it out of
+    # the collector's way, so that collections stay short at 1 kHz.
+    gc.collect()
+    gc.freeze()
+    ok = node.context.ok
+    spin_once = executor.spin_once
     try:
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        while ok():
+            spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
