@@ -12,7 +12,10 @@ WS := $(CURDIR)/ros_ws
 ROS_ENV := source $(VENV)/bin/activate && export AMENT_PREFIX_PATH=$(VENV) && \
            export RMW_IMPLEMENTATION=rmw_fastrtps_cpp && source $(WS)/install/setup.bash
 
-.PHONY: all setup build test lint demo bench clean
+# `ros2 run chain_drive X` runs $(LIB)/X; there is no ros2 CLI on these machines.
+LIB := $(WS)/install/chain_drive/lib/chain_drive
+
+.PHONY: all setup build test lint demo bench bags clean
 
 all: test
 
@@ -45,7 +48,10 @@ test: build lint
 	$(ROS_ENV) && python -m pytest
 
 demo: build
-	$(ROS_ENV) && chain-model cases
+	$(ROS_ENV) && chain-model cases && echo && $(LIB)/chain-drive-demo
+
+bags: build
+	$(ROS_ENV) && $(LIB)/chain-bag generate --out bags
 
 bench: build
 	$(ROS_ENV) && python -m test.bench.bench_all

@@ -24,6 +24,8 @@ setup(
     entry_points={
         "console_scripts": [
             "chain_drive_node = chain_drive.node:main",
+            "chain-bag = chain_drive.bag_cli:main",
+            "chain-drive-demo = chain_drive.demo:main",
         ],
     },
 )

@@ -1,0 +1,115 @@
+"""Compare the numeric topics of two bags, allowing for timing.
+
+Each expected topic (``/expected/X`` compares with ``/X``) is a step
+function: a sample holds until the next.  An actual sample at time t
+matches when it is within ``atol + rtol |e|`` of some expected value held
+during [t - window, t + window]; the window absorbs delivery and tick
+jitter and a tick's lag behind its input.  An actual topic must also cover
+``min_coverage`` of the expected topic's time span.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from .bag import Bag, BagError
+
+NUMERIC_TYPES = {
+    f"std_msgs/msg/{t}"
+    for t in ("Float64", "Float32", "Int8", "Int16", "Int32", "Int64", "UInt8", "UInt16", "UInt32", "UInt64")
+}
+
+
+@dataclass
+class TopicReport:
+    topic: str
+    compared: int
+    mismatches: int
+    worst_error: float
+    worst_time_s: float
+    note: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.mismatches == 0 and not self.note
+
+
+def series(bag: Bag, topic: str) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """Times (s) and values of a numeric topic."""
+    info = bag.topics.get(topic)
+    if info is None:
+        raise BagError(f"{bag.path}: no topic {topic}")
+    if info.type_name not in NUMERIC_TYPES:
+        raise BagError(f"{bag.path}: {topic} is {info.type_name}, not a number")
+    decoded = bag.decoded(topic)
+    times = np.array([t for t, _ in decoded], dtype=np.float64) * 1e-9
+    values = np.array([float(m.data) for _, m in decoded], dtype=np.float64)
+    return times, values
+
+
+def compare_topic(
+    e_t: npt.NDArray[np.float64],
+    e_v: npt.NDArray[np.float64],
+    a_t: npt.NDArray[np.float64],
+    a_v: npt.NDArray[np.float64],
+    topic: str,
+    atol: float,
+    rtol: float,
+    window_s: float,
+    min_coverage: float,
+) -> TopicReport:
+    if len(e_t) == 0:
+        return TopicReport(topic, 0, 0, 0.0, 0.0, "no expected samples")
+    inside = (a_t >= e_t[0] - window_s) & (a_t <= e_t[-1] + window_s)
+    a_t, a_v = a_t[inside], a_v[inside]
+    span = e_t[-1] - e_t[0]
+    covered = (a_t[-1] - a_t[0]) / span if len(a_t) > 1 and span > 0 else (1.0 if len(a_t) else 0.0)
+    if len(a_t) == 0:
+        return TopicReport(topic, 0, 0, 0.0, 0.0, "no actual samples in the expected time span")
+    lo = np.clip(np.searchsorted(e_t, a_t - window_s, side="right") - 1, 0, len(e_t) - 1)
+    hi = np.clip(np.searchsorted(e_t, a_t + window_s, side="right") - 1, 0, len(e_t) - 1)
+    best = np.full(len(a_t), np.inf)
+    for k in range(int((hi - lo).max()) + 1):
+        idx = np.minimum(lo + k, hi)
+        e = e_v[idx]
+        err = np.abs(a_v - e) - (atol + rtol * np.abs(e))
+        best = np.minimum(best, err)
+    bad = best > 0
+    worst = int(np.argmax(best))
+    note = "" if covered >= min_coverage else f"actual covers {100 * covered:.0f} % of the expected span"
+    return TopicReport(topic, len(a_t), int(bad.sum()), float(max(best[worst], 0.0)), float(a_t[worst]), note)
+
+
+def compare_bags(
+    expected: Bag,
+    actual: Bag,
+    atol: float = 1e-6,
+    rtol: float = 1e-6,
+    window_s: float = 0.05,
+    min_coverage: float = 0.9,
+    time_offset_s: float | None = None,
+) -> list[TopicReport]:
+    """Per-topic reports for every numeric expected topic.  ``time_offset_s``
+    None: 0 when the bags overlap in time, else the difference of starts."""
+    pairs = []
+    for topic, info in expected.topics.items():
+        if info.type_name not in NUMERIC_TYPES:
+            continue
+        target = topic.removeprefix("/expected")
+        if topic.startswith("/expected/") or target in actual.topics:
+            pairs.append((topic, target))
+    if time_offset_s is None:
+        overlap = actual.start_ns <= expected.end_ns and expected.start_ns <= actual.end_ns
+        time_offset_s = 0.0 if overlap else (actual.start_ns - expected.start_ns) * 1e-9
+    reports = []
+    for topic, target in pairs:
+        e_t, e_v = series(expected, topic)
+        if target not in actual.topics:
+            reports.append(TopicReport(target, 0, 0, 0.0, 0.0, "missing from the actual bag"))
+            continue
+        a_t, a_v = series(actual, target)
+        reports.append(compare_topic(e_t, e_v, a_t - time_offset_s, a_v, target, atol, rtol, window_s, min_coverage))
+    return reports

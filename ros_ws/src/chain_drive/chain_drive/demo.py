@@ -1,0 +1,219 @@
+"""``chain-drive-demo``: the ride cycle through the running node.
+
+Starts chain_drive_node with the default parameters on sim time, plays
+bags/ride_cycle.mcap into it with /clock, records the node's outputs with
+chain-bag record, checks them against the bag's expected outputs, prints a
+summary per phase and writes a plot of the ride.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+import numpy as np
+import numpy.typing as npt
+
+matplotlib.use("Agg")  # files only, no display
+import matplotlib.pyplot as plt
+from ament_index_python.packages import get_package_prefix
+from domain_coordinator import domain_id
+
+from .bag import Bag, read_bag
+from .compare import compare_bags, series
+from .replay import replay
+
+OUTPUT_TOPICS = [
+    "/wheel/torque",
+    "/wheel/speed",
+    "/chain/efficiency",
+    "/chain/tension_efficiency",
+    "/chain/tight_span_tension",
+    "/chain/slack_span_tension",
+    "/chain/loss_power",
+]
+INPUT_TOPICS = ["/engine/speed", "/engine/torque", "/parameter_events"]
+Array = npt.NDArray[np.float64]
+
+
+def _exe(name: str) -> str:
+    return str(Path(get_package_prefix("chain_drive")) / "lib" / "chain_drive" / name)
+
+
+def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: float) -> None:
+    sim = ["--ros-args", "-p", "use_sim_time:=true"]
+    log = open(record_path.with_suffix(".log"), "w")  # noqa: SIM115 - closed below
+    node = subprocess.Popen([_exe("chain_drive_node"), *sim], env=env, stdout=log, stderr=subprocess.STDOUT)
+    recorder = subprocess.Popen(
+        [_exe("chain-bag"), "record", "-o", str(record_path), *OUTPUT_TOPICS, *sim],
+        env=env,
+        stdout=log,
+        stderr=subprocess.STDOUT,
+    )
+    try:
+        time.sleep(2.0)  # discovery
+        subprocess.run(
+            [_exe("chain-bag"), "play", str(bag_path), "--clock", "--rate", str(rate), "--topics", *INPUT_TOPICS],
+            env=env,
+            check=True,
+        )
+        time.sleep(0.5)
+    finally:
+        for process in (recorder, node):
+            process.send_signal(signal.SIGINT)
+            try:
+                process.wait(15)
+            except subprocess.TimeoutExpired:
+                process.kill()
+                process.wait()
+        log.close()
+
+
+def held(times: Array, values: Array, at: Array) -> Array:
+    """Step-held values of a series at the given times."""
+    idx = np.clip(np.searchsorted(times, at, side="right") - 1, 0, len(times) - 1)
+    return values[idx]
+
+
+def phase_table(ride: Bag, actual: Bag, outside: tuple[Array, Array]) -> list[dict[str, Any]]:
+    marks = [(t * 1e-9, m.data) for t, m in ride.decoded("/scenario/phase")]
+    end = ride.end_ns * 1e-9
+    s_t, s_v = series(ride, "/engine/speed")
+    c_t, c_v = series(ride, "/engine/torque")
+    sig = {topic: series(actual, topic) for topic in OUTPUT_TOPICS}
+    t = sig["/wheel/torque"][0]
+    dt = np.diff(t, append=t[-1])
+    p_engine = np.abs(held(s_t, s_v, t) * held(c_t, c_v, t))
+    p_wheel = np.abs(held(*sig["/wheel/speed"], t) * held(*sig["/wheel/torque"], t))
+    loss = held(*sig["/chain/loss_power"], t)
+    eff = held(*sig["/chain/efficiency"], t)
+    tight = held(*sig["/chain/tight_span_tension"], t)
+    o_t, o_v = outside
+    o_dt = np.diff(o_t, append=o_t[-1])
+    rows = []
+    # Consecutive marks of one phase name (the gear changes) are reported together.
+    merged: list[tuple[str, float, float]] = []
+    for i, (start, name) in enumerate(marks):
+        stop = marks[i + 1][0] if i + 1 < len(marks) else end
+        label = name.split(":")[0]
+        if merged and merged[-1][0] == label:
+            merged[-1] = (label, merged[-1][1], stop)
+        else:
+            merged.append((label, start, stop))
+    for name, start, stop in merged:
+        sel = (t >= start) & (t < stop)
+        if not sel.any():
+            continue
+        sel_o = (o_t >= start) & (o_t < stop)
+        rows.append(
+            {
+                "phase": name,
+                "duration_s": stop - start,
+                "mean_efficiency": float(np.average(eff[sel], weights=np.maximum(dt[sel], 1e-9))),
+                "energy_in_J": float(np.sum(np.maximum(p_engine, p_wheel)[sel] * dt[sel])),
+                "energy_out_J": float(np.sum(np.minimum(p_engine, p_wheel)[sel] * dt[sel])),
+                "energy_lost_J": float(np.sum(loss[sel] * dt[sel])),
+                "peak_tight_tension_N": float(tight[sel].max()),
+                "outside_envelope_s": float(np.sum(o_dt[sel_o] * o_v[sel_o])),
+            }
+        )
+    return rows
+
+
+def plot(ride: Bag, actual: Bag, rows: list[dict[str, Any]], path: Path) -> None:
+    t0 = ride.start_ns * 1e-9
+    fig, axes = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
+    s_t, s_v = series(ride, "/engine/speed")
+    c_t, c_v = series(ride, "/engine/torque")
+    panels = [
+        (axes[0], [(s_t, s_v, "engine speed"), (*series(actual, "/wheel/speed"), "wheel speed")], "speed, rad/s"),
+        (axes[1], [(c_t, c_v, "engine torque"), (*series(actual, "/wheel/torque"), "wheel torque")], "torque, N·m"),
+        (
+            axes[2],
+            [
+                (*series(actual, "/chain/efficiency"), "efficiency"),
+                (*series(actual, "/chain/tension_efficiency"), "tension efficiency"),
+            ],
+            "fraction",
+        ),
+        (
+            axes[3],
+            [
+                (*series(actual, "/chain/tight_span_tension"), "tight span"),
+                (*series(actual, "/chain/slack_span_tension"), "slack span"),
+            ],
+            "tension, N",
+        ),
+    ]
+    for ax, lines, ylabel in panels:
+        for t, v, label in lines:
+            ax.step(t - t0, v, where="post", label=label, linewidth=1.2)
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize=8)
+    axes[2].set_ylim(0.85, 1.1)
+    start = 0.0
+    for row in rows:
+        for ax in axes:
+            ax.axvline(start, color="grey", linewidth=0.5)
+        axes[0].text(start + 0.2, axes[0].get_ylim()[1] * 0.92, str(row["phase"]), fontsize=7, rotation=90, va="top")
+        start += float(row["duration_s"])
+    axes[-1].set_xlabel("time, s")
+    fig.suptitle("chain_drive: ride cycle through the node (16/40, 15/36 from 17.5 s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="chain-drive-demo", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--bag", default="bags/ride_cycle.mcap", help="ride bag (default bags/ride_cycle.mcap)")
+    parser.add_argument("--out", default="out", help="output folder (default out)")
+    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    record = out / "ride_record.mcap"
+    ride = read_bag(args.bag)
+    print(f"ride: {args.bag}, {ride.duration_s:.1f} s; starting chain_drive_node on sim time ...", flush=True)
+    with domain_id() as domain:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        run_graph(Path(args.bag), record, env, args.rate)
+    actual = read_bag(record)
+    print(f"recorded {len(actual.messages)} output messages to {record}\n")
+    reports = compare_bags(ride, actual, window_s=0.05)
+    failed = [r for r in reports if not r.ok]
+    print(f"node against the bag's expected outputs: {len(reports) - len(failed)} of {len(reports)} topics match")
+    for report in failed:
+        note = f"; {report.note}" if report.note else ""
+        print(f"  {report.topic}: {report.mismatches} of {report.compared} samples off{note}")
+    rep = replay(ride)
+    outside = (np.array(rep.tick_times_s), np.array(rep.extrapolated, dtype=np.float64))
+    rows = phase_table(ride, actual, outside)
+    print()
+    print(
+        f"{'phase':<16} {'time s':>7} {'mean eff %':>10} {'in kJ':>9} {'out kJ':>9} {'lost kJ':>8} "
+        f"{'peak T_t N':>10} {'outside s':>9}"
+    )
+    for r in rows:
+        print(
+            f"{r['phase']:<16} {r['duration_s']:7.2f} {100 * float(r['mean_efficiency']):10.3f} "
+            f"{float(r['energy_in_J']) / 1e3:9.2f} {float(r['energy_out_J']) / 1e3:9.2f} "
+            f"{float(r['energy_lost_J']) / 1e3:8.3f} {r['peak_tight_tension_N']:10.1f} "
+            f"{r['outside_envelope_s']:9.2f}"
+        )
+    plot(ride, actual, rows, out / "ride.png")
+    print(f"\nplot: {out / 'ride.png'}")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
