@@ -4,6 +4,7 @@ replay through the model, and through the running node)."""
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import signal
@@ -30,6 +31,15 @@ from .conftest import ROOT
 from .ros_graph import Probe, Process, executable, ros_domain, wait_for
 
 BAGS = ROOT / "bags"
+OUTPUT_TOPICS = [
+    "/wheel/torque",
+    "/wheel/speed",
+    "/chain/efficiency",
+    "/chain/tension_efficiency",
+    "/chain/tight_span_tension",
+    "/chain/slack_span_tension",
+    "/chain/loss_power",
+]
 
 
 def run_cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:
@@ -226,49 +236,47 @@ def test_through_the_graph(tmp_path: Path, name: str) -> None:
     bag = BAGS / f"{name}.mcap"
     record = tmp_path / "out.mcap"
     sim = ["--ros-args", "-p", "use_sim_time:=true"]
-    with ros_domain() as domain:
+    with ros_domain() as domain, contextlib.ExitStack() as stack:
+        # Every process is ended and waited for, whatever fails.
         node = Process([executable("chain_drive", "chain_drive_node"), *sim], domain, tmp_path / "node.log")
+        stack.callback(node.stop)
         recorder = Process(
-            [
-                executable("chain_drive", "chain-bag"),
-                "record",
-                "-o",
-                str(record),
-                "/wheel/torque",
-                "/wheel/speed",
-                "/chain/efficiency",
-                "/chain/tension_efficiency",
-                "/chain/tight_span_tension",
-                "/chain/slack_span_tension",
-                "/chain/loss_power",
-                *sim,
-            ],
+            [executable("chain_drive", "chain-bag"), "record", "-o", str(record), *OUTPUT_TOPICS, *sim],
             domain,
             tmp_path / "rec.log",
         )
-        try:
-            time.sleep(2.0)
-            player = Process(
-                [
-                    executable("chain_drive", "chain-bag"),
-                    "play",
-                    str(bag),
-                    "--clock",
-                    "--rate",
-                    "2",
-                    "--topics",
-                    "/engine/speed",
-                    "/engine/torque",
-                    "/parameter_events",
-                ],
-                domain,
-                tmp_path / "play.log",
-            )
-            assert player.popen.wait(120) == 0, player.output()
-            time.sleep(0.5)
-        finally:
-            assert recorder.stop() == 0
-            assert node.stop() == 0
+        stack.callback(recorder.stop)
+        probe = Probe(domain)
+        stack.callback(probe.close)
+        # The recorder listens to the node before anything is played, and
+        # the player waits for the node.
+        for topic in OUTPUT_TOPICS:
+            wait_for(lambda t=topic: probe.node.count_subscribers(t) >= 1, 30, f"the recorder on {topic}")
+        wait_for(lambda: probe.node.count_subscribers("/clock") >= 2, 30, "node and recorder on /clock")
+        time.sleep(0.5)
+        player = Process(
+            [
+                executable("chain_drive", "chain-bag"),
+                "play",
+                str(bag),
+                "--clock",
+                "--rate",
+                "2",
+                "--wait-for-subscribers",
+                "30",
+                "--topics",
+                "/engine/speed",
+                "/engine/torque",
+                "/parameter_events",
+            ],
+            domain,
+            tmp_path / "play.log",
+        )
+        stack.callback(player.stop)
+        assert player.popen.wait(120) == 0, player.output()
+        time.sleep(0.5)
+        assert recorder.stop() == 0
+        assert node.stop() == 0
     out = run_cli("compare", str(bag), str(record))
     assert out.returncode == 0, out.stdout + node.output()
     assert "7 passed, 0 failed" in out.stdout

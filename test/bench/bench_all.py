@@ -11,7 +11,7 @@ import platform
 import sys
 from pathlib import Path
 
-from . import bench_core, bench_node
+from . import bench_bags, bench_core, bench_node
 
 TARGETS = {
     "scalar_step_us": ("<=", 3.0, "us"),
@@ -22,6 +22,8 @@ TARGETS = {
     "node_latency_p50_ms": ("", 1.0, "ms"),
     "node_latency_p99_ms": ("<=", 2.0, "ms"),
     "node_cpu_percent": ("<=", 50.0, "% core"),
+    "replay_realtime_factor": (">=", 100.0, "x"),
+    "record_messages_per_s": ("", 0.0, "msg/s"),
 }
 
 
@@ -32,6 +34,7 @@ def main() -> int:
     results: dict[str, float] = {}
     # The node on one core and its feeder on the other.
     results.update(bench_node.run(out))
+    results.update(bench_bags.run())
     os.sched_setaffinity(0, {min(cores)})  # the model's figures are for one core
     results.update(bench_core.run())
     (out / "bench.json").write_text(json.dumps(results, indent=2) + "\n")

@@ -15,6 +15,7 @@ returns what precedes the damage with a warning.
 
 from __future__ import annotations
 
+import functools
 import importlib
 import json
 import os
@@ -22,7 +23,7 @@ import re
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, NamedTuple
 
 import yaml
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
@@ -57,6 +58,7 @@ class BagError(Exception):
     """A file that cannot be read as a bag at all (missing, not MCAP)."""
 
 
+@functools.cache
 def message_class(type_name: str) -> type | None:
     """The installed Python class of ``pkg/msg/Type``, or None."""
     try:
@@ -249,8 +251,7 @@ class BagWriter:
         self.close()
 
 
-@dataclass(frozen=True)
-class BagMessage:
+class BagMessage(NamedTuple):
     topic: str
     type_name: str
     log_time_ns: int

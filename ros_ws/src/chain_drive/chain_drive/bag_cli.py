@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import signal
 import sys
 import threading
 import time
@@ -20,9 +21,13 @@ from typing import Any, NoReturn
 
 import rclpy
 from rcl_interfaces.srv import SetParametersAtomically
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.experimental import EventsExecutor
+from rclpy.clock import Clock as RosClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from .bag import BagError, BagWriter, message_class, qos_yaml, read_bag
@@ -146,6 +151,9 @@ def cmd_generate(args: argparse.Namespace) -> int:
 # -- record ---------------------------------------------------------------------
 
 
+RECORD_DEPTH = 100_000
+
+
 class Recorder(Node):
     """Subscribes raw (no decoding) and writes each message as it is taken."""
 
@@ -156,7 +164,9 @@ class Recorder(Node):
         self.count = 0
         self._subscribed: set[str] = set()
         self._lock = threading.Lock()
-        self.create_timer(0.1, self._discover)
+        self._time = self.get_clock()
+        # Steady clock: on sim time, discovery must not wait for /clock.
+        self.create_timer(0.1, self._discover, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self._discover()
 
     def _absolute(self, topic: str) -> str:
@@ -176,8 +186,11 @@ class Recorder(Node):
             offers = self.get_publishers_info_by_topic(name)
             reliable = all(o.qos_profile.reliability == ReliabilityPolicy.RELIABLE for o in offers) and offers
             latched = all(o.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers) and offers
+            # A deep history, so that a burst waits in the queue rather than
+            # overwriting what the recorder has not yet taken.
             qos = QoSProfile(
-                depth=1000,
+                history=HistoryPolicy.KEEP_LAST,
+                depth=RECORD_DEPTH,
                 reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
             )
@@ -187,31 +200,45 @@ class Recorder(Node):
                     types[0],
                     qos_yaml("reliable" if reliable else "best_effort", "transient_local" if latched else "volatile"),
                 )
-            # A two-argument callback also gets the message info (its source timestamp).
-            callback: Any = functools.partial(self._on_message, name)
-            self.create_subscription(cls, name, callback, qos, raw=True)
+            self.create_subscription(cls, name, functools.partial(self._on_message, name), qos, raw=True)
             self._subscribed.add(name)
 
-    def _on_message(self, topic: str, data: bytes, info: dict[str, int]) -> None:
-        now = self.get_clock().now().nanoseconds
+    def _on_message(self, topic: str, data: bytes) -> None:
+        # publish_time is the receive time too: the events executor, which
+        # keeps up with thousands of messages a second, hands callbacks no
+        # message info.
+        now = self._time.now().nanoseconds
         with self._lock:
-            self.writer.write(topic, data, now, info.get("source_timestamp", now))
+            self.writer.write(topic, data, now)
             self.count += 1
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    rclpy.init(args=["chain-bag", "--ros-args", *args.ros_args])
+    # Own signal handling: the context must outlive the signal so that what
+    # DDS has already received can still be taken and written.
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    rclpy.init(args=["chain-bag", "--ros-args", *args.ros_args], signal_handler_options=SignalHandlerOptions.NO)
     writer = BagWriter(args.output)
     node = Recorder(writer, args.topics)
-    executor = SingleThreadedExecutor()
+    # The events executor takes messages ten times faster than the default
+    # one, but on sim time it stamps bursts with a clock it has not yet
+    # advanced; the default executor keeps /clock and data in order.
+    sim_time = node.get_parameter("use_sim_time").value
+    executor: Executor = SingleThreadedExecutor() if sim_time else EventsExecutor()
     executor.add_node(node)
     try:
-        while rclpy.ok():
+        while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        # Drain: take whatever arrived before the signal.
+        quiet_since = time.monotonic()
+        while time.monotonic() - quiet_since < 0.3:
+            before = node.count
+            executor.spin_once(timeout_sec=0.05)
+            if node.count != before:
+                quiet_since = time.monotonic()
     finally:
-        # Everything taken so far is in the writer: finish the file.
         writer.close()
         node.destroy_node()
         rclpy.try_shutdown()
@@ -269,6 +296,13 @@ def cmd_play(args: argparse.Namespace) -> int:
         if m.topic != "/parameter_events":
             node.publisher_for(m.topic, m.type_name)
     try:
+        if args.wait_for_subscribers:
+            deadline = time.monotonic() + args.wait_for_subscribers
+            pubs = [p for p in node.publishers_by_topic.values() if p is not None]
+            if args.clock:
+                pubs.append(node.clock_pub)
+            while any(p.get_subscription_count() == 0 for p in pubs) and time.monotonic() < deadline:
+                time.sleep(0.05)
         time.sleep(args.delay)
         start_wall = time.perf_counter()
         start_bag = messages[0].log_time_ns if messages else 0
@@ -336,7 +370,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=0.5,
         metavar="S",
-        help="seconds to wait for subscribers before playing (default 0.5)",
+        help="seconds to wait before playing (default 0.5)",
+    )
+    play.add_argument(
+        "--wait-for-subscribers",
+        type=_positive,
+        metavar="S",
+        help="first wait up to S seconds until every played topic has a subscriber",
     )
     play.set_defaults(func=cmd_play)
 

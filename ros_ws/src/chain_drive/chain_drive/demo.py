@@ -61,7 +61,18 @@ def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: floa
     try:
         time.sleep(2.0)  # discovery
         subprocess.run(
-            [_exe("chain-bag"), "play", str(bag_path), "--clock", "--rate", str(rate), "--topics", *INPUT_TOPICS],
+            [
+                _exe("chain-bag"),
+                "play",
+                str(bag_path),
+                "--clock",
+                "--rate",
+                str(rate),
+                "--wait-for-subscribers",
+                "20",
+                "--topics",
+                *INPUT_TOPICS,
+            ],
             env=env,
             check=True,
         )

@@ -1,0 +1,79 @@
+"""Bag benchmarks: deterministic replay speed of a 1 kHz bag, and how fast
+chain-bag record takes messages with none lost."""
+
+from __future__ import annotations
+
+import dataclasses
+import signal
+import tempfile
+import time
+from pathlib import Path
+
+import rclpy
+from chain_drive.bag import read_bag
+from chain_drive.replay import replay
+from chain_drive.scenarios import RIDE_CYCLE, write_bag
+from rclpy.context import Context
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from std_msgs.msg import Float64
+
+from ..ros_graph import Process, executable, ros_domain, wait_for
+
+
+def replay_realtime_factor(folder: Path) -> float:
+    """Bag seconds per second of replay (read, decode, step, compare) for
+    the ride cycle with inputs and ticks at 1 kHz."""
+    path = folder / "ride_1khz.mcap"
+    write_bag(dataclasses.replace(RIDE_CYCLE, rate_hz=1000.0), path)
+    t0 = time.perf_counter()
+    bag = read_bag(path)
+    report = replay(bag)
+    elapsed = time.perf_counter() - t0
+    assert report.ok, report.mismatches
+    return bag.duration_s / elapsed
+
+
+def record_messages_per_s(folder: Path, count: int = 20000) -> float:
+    """Messages per second chain-bag record takes and writes (from the log
+    times of the first and last message) of ``count`` back-to-back Float64
+    messages, all of which must be in the file."""
+    path = folder / "rec.mcap"
+    with ros_domain() as domain:
+        recorder = Process(
+            [executable("chain_drive", "chain-bag"), "record", "-o", str(path), "/bench/value"],
+            domain,
+            folder / "rec.log",
+        )
+        context = Context()
+        rclpy.init(context=context, domain_id=domain)
+        node = Node("bench_pub", context=context)
+        try:
+            deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=count, reliability=ReliabilityPolicy.RELIABLE)
+            pub = node.create_publisher(Float64, "/bench/value", deep)
+            wait_for(lambda: pub.get_subscription_count() > 0, 20, "the recorder")
+            msg = Float64()
+            for i in range(count):
+                msg.data = float(i)
+                pub.publish(msg)
+            pub.wait_for_all_acked(Duration(seconds=30))
+            recorder.stop(signal.SIGINT)
+        finally:
+            recorder.stop()
+            node.destroy_node()
+            context.try_shutdown()
+    decoded = read_bag(path).decoded("/bench/value")
+    values = [m.data for _, m in decoded]
+    if values != [float(i) for i in range(count)]:
+        raise RuntimeError(f"chain-bag record lost messages: {len(values)} of {count}")
+    return (count - 1) / ((decoded[-1][0] - decoded[0][0]) * 1e-9)
+
+
+def run() -> dict[str, float]:
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        return {
+            "replay_realtime_factor": replay_realtime_factor(folder),
+            "record_messages_per_s": record_messages_per_s(folder),
+        }
