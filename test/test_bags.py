@@ -5,6 +5,7 @@ replay through the model, and through the running node)."""
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import math
 import signal
@@ -248,10 +249,14 @@ def test_through_the_graph(tmp_path: Path, name: str) -> None:
         stack.callback(recorder.stop)
         probe = Probe(domain)
         stack.callback(probe.close)
+
         # The recorder listens to the node before anything is played, and
         # the player waits for the node.
+        def recorder_on(topic: str) -> bool:
+            return bool(probe.node.count_subscribers(topic) >= 1)
+
         for topic in OUTPUT_TOPICS:
-            wait_for(lambda t=topic: probe.node.count_subscribers(t) >= 1, 30, f"the recorder on {topic}")
+            wait_for(functools.partial(recorder_on, topic), 30, f"the recorder on {topic}")
         wait_for(lambda: probe.node.count_subscribers("/clock") >= 2, 30, "node and recorder on /clock")
         time.sleep(0.5)
         player = Process(
