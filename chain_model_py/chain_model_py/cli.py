@@ -18,7 +18,7 @@ from typing import Any, NoReturn
 
 import numpy as np
 
-from . import geometry
+from . import design, geometry
 from .model import ChainModel, ChainResult, tabulate_efficiency
 from .parameters import PARAMETER_SPECS, ChainParams, ParameterError
 from .paramfile import ParameterFileError, load_params
@@ -229,17 +229,176 @@ def grid(text: str) -> tuple[float, ...]:
 
 
 def cmd_map(args: argparse.Namespace) -> int:
-    """Tabulate the efficiency map (the paper's Fig. 8) and write it as CSV."""
+    """Write a design map: efficiency over speed x torque (Fig. 8), against
+    teeth (Fig. 9) or slack tension against speed (Fig. 16, 19)."""
+    if not (args.csv or args.png):
+        raise UsageError("chain-model map: give --csv FILE, --png FILE or both")
     model = ChainModel(params_from_args(args))
-    table = tabulate_efficiency(model, args.speeds, args.torques)
     p = model.params
-    comment = (
-        f"efficiency map of the {p.driving_teeth}/{p.driven_teeth} pair (fraction), rows: speed rad/s, columns: "
-        f"torque N*m\nwritten by: chain-model {' '.join(args.argv)}"
-    )
-    table.to_csv(args.csv, comment)
-    print(f"wrote {args.csv}: {len(args.speeds)} speeds x {len(args.torques)} torques")
+    if args.kind == "efficiency":
+        table = tabulate_efficiency(model, args.speeds, args.torques)
+        if args.csv:
+            comment = (
+                f"efficiency map of the {p.driving_teeth}/{p.driven_teeth} pair (fraction), rows: speed rad/s, "
+                f"columns: torque N*m\nwritten by: chain-model {' '.join(args.argv)}"
+            )
+            table.to_csv(args.csv, comment)
+        if args.png:
+            from .plots import efficiency_map_png
+
+            efficiency_map_png(
+                args.png,
+                np.array(args.speeds),
+                np.array(args.torques),
+                np.array(table.efficiency),
+                f"efficiency, {p.driving_teeth}/{p.driven_teeth} sprockets (eq. 8)",
+            )
+    elif args.kind == "teeth":
+        points = [(w, c) for w in args.speeds for c in args.torques]
+        driving, driven = (
+            range(args.driving_range[0], args.driving_range[1] + 1),
+            range(args.driven_range[0], args.driven_range[1] + 1),
+        )
+        by_n1, by_n2 = design.efficiency_against_teeth(p, points, driving, driven)
+        labels = [f"{w:g} rad/s, {c:g} N*m" for w, c in points]
+        if args.csv:
+            with open(args.csv, "w", encoding="utf-8") as f:
+                f.write("speed_rad_s,torque_Nm,axis,teeth,efficiency\n")
+                for (w, c), r1, r2 in zip(points, by_n1, by_n2, strict=True):
+                    f.writelines(f"{w:g},{c:g},driving,{n},{e:.9f}\n" for n, e in zip(driving, r1, strict=True))
+                    f.writelines(f"{w:g},{c:g},driven,{n},{e:.9f}\n" for n, e in zip(driven, r2, strict=True))
+        if args.png:
+            from .plots import teeth_png
+
+            teeth_png(args.png, list(driving), list(driven), by_n1, by_n2, labels)
+    else:
+        driving = range(args.driving_range[0], args.driving_range[1] + 1)
+        torque = args.torques[0]
+        slack = design.slack_against_speed(p, np.array(args.speeds), driving, torque)
+        if args.csv:
+            with open(args.csv, "w", encoding="utf-8") as f:
+                f.write("speed_rad_s," + ",".join(f"N1={n}" for n in driving) + "\n")
+                for i, w in enumerate(args.speeds):
+                    f.write(f"{w:g}," + ",".join(f"{slack[j, i]:.6f}" for j in range(len(driving))) + "\n")
+        if args.png:
+            from .plots import slack_png
+
+            slack_png(args.png, np.array(args.speeds), list(driving), slack, torque)
+    for path in (args.csv, args.png):
+        if path:
+            print(f"wrote {path}")
     return 0
+
+
+def teeth_range(text: str) -> tuple[int, int]:
+    """``A..B`` whole numbers."""
+    lo, sep, hi = text.partition("..")
+    try:
+        a, b = int(lo), int(hi)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not A..B") from None
+    if not sep or not 3 <= a <= b:
+        raise argparse.ArgumentTypeError(f"{text!r}: need 3 <= A <= B")
+    return a, b
+
+
+def ratio_range(text: str) -> tuple[float, float]:
+    lo, sep, hi = text.partition("..")
+    try:
+        a, b = float(lo), float(hi)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not LO..HI") from None
+    if not sep or not (0 < a <= b) or not math.isfinite(b):
+        raise argparse.ArgumentTypeError(f"{text!r}: need 0 < LO <= HI")
+    return a, b
+
+
+def cmd_fit(args: argparse.Namespace) -> int:
+    """Fit the constants to data and write a parameter file."""
+    from . import calibration
+
+    base = params_from_args(args)
+    data = calibration.read_data(args.data)
+    if args.few_tests:
+        mp = base.with_values({"model.efficiency_source": "map"}) if base.text("model.efficiency_map_file") else None
+        if mp is None:
+            raise UsageError("chain-model fit --few-tests: the parameter file must name model.efficiency_map_file")
+        reference = ChainModel(
+            mp.with_values(
+                {
+                    "sprocket_set": "",
+                    "driving_teeth": mp.integer("reference_driving_teeth"),
+                    "driven_teeth": mp.integer("reference_driven_teeth"),
+                }
+            )
+        )
+        result = calibration.fit_teeth_coefficients(
+            data, base, reference.fitted_efficiency_array(data.speed, data.torque)
+        )
+    else:
+        result = calibration.fit(data, base, reduced=args.reduced)
+    fitted = base.with_values(result.values)  # the file must load as it is written
+    text = calibration.parameter_file_text(result.values, f"fitted by: chain-model {' '.join(args.argv)}")
+    with open(args.output, "w", encoding="utf-8") as f:
+        f.write(text)
+    load_params(args.output)
+    for line in result.report:
+        print(line)
+    for name, value in result.values.items():
+        error = result.standard_errors.get(name)
+        print(f"  {name} = {value!r}" + (f"  (± {error:.3g})" if error is not None else ""))
+    print(f"wrote {args.output} ({fitted.driving_teeth}/{fitted.driven_teeth} defaults kept for the rest)")
+    return 0
+
+
+def cmd_select(args: argparse.Namespace) -> int:
+    """Rank sprocket pairs by the energy they lose over a duty cycle."""
+    base = params_from_args(args)
+    duty = _duty_from_bag(args.duty) if args.duty.endswith(".mcap") else design.read_duty_csv(args.duty)
+    results = design.select_pairs(base, duty, args.ratio, args.driving, args.driven)
+    if args.json:
+        print(json.dumps([r.__dict__ for r in results], indent=2))
+        return 0
+    print(f"duty: {args.duty}, {duty.time_s[-1] - duty.time_s[0]:.1f} s; ratio = N2/N1")
+    print(
+        f"{'pair':>7} {'ratio':>7} {'mean eff %':>10} {'lost kJ':>9} {'peak T_t N':>10} {'fitted range':>12} "
+        f"{'outside s':>9}"
+    )
+    for r in results:
+        print(
+            f"{r.driving_teeth:>3}/{r.driven_teeth:<3} {r.ratio:7.3f} {100 * r.mean_efficiency:10.3f} "
+            f"{r.energy_lost_J / 1e3:9.3f} {r.peak_tight_tension_N:10.1f} {'yes' if r.in_envelope else 'no':>12} "
+            f"{r.outside_time_s:9.2f}"
+        )
+    return 0
+
+
+def _duty_from_bag(path: str) -> design.Duty:
+    """engine/speed and engine/torque of a bag, through chain_drive's bag
+    module (installed with the ROS package)."""
+    try:
+        from chain_drive.bag import BagError, read_bag
+    except ImportError:
+        raise UsageError(
+            "chain-model select: reading a bag needs the chain_drive package (source the workspace)"
+        ) from None
+    try:
+        bag = read_bag(path)
+    except BagError as exc:
+        raise UsageError(f"chain-model select: {exc}") from None
+    speed = [(t, m.data) for t, m in bag.decoded("/engine/speed")]
+    torque = [(t, m.data) for t, m in bag.decoded("/engine/torque")]
+    if len(speed) < 2 or len(torque) < 2:
+        raise UsageError(f"chain-model select: {path} has no /engine/speed and /engine/torque samples")
+    times = np.array(sorted({t for t, _ in speed} | {t for t, _ in torque}), dtype=np.float64)
+    s_t, s_v = (np.array(x, dtype=np.float64) for x in zip(*speed, strict=True))
+    c_t, c_v = (np.array(x, dtype=np.float64) for x in zip(*torque, strict=True))
+
+    def hold(t: design.FloatArray, v: design.FloatArray) -> design.FloatArray:
+        held: design.FloatArray = v[np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(v) - 1)]
+        return held
+
+    return design.Duty.from_arrays(times * 1e-9, hold(s_t, s_v), hold(c_t, c_v), path)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -285,8 +444,17 @@ def build_parser() -> argparse.ArgumentParser:
     params_option(cases)
     cases.set_defaults(func=cmd_cases)
 
-    mp = sub.add_parser("map", help="tabulate the efficiency over a speed x torque grid (CSV)")
+    mp = sub.add_parser(
+        "map",
+        help="design maps: efficiency (Fig. 8), against teeth (Fig. 9), slack tension (Fig. 16, 19), as CSV and PNG",
+    )
     params_option(mp)
+    mp.add_argument(
+        "--kind",
+        choices=("efficiency", "teeth", "slack"),
+        default="efficiency",
+        help="efficiency over speed x torque (default), efficiency against teeth, or slack tension against speed",
+    )
     mp.add_argument("--driving-teeth", type=teeth_driving, metavar="N", help="driving sprocket teeth N1")
     mp.add_argument("--driven-teeth", type=teeth_driven, metavar="N", help="driven sprocket teeth N2")
     mp.add_argument("--pitch", type=pitch_type, metavar="M", help="chain pitch, m")
@@ -302,10 +470,58 @@ def build_parser() -> argparse.ArgumentParser:
         type=grid,
         default=grid("20:200:10"),
         metavar="GRID",
-        help="torques, N*m: START:STOP:COUNT or A,B,C (default 20:200:10)",
+        help="torques, N*m (default 20:200:10; slack: the first)",
     )
-    mp.add_argument("--csv", required=True, metavar="FILE", help="CSV file to write (the map format the model reads)")
+    mp.add_argument(
+        "--driving-range",
+        type=teeth_range,
+        default=(14, 20),
+        metavar="A..B",
+        help="driving teeth for --kind teeth and slack (default 14..20)",
+    )
+    mp.add_argument(
+        "--driven-range",
+        type=teeth_range,
+        default=(36, 48),
+        metavar="C..D",
+        help="driven teeth for --kind teeth (default 36..48)",
+    )
+    mp.add_argument("--csv", metavar="FILE", help="the numbers (for efficiency: the map format the model reads)")
+    mp.add_argument("--png", metavar="FILE", help="the figure")
     mp.set_defaults(func=cmd_map)
+
+    ft = sub.add_parser("fit", help="fit eq. 8, 11 and 12 to data and write a parameter file")
+    params_option(ft)
+    ft.add_argument(
+        "data",
+        metavar="DATA.csv",
+        help="columns speed_rad_s, torque_Nm, driving_teeth, driven_teeth, "
+        "efficiency [, slack_tension_N, tight_tension_N]",
+    )
+    ft.add_argument("-o", "--output", required=True, metavar="FILE.yaml", help="parameter file to write")
+    ft.add_argument("--reduced", action="store_true", help="fit the three-constant eq. 11 (k1 + k2 = 1)")
+    ft.add_argument(
+        "--few-tests", action="store_true", help="fit only a1 and a2 on top of the efficiency map named in --params"
+    )
+    ft.set_defaults(func=cmd_fit)
+
+    sel = sub.add_parser("select", help="rank sprocket pairs by the energy lost over a duty cycle")
+    params_option(sel)
+    sel.add_argument("--ratio", type=ratio_range, required=True, metavar="LO..HI", help="ratio N2/N1, e.g. 2.3..2.6")
+    sel.add_argument(
+        "--duty",
+        required=True,
+        metavar="FILE",
+        help="CSV with time_s, speed_rad_s, torque_Nm, or a bag (.mcap) with /engine/speed and /engine/torque",
+    )
+    sel.add_argument(
+        "--driving", type=teeth_range, default=(13, 20), metavar="A..B", help="driving teeth to try (default 13..20)"
+    )
+    sel.add_argument(
+        "--driven", type=teeth_range, default=(30, 50), metavar="C..D", help="driven teeth to try (default 30..50)"
+    )
+    sel.add_argument("--json", action="store_true")
+    sel.set_defaults(func=cmd_select)
     return parser
 
 
@@ -318,7 +534,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UsageError as exc:
         print(exc, file=sys.stderr)
         return 2
-    except (ParameterError, ParameterFileError) as exc:
+    except (ParameterError, ParameterFileError, design.DesignError) as exc:
+        print(f"chain-model: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:  # calibration.CalibrationError: data that cannot be fitted
         print(f"chain-model: {exc}", file=sys.stderr)
         return 2
     except BrokenPipeError:

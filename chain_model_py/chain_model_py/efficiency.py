@@ -17,7 +17,7 @@ import numpy.typing as npt
 Number = TypeVar("Number", float, npt.NDArray[np.float64])
 
 
-def teeth_angle_difference_rad(reference_teeth: float, teeth: float) -> float:
+def teeth_angle_difference_rad(reference_teeth: float, teeth: Number) -> Number:
     """2 pi / N0 - 2 pi / N, rad: the change of the pitch-polygon angle (eq. 7)
     from the reference sprocket, the regressor of eq. 8's teeth terms."""
     return 2.0 * math.pi / reference_teeth - 2.0 * math.pi / teeth

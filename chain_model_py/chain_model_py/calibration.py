@@ -1,0 +1,258 @@
+"""Fit the model's constants to data (the paper's method, section 4 and
+conclusions): eq. 8 to measured efficiency, eq. 11 to the tension
+efficiency (eq. 3) where both span tensions are measured, eq. 12 to the
+slack tension; and the few-tests mode, a1 and a2 on top of a given map.
+
+scipy is imported here only: the model itself does not need it.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+from scipy.optimize import least_squares
+
+from .efficiency import teeth_angle_difference_rad
+from .geometry import pitch_radius_m
+from .parameters import PARAMETER_SPECS, ChainParams
+
+FloatArray = npt.NDArray[np.float64]
+REQUIRED = ("speed_rad_s", "torque_Nm", "driving_teeth", "driven_teeth", "efficiency")
+OPTIONAL = ("slack_tension_N", "tight_tension_N")
+EFFICIENCY_KEYS = ("c", "m1", "m2", "a1", "a2")
+TENSION_EFFICIENCY_KEYS = ("c01", "c1", "c2", "c02", "c3", "c4")
+SLACK_KEYS = ("n", "a", "b", "c", "d")
+
+
+class CalibrationError(ValueError):
+    """Data that cannot be fitted, or a fit that failed."""
+
+
+@dataclass
+class Data:
+    speed: FloatArray
+    torque: FloatArray
+    n1: FloatArray
+    n2: FloatArray
+    efficiency: FloatArray
+    slack: FloatArray | None = None
+    tight: FloatArray | None = None
+
+    def __len__(self) -> int:
+        return len(self.speed)
+
+
+def read_data(path: str) -> Data:
+    """Rows of a CSV file with the columns of REQUIRED (and OPTIONAL)."""
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            reader = csv.DictReader(row for row in f if row.strip() and not row.lstrip().startswith("#"))
+            rows = list(reader)
+            header = reader.fieldnames or []
+    except OSError as exc:
+        raise CalibrationError(f"{path}: cannot read: {exc.strerror}") from None
+    missing = [c for c in REQUIRED if c not in header]
+    if missing:
+        raise CalibrationError(f"{path}: missing column(s) {', '.join(missing)} (need {', '.join(REQUIRED)})")
+    present = [c for c in OPTIONAL if c in header]
+    columns: dict[str, list[float]] = {c: [] for c in (*REQUIRED, *present)}
+    for line, row in enumerate(rows, 2):
+        for c, column in columns.items():
+            text = (row.get(c) or "").strip()
+            try:
+                value = float(text)
+            except ValueError:
+                raise CalibrationError(f"{path}: line {line}: {c} is not a number ({text!r})") from None
+            if not math.isfinite(value):
+                raise CalibrationError(f"{path}: line {line}: {c} is not finite ({text!r})")
+            column.append(value)
+    arr = {c: np.array(v) for c, v in columns.items()}
+    data = Data(
+        arr["speed_rad_s"],
+        arr["torque_Nm"],
+        arr["driving_teeth"],
+        arr["driven_teeth"],
+        arr["efficiency"],
+        arr.get("slack_tension_N"),
+        arr.get("tight_tension_N"),
+    )
+    if len(data) == 0:
+        raise CalibrationError(f"{path}: no data rows")
+    if np.any(data.torque <= 0) or np.any(data.speed < 0):
+        raise CalibrationError(f"{path}: the fit needs driving points (torque > 0, speed >= 0)")
+    if np.any((data.efficiency <= 0) | (data.efficiency > 1)):
+        raise CalibrationError(f"{path}: efficiency must be a fraction in (0, 1]")
+    return data
+
+
+@dataclass
+class FitResult:
+    values: dict[str, float | str]
+    report: list[str] = field(default_factory=list)
+    standard_errors: dict[str, float] = field(default_factory=dict)
+    """One-sigma uncertainty of each fitted constant, from the residuals and
+    the Jacobian at the solution: sigma^2 (J^T J)^-1."""
+
+
+def _standard_errors(jacobian: FloatArray, residuals: FloatArray, keys: list[str]) -> dict[str, float]:
+    dof = max(len(residuals) - len(keys), 1)
+    sigma2 = float(residuals @ residuals) / dof
+    try:
+        cov = np.linalg.pinv(jacobian.T @ jacobian) * sigma2
+    except np.linalg.LinAlgError:
+        return {}
+    return {k: float(math.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(keys)}
+
+
+def _errors(name: str, model: FloatArray, measured: FloatArray) -> str:
+    pct = 100 * np.abs(model - measured) / np.abs(measured)
+    return f"{name}: max error {pct.max():.3f} %, mean {pct.mean():.3f} % over {len(measured)} points"
+
+
+def _solve(
+    residual: object, x0: list[float], lower: list[float], upper: list[float], what: str, n: int
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Bounded least squares: the solution, its Jacobian and residuals."""
+    if n <= len(x0):
+        raise CalibrationError(f"{what}: {n} points are too few for {len(x0)} constants (need at least {len(x0) + 1})")
+    result = least_squares(
+        residual, np.array(x0), bounds=(lower, upper), x_scale="jac", max_nfev=20000, ftol=1e-12, xtol=1e-12, gtol=1e-12
+    )
+    if not result.success or not np.all(np.isfinite(result.x)):
+        raise CalibrationError(f"{what}: the fit did not converge ({result.message})")
+    return np.asarray(result.x, dtype=np.float64), np.asarray(result.jac), np.asarray(result.fun)
+
+
+def fit(data: Data, base: ChainParams, reduced: bool = False) -> FitResult:
+    """Least-squares fits of eq. 8, eq. 11 and eq. 12, starting from the
+    paper's constants and bounded by its physics (m2 < 1; k1 about 0.1-0.3
+    and k2 about 0.7-0.9; -1 < n < 0)."""
+    n1_ref, n2_ref = base.number("reference_driving_teeth"), base.number("reference_driven_teeth")
+    d1 = teeth_angle_difference_rad(n1_ref, data.n1)
+    d2 = teeth_angle_difference_rad(n2_ref, data.n2)
+    eta_pct = 100 * data.efficiency
+
+    def eq8(x: FloatArray) -> FloatArray:
+        c, m1, m2, a1, a2 = x
+        eta: FloatArray = c + m1 * data.torque**m2 * data.speed + a1 * d1 + a2 * d2  # eq. 8
+        return eta
+
+    x0 = [base.number(f"efficiency.{k}") for k in EFFICIENCY_KEYS]
+    teeth_vary = (np.ptp(data.n1) > 0, np.ptp(data.n2) > 0)
+    lower = [0.0, -100.0, -5.0, -100.0 if teeth_vary[0] else x0[3] - 1e-9, -100.0 if teeth_vary[1] else x0[4] - 1e-9]
+    upper = [100.0, 100.0, 0.999, 100.0 if teeth_vary[0] else x0[3] + 1e-9, 100.0 if teeth_vary[1] else x0[4] + 1e-9]
+    x, jac, res = _solve(lambda p: eq8(p) - eta_pct, x0, lower, upper, "eq. 8", len(data))
+    values: dict[str, float | str] = {f"efficiency.{k}": float(v) for k, v in zip(EFFICIENCY_KEYS, x, strict=True)}
+    errors = _standard_errors(jac, res, [f"efficiency.{k}" for k in EFFICIENCY_KEYS])
+    report = [_errors("efficiency (eq. 8)", eq8(x), eta_pct)]
+    if not all(teeth_vary):
+        report.append(
+            "teeth: "
+            + ", ".join(name for name, vary in (("a1", teeth_vary[0]), ("a2", teeth_vary[1])) if not vary)
+            + " kept (the data do not vary those teeth)"
+        )
+
+    if data.slack is not None:
+        slack = data.slack
+        sin2 = np.sin(np.pi / data.n1) ** 2
+
+        def eq12(p: FloatArray) -> FloatArray:
+            n, a, b, c, d = p
+            ts: FloatArray = data.torque**n * (a * data.speed**2 / sin2 + b * data.speed + c) * (data.n1 - d)  # eq. 12
+            return ts
+
+        x0 = [base.number(f"slack_tension.{k}") for k in SLACK_KEYS]
+        # d must stay above the largest driving sprocket, where T_s would change sign.
+        lo = [-0.999, -1.0, -1.0, -1000.0, float(data.n1.max()) + 1.0]
+        hi = [0.0, 1.0, 1.0, 1000.0, 1000.0]
+        x0[4] = min(max(x0[4], lo[4] + 1.0), hi[4])
+        p, jac, res = _solve(
+            lambda q: (eq12(q) - slack) / np.maximum(np.abs(slack), 1.0), x0, lo, hi, "eq. 12", len(data)
+        )
+        values.update({f"slack_tension.{k}": float(v) for k, v in zip(SLACK_KEYS, p, strict=True)})
+        errors.update(_standard_errors(jac, res, [f"slack_tension.{k}" for k in SLACK_KEYS]))
+        report.append(_errors("slack tension (eq. 12)", eq12(p), slack))
+        if data.tight is not None:
+            r_p = np.array([pitch_radius_m(n, base.pitch_m) for n in data.n1])
+            eta_t = (data.tight - slack) / (data.torque / r_p)  # eq. 3 and 4
+            fitted, te_errors = _fit_tension_efficiency(data, eta_t, reduced, report)
+            values.update(fitted)
+            errors.update(te_errors)
+            values["model.tension_efficiency_form"] = "reduced" if reduced else "full"
+    else:
+        report.append("slack and tight tension: no columns, eq. 11 and eq. 12 constants kept")
+    return FitResult(values, report, errors)
+
+
+def _fit_tension_efficiency(
+    data: Data, eta_t: FloatArray, reduced: bool, report: list[str]
+) -> tuple[dict[str, float | str], dict[str, float]]:
+    eta, n1, n2 = data.efficiency, data.n1, data.n2
+    if reduced:
+        # eta_T = eta + k1 (1 - eta), k1 = c01 + c1 N1 + c2 N2
+        basis = np.column_stack([1 - eta, n1 * (1 - eta), n2 * (1 - eta)])
+        target = eta_t - eta
+        keys: tuple[str, ...] = ("c01", "c1", "c2")
+    else:
+        basis = np.column_stack([np.ones_like(eta), n1, n2, eta, n1 * eta, n2 * eta])  # eq. 11
+        target = eta_t
+        keys = TENSION_EFFICIENCY_KEYS
+    if len(eta) <= len(keys):
+        raise CalibrationError(f"eq. 11: {len(eta)} points are too few for {len(keys)} constants")
+    coef, *_ = np.linalg.lstsq(basis, target, rcond=None)
+    if not np.all(np.isfinite(coef)):
+        raise CalibrationError("eq. 11: the fit did not converge")
+    model = basis @ coef + (eta if reduced else 0.0)
+    report.append(_errors("tension efficiency (eq. 11)", model, eta_t))
+    names = [f"tension_efficiency.{k}" for k in keys]
+    errors = _standard_errors(basis, model - eta_t, names)
+    k1 = coef[0] + coef[1] * n1 + coef[2] * n2
+    if np.any((k1 < 0.05) | (k1 > 0.45)):
+        report.append(f"warning: fitted k1 spans {k1.min():.3f}-{k1.max():.3f}, outside the paper's 0.1-0.3")
+    fitted: dict[str, float | str] = {n: float(v) for n, v in zip(names, coef, strict=True)}
+    return fitted, errors
+
+
+def fit_teeth_coefficients(data: Data, base: ChainParams, map_efficiency: FloatArray) -> FitResult:
+    """The few-tests mode: a1 and a2 from tests on other sprockets, with the
+    speed-torque part given by the reference pair's map (the conclusions:
+    two tests differing in driving teeth give a1, a third with other driven
+    teeth gives a2).  ``map_efficiency`` is the map at each test's speed and
+    torque, as a fraction."""
+    d1 = teeth_angle_difference_rad(base.number("reference_driving_teeth"), data.n1)
+    d2 = teeth_angle_difference_rad(base.number("reference_driven_teeth"), data.n2)
+    basis = np.column_stack([d1, d2])
+    if len(data) < 2 or np.linalg.matrix_rank(basis) < 2:
+        raise CalibrationError(
+            "few-tests mode: need tests that differ from the reference pair in driving teeth and, in another "
+            "test, in driven teeth"
+        )
+    target = 100 * (data.efficiency - map_efficiency)
+    (a1, a2), *_ = np.linalg.lstsq(basis, target, rcond=None)
+    model = map_efficiency + (a1 * d1 + a2 * d2) / 100
+    return FitResult(
+        {"efficiency.a1": float(a1), "efficiency.a2": float(a2)},
+        [_errors("efficiency (map + eq. 8 teeth terms)", model, data.efficiency)],
+    )
+
+
+def parameter_file_text(values: Mapping[str, float | str], comment: str) -> str:
+    """A ROS 2 parameter file with the fitted values; floats stay floats."""
+    groups: dict[str, dict[str, float | str]] = {}
+    for name, value in values.items():
+        group, _, key = name.partition(".")
+        groups.setdefault(group, {})[key] = value
+    lines = [f"# {line}" for line in comment.splitlines()]
+    lines += ["chain_drive:", "  ros__parameters:"]
+    for group, entries in groups.items():
+        lines.append(f"    {group}:")
+        for key, value in entries.items():
+            spec = PARAMETER_SPECS[f"{group}.{key}"]
+            text = repr(float(value)) if spec.kind == "float" else str(value)
+            lines.append(f"      {key}: {text}")
+    return "\n".join(lines) + "\n"
