@@ -17,7 +17,7 @@ from typing import Any
 import pytest
 from chain_drive.bag import BagError, BagWriter, message_definition, read_bag
 from chain_drive.replay import replay
-from chain_drive.scenarios import SCENARIOS
+from chain_drive.scenarios import OUTPUT_TOPICS, SCENARIOS
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from mcap_ros2.decoder import DecoderFactory
@@ -32,15 +32,6 @@ from .conftest import ROOT
 from .ros_graph import Probe, Process, executable, ros_domain, wait_for
 
 BAGS = ROOT / "bags"
-OUTPUT_TOPICS = [
-    "/wheel/torque",
-    "/wheel/speed",
-    "/chain/efficiency",
-    "/chain/tension_efficiency",
-    "/chain/tight_span_tension",
-    "/chain/slack_span_tension",
-    "/chain/loss_power",
-]
 
 
 def run_cli(*args: str, timeout: float = 120.0) -> subprocess.CompletedProcess[str]:

@@ -15,6 +15,7 @@ from typing import Any
 
 import pytest
 from builtin_interfaces.msg import Time
+from chain_drive.scenarios import OUTPUTS
 from chain_model_py.model import ChainResult
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped, WrenchStamped
@@ -28,15 +29,7 @@ from .ros_graph import Inbox, Probe, Process, executable, ros_domain, wait_for
 
 pytestmark = pytest.mark.ros
 
-FLOAT_OUTPUTS = {
-    "wheel/torque": "wheel_torque_Nm",
-    "wheel/speed": "wheel_speed_rad_s",
-    "chain/efficiency": "efficiency",
-    "chain/tension_efficiency": "tension_efficiency",
-    "chain/tight_span_tension": "tight_tension_N",
-    "chain/slack_span_tension": "slack_tension_N",
-    "chain/loss_power": "loss_power_W",
-}
+FLOAT_OUTPUTS = OUTPUTS  # topic -> ChainResult/ChainState field
 
 
 class Graph:

@@ -289,5 +289,5 @@ def test_select_bad_input(tmp_path: Path) -> None:
     assert cli("select", "--ratio", "abc", "--duty", str(tmp_path / "d.csv")).returncode == 2
     (tmp_path / "bad.csv").write_text("time_s,speed\n0,1\n")
     out = cli("select", "--ratio", "2..3", "--duty", str(tmp_path / "bad.csv"))
-    assert out.returncode == 2 and "need the columns" in out.stderr
+    assert out.returncode == 2 and "missing column(s) speed_rad_s, torque_Nm" in out.stderr
     assert PARAMS_FILE.exists()

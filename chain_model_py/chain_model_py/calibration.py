@@ -8,7 +8,6 @@ scipy is imported here only: the model itself does not need it.
 
 from __future__ import annotations
 
-import csv
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -20,6 +19,7 @@ from scipy.optimize import least_squares
 from .efficiency import teeth_angle_difference_rad
 from .geometry import pitch_radius_m
 from .parameters import PARAMETER_SPECS, ChainParams
+from .tables import read_columns
 
 FloatArray = npt.NDArray[np.float64]
 REQUIRED = ("speed_rad_s", "torque_Nm", "driving_teeth", "driven_teeth", "efficiency")
@@ -49,29 +49,7 @@ class Data:
 
 def read_data(path: str) -> Data:
     """Rows of a CSV file with the columns of REQUIRED (and OPTIONAL)."""
-    try:
-        with open(path, encoding="utf-8", newline="") as f:
-            reader = csv.DictReader(row for row in f if row.strip() and not row.lstrip().startswith("#"))
-            rows = list(reader)
-            header = reader.fieldnames or []
-    except OSError as exc:
-        raise CalibrationError(f"{path}: cannot read: {exc.strerror}") from None
-    missing = [c for c in REQUIRED if c not in header]
-    if missing:
-        raise CalibrationError(f"{path}: missing column(s) {', '.join(missing)} (need {', '.join(REQUIRED)})")
-    present = [c for c in OPTIONAL if c in header]
-    columns: dict[str, list[float]] = {c: [] for c in (*REQUIRED, *present)}
-    for line, row in enumerate(rows, 2):
-        for c, column in columns.items():
-            text = (row.get(c) or "").strip()
-            try:
-                value = float(text)
-            except ValueError:
-                raise CalibrationError(f"{path}: line {line}: {c} is not a number ({text!r})") from None
-            if not math.isfinite(value):
-                raise CalibrationError(f"{path}: line {line}: {c} is not finite ({text!r})")
-            column.append(value)
-    arr = {c: np.array(v) for c, v in columns.items()}
+    arr = read_columns(path, REQUIRED, OPTIONAL, CalibrationError)
     data = Data(
         arr["speed_rad_s"],
         arr["torque_Nm"],

@@ -4,7 +4,6 @@ transmission parameters")."""
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass
 
@@ -14,6 +13,7 @@ import numpy.typing as npt
 from .geometry import DEFAULT_PITCH_M, chain_length_links
 from .model import ChainModel
 from .parameters import ChainParams
+from .tables import read_columns
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -48,21 +48,8 @@ class Duty:
 
 def read_duty_csv(path: str) -> Duty:
     """A CSV with columns time_s, speed_rad_s, torque_Nm."""
-    try:
-        with open(path, encoding="utf-8", newline="") as f:
-            reader = csv.DictReader(row for row in f if row.strip() and not row.lstrip().startswith("#"))
-            rows = list(reader)
-            header = reader.fieldnames or []
-    except OSError as exc:
-        raise DesignError(f"{path}: cannot read: {exc.strerror}") from None
-    need = ("time_s", "speed_rad_s", "torque_Nm")
-    if any(c not in header for c in need):
-        raise DesignError(f"{path}: need the columns {', '.join(need)}")
-    try:
-        cols = [np.array([float(r[c]) for r in rows]) for c in need]
-    except (TypeError, ValueError):
-        raise DesignError(f"{path}: a value is not a number") from None
-    return Duty.from_arrays(cols[0], cols[1], cols[2], path)
+    cols = read_columns(path, ("time_s", "speed_rad_s", "torque_Nm"), error=DesignError)
+    return Duty.from_arrays(cols["time_s"], cols["speed_rad_s"], cols["torque_Nm"], path)
 
 
 @dataclass(frozen=True)

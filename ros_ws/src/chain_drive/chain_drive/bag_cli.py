@@ -254,6 +254,7 @@ class Player(Node):
         super().__init__("chain_bag_player")
         self.publishers_by_topic: dict[str, Any] = {}
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self.parameter_clients: dict[str, Any] = {}
 
     def publisher_for(self, topic: str, type_name: str) -> Any:
         if topic not in self.publishers_by_topic:
@@ -263,23 +264,29 @@ class Player(Node):
                 self.get_logger().warning(f"not playing {topic}: type {type_name} is not installed")
         return self.publishers_by_topic[topic]
 
+    def parameter_client(self, node_name: str) -> Any:
+        """The node's atomic parameter service, created once, before playing,
+        so that its discovery does not stall the playback."""
+        if node_name not in self.parameter_clients:
+            self.parameter_clients[node_name] = self.create_client(
+                SetParametersAtomically, f"{node_name}/set_parameters_atomically"
+            )
+        return self.parameter_clients[node_name]
+
     def apply_parameters(self, event: Any) -> None:
         """Replay a recorded parameter change through the node's service."""
-        client = self.create_client(SetParametersAtomically, f"{event.node}/set_parameters_atomically")
-        try:
-            if not client.wait_for_service(timeout_sec=5.0):
-                self.get_logger().error(f"cannot apply parameters: no {event.node}/set_parameters_atomically")
-                return
-            future = client.call_async(SetParametersAtomically.Request(parameters=list(event.changed_parameters)))
-            deadline = time.monotonic() + 5.0
-            while not future.done() and time.monotonic() < deadline:
-                time.sleep(0.001)
-            result = future.result()
-            if result is None or not result.result.successful:
-                reason = result.result.reason if result else "no answer"
-                self.get_logger().error(f"parameters {[p.name for p in event.changed_parameters]} rejected: {reason}")
-        finally:
-            self.destroy_client(client)
+        client = self.parameter_client(event.node)
+        if not client.wait_for_service(timeout_sec=5.0):
+            self.get_logger().error(f"cannot apply parameters: no {event.node}/set_parameters_atomically")
+            return
+        future = client.call_async(SetParametersAtomically.Request(parameters=list(event.changed_parameters)))
+        deadline = time.monotonic() + 5.0
+        while not future.done() and time.monotonic() < deadline:
+            time.sleep(0.001)
+        result = future.result()
+        if result is None or not result.result.successful:
+            reason = result.result.reason if result else "no answer"
+            self.get_logger().error(f"parameters {[p.name for p in event.changed_parameters]} rejected: {reason}")
 
 
 def cmd_play(args: argparse.Namespace) -> int:
@@ -293,7 +300,9 @@ def cmd_play(args: argparse.Namespace) -> int:
     wanted = set(args.topics) if args.topics else None
     messages = [m for m in bag.messages if wanted is None or m.topic.lstrip("/") in {t.lstrip("/") for t in wanted}]
     for m in messages:
-        if m.topic != "/parameter_events":
+        if m.topic == "/parameter_events":
+            node.parameter_client(m.decode().node)
+        else:
             node.publisher_for(m.topic, m.type_name)
     try:
         if args.wait_for_subscribers:
@@ -301,7 +310,12 @@ def cmd_play(args: argparse.Namespace) -> int:
             pubs = [p for p in node.publishers_by_topic.values() if p is not None]
             if args.clock:
                 pubs.append(node.clock_pub)
-            while any(p.get_subscription_count() == 0 for p in pubs) and time.monotonic() < deadline:
+            clients = list(node.parameter_clients.values())
+
+            def ready() -> bool:
+                return all(p.get_subscription_count() > 0 for p in pubs) and all(c.service_is_ready() for c in clients)
+
+            while not ready() and time.monotonic() < deadline:
                 time.sleep(0.05)
         time.sleep(args.delay)
         start_wall = time.perf_counter()
@@ -376,7 +390,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--wait-for-subscribers",
         type=_positive,
         metavar="S",
-        help="first wait up to S seconds until every played topic has a subscriber",
+        help="first wait up to S seconds until every played topic has a subscriber and every node named in "
+        "/parameter_events offers its parameter service",
     )
     play.set_defaults(func=cmd_play)
 

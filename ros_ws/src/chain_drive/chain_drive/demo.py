@@ -30,16 +30,8 @@ from domain_coordinator import domain_id
 from .bag import Bag, read_bag
 from .compare import compare_bags, series
 from .replay import replay
+from .scenarios import OUTPUT_TOPICS
 
-OUTPUT_TOPICS = [
-    "/wheel/torque",
-    "/wheel/speed",
-    "/chain/efficiency",
-    "/chain/tension_efficiency",
-    "/chain/tight_span_tension",
-    "/chain/slack_span_tension",
-    "/chain/loss_power",
-]
 INPUT_TOPICS = ["/engine/speed", "/engine/torque", "/parameter_events"]
 Array = npt.NDArray[np.float64]
 

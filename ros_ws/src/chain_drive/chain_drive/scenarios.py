@@ -44,6 +44,8 @@ OUTPUTS = {
     "chain/loss_power": "loss_power_W",
 }
 EXPECTED_PREFIX = "/expected/"
+OUTPUT_TOPICS = [f"/{topic}" for topic in OUTPUTS]
+"""The node's float outputs as a bag records them."""
 
 
 @dataclass(frozen=True)
