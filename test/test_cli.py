@@ -110,7 +110,7 @@ def test_geometry_json() -> None:
 def test_help_lists_the_commands() -> None:
     out = run("--help")
     assert out.returncode == 0
-    for command in ("eval", "geometry", "cases", "map"):
+    for command in ("eval", "geometry", "cases", "map", "fit", "select"):
         assert command in out.stdout
 
 

@@ -19,6 +19,7 @@ from chain_drive.scenarios import OUTPUTS
 from chain_model_py.model import ChainResult
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped, WrenchStamped
+from rclpy.qos import qos_profile_sensor_data
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -326,6 +327,29 @@ def test_sim_time_steps_with_the_clock(graph: Graph) -> None:
     frozen = graph.status(lambda s: s is not status)
     time.sleep(1.5)
     assert float(values(graph.status())["energy_in_J"]) == float(values(frozen)["energy_in_J"])
+
+
+def test_sensor_data_qos(graph: Graph) -> None:
+    """qos_profile sensor_data: best effort both ways, so a best-effort
+    subscriber hears the node and a best-effort publisher reaches it."""
+    graph.start("-p", "qos_profile:=sensor_data")
+    speed = graph.probe.publisher(Float64, "engine/speed", qos_profile_sensor_data)
+    torque = graph.probe.publisher(Float64, "engine/torque", qos_profile_sensor_data)
+    box = graph.probe.inbox(Float64, "wheel/torque", qos_profile_sensor_data)
+    expected = core(300.0, 100.0)
+
+    def send() -> None:
+        speed.publish(Float64(data=300.0))
+        torque.publish(Float64(data=100.0))
+
+    graph.drive(send)
+    wait_for(
+        lambda: (m := box.last()) is not None and m.data == pytest.approx(expected.wheel_torque_Nm, rel=1e-9),
+        15,
+        "best-effort wheel torque",
+    )
+    # A reliable subscriber cannot match a best-effort publisher.
+    assert not graph.outputs["wheel/torque"].messages
 
 
 def test_descriptors_have_units_and_ranges(graph: Graph) -> None:
