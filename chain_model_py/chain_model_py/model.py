@@ -421,7 +421,7 @@ class ChainModel:
             eta_eff,
             eta_t,
             slack,
-            slack + eta_t * ideal,  # eq. 3
+            tight_tension_N(slack, eta_t, ideal),
             ideal,
             f * torque_Nm * self._inv_ratio,  # eq. 2 (and its mirror when back-driven)
             speed_rad_s * self.ratio,

@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from typing import NamedTuple
 
-from .geometry import chordal_mean_factor
+from .geometry import chordal_ripple_factor
 from .model import ChainModel, ChainResult
 
 TWO_PI = 2.0 * math.pi
@@ -51,9 +51,6 @@ class ChainSimulator:
 
     def set_model(self, model: ChainModel) -> None:
         self.model = model
-        self._tooth_rad = TWO_PI / model.driving_teeth
-        self._half_tooth_rad = 0.5 * self._tooth_rad
-        self._inv_mean_cos = 1.0 / chordal_mean_factor(model.driving_teeth)
 
     def reset(self) -> None:
         """Back to time zero, angles zero, no energy."""
@@ -81,10 +78,9 @@ class ChainSimulator:
         wheel_speed = r.wheel_speed_rad_s
         wheel_torque = r.wheel_torque_Nm
         if model.chordal_ripple:
-            # Chain speed R w cos(phi): the wheel follows it, and the torque
-            # moves the other way so that power is unchanged.
-            phi = self.driving_angle_rad % self._tooth_rad - self._half_tooth_rad
-            ripple = math.cos(phi) * self._inv_mean_cos
+            # The wheel follows the chain speed; the torque moves the other
+            # way so that power is unchanged.
+            ripple = chordal_ripple_factor(self.driving_angle_rad, model.driving_teeth)
             wheel_speed *= ripple
             wheel_torque /= ripple
         self.time_s += dt_s
