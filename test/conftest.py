@@ -6,8 +6,13 @@ import os
 from pathlib import Path
 
 import pytest
+from hypothesis import settings
 
 from chain_model_py import ChainModel, ChainParams, load_params
+
+# Examples take microseconds; a deadline would only measure a busy host.
+settings.register_profile("chain_drive", deadline=None)
+settings.load_profile("chain_drive")
 
 ROOT = Path(__file__).resolve().parent.parent
 PARAMS_FILE = ROOT / "params" / "chain_drive.yaml"
