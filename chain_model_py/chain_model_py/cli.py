@@ -320,34 +320,27 @@ def cmd_fit(args: argparse.Namespace) -> int:
     base = params_from_args(args)
     data = calibration.read_data(args.data)
     if args.few_tests:
-        mp = base.with_values({"model.efficiency_source": "map"}) if base.text("model.efficiency_map_file") else None
-        if mp is None:
+        if not base.text("model.efficiency_map_file"):
             raise UsageError("chain-model fit --few-tests: the parameter file must name model.efficiency_map_file")
-        reference = ChainModel(
-            mp.with_values(
-                {
-                    "sprocket_set": "",
-                    "driving_teeth": mp.integer("reference_driving_teeth"),
-                    "driven_teeth": mp.integer("reference_driven_teeth"),
-                }
-            )
+        reference = design.pair_model(
+            base.with_values({"model.efficiency_source": "map"}),
+            base.integer("reference_driving_teeth"),
+            base.integer("reference_driven_teeth"),
         )
-        result = calibration.fit_teeth_coefficients(
-            data, base, reference.fitted_efficiency_array(data.speed, data.torque)
-        )
+        map_efficiency = reference.fitted_efficiency_array(data.speed, data.torque)
+        result = calibration.fit_teeth_coefficients(data, base, map_efficiency)
     else:
         result = calibration.fit(data, base, reduced=args.reduced)
-    fitted = base.with_values(result.values)  # the file must load as it is written
     text = calibration.parameter_file_text(result.values, f"fitted by: chain-model {' '.join(args.argv)}")
     with open(args.output, "w", encoding="utf-8") as f:
         f.write(text)
-    load_params(args.output)
+    load_params(args.output)  # the file must load as it is written
     for line in result.report:
         print(line)
     for name, value in result.values.items():
         error = result.standard_errors.get(name)
         print(f"  {name} = {value!r}" + (f"  (± {error:.3g})" if error is not None else ""))
-    print(f"wrote {args.output} ({fitted.driving_teeth}/{fitted.driven_teeth} defaults kept for the rest)")
+    print(f"wrote {args.output} (every other parameter keeps its default)")
     return 0
 
 
@@ -394,11 +387,7 @@ def _duty_from_bag(path: str) -> design.Duty:
     s_t, s_v = (np.array(x, dtype=np.float64) for x in zip(*speed, strict=True))
     c_t, c_v = (np.array(x, dtype=np.float64) for x in zip(*torque, strict=True))
 
-    def hold(t: design.FloatArray, v: design.FloatArray) -> design.FloatArray:
-        held: design.FloatArray = v[np.clip(np.searchsorted(t, times, side="right") - 1, 0, len(v) - 1)]
-        return held
-
-    return design.Duty.from_arrays(times * 1e-9, hold(s_t, s_v), hold(c_t, c_v), path)
+    return design.Duty.from_arrays(times * 1e-9, design.held(s_t, s_v, times), design.held(c_t, c_v, times), path)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -409,6 +398,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
+    def sprocket_options(p: argparse.ArgumentParser) -> None:
+        """Overrides of the parameter file's sprockets and pitch."""
+        p.add_argument("--driving-teeth", type=teeth_driving, metavar="N", help="driving sprocket teeth N1")
+        p.add_argument("--driven-teeth", type=teeth_driven, metavar="N", help="driven sprocket teeth N2")
+        p.add_argument("--pitch", type=pitch_type, metavar="M", help="chain pitch, m")
+
     def params_option(p: argparse.ArgumentParser) -> None:
         p.add_argument(
             "--params",
@@ -418,9 +413,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("eval", help="evaluate the model at one operating point")
     params_option(ev)
-    ev.add_argument("--driving-teeth", type=teeth_driving, metavar="N", help="driving sprocket teeth N1")
-    ev.add_argument("--driven-teeth", type=teeth_driven, metavar="N", help="driven sprocket teeth N2")
-    ev.add_argument("--pitch", type=pitch_type, metavar="M", help="chain pitch, m")
+    sprocket_options(ev)
     ev.add_argument("--speed", type=finite_float, required=True, metavar="W", help="driving-sprocket speed, rad/s")
     ev.add_argument("--torque", type=finite_float, required=True, metavar="C", help="driving-sprocket torque, N*m")
     ev.add_argument("--json", action="store_true", help="print one JSON object")
@@ -455,9 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
         default="efficiency",
         help="efficiency over speed x torque (default), efficiency against teeth, or slack tension against speed",
     )
-    mp.add_argument("--driving-teeth", type=teeth_driving, metavar="N", help="driving sprocket teeth N1")
-    mp.add_argument("--driven-teeth", type=teeth_driven, metavar="N", help="driven sprocket teeth N2")
-    mp.add_argument("--pitch", type=pitch_type, metavar="M", help="chain pitch, m")
+    sprocket_options(mp)
     mp.add_argument(
         "--speeds",
         type=grid,

@@ -46,6 +46,13 @@ class Duty:
         return cls(time_s, speed, torque)
 
 
+def held(times: FloatArray, values: FloatArray, at: FloatArray) -> FloatArray:
+    """A sampled signal held between samples (zero-order hold), read at ``at``."""
+    idx = np.clip(np.searchsorted(times, at, side="right") - 1, 0, len(times) - 1)
+    result: FloatArray = values[idx]
+    return result
+
+
 def read_duty_csv(path: str) -> Duty:
     """A CSV with columns time_s, speed_rad_s, torque_Nm."""
     cols = read_columns(path, ("time_s", "speed_rad_s", "torque_Nm"), error=DesignError)
@@ -66,15 +73,7 @@ class PairResult:
 
 
 def evaluate_pair(base: ChainParams, driving_teeth: int, driven_teeth: int, duty: Duty) -> PairResult:
-    params = base.with_values(
-        {
-            "sprocket_set": "",
-            "driving_teeth": driving_teeth,
-            "driven_teeth": driven_teeth,
-            "chain_links": _links_for(driving_teeth, driven_teeth),
-        }
-    )
-    model = ChainModel(params)
+    model = pair_model(base, driving_teeth, driven_teeth)
     r = model.evaluate_array(duty.speed_rad_s, duty.torque_Nm)
     dt = duty.dt_s
     e_in = float(np.sum(r.input_power_W * dt))
@@ -124,8 +123,10 @@ def efficiency_against_teeth(
     """Eq. 8 efficiency against N1 (at N2 = N2_0) and against N2 (at
     N1 = N1_0), one row per (speed, torque) point (the paper's Fig. 9)."""
     n1_ref, n2_ref = base.integer("reference_driving_teeth"), base.integer("reference_driven_teeth")
-    by_n1 = np.array([[_model(base, n1, n2_ref).fitted_efficiency_array(w, c) for n1 in driving] for w, c in points])
-    by_n2 = np.array([[_model(base, n1_ref, n2).fitted_efficiency_array(w, c) for n2 in driven] for w, c in points])
+    by_n1 = np.array(
+        [[pair_model(base, n1, n2_ref).fitted_efficiency_array(w, c) for n1 in driving] for w, c in points]
+    )
+    by_n2 = np.array([[pair_model(base, n1_ref, n2).fitted_efficiency_array(w, c) for n2 in driven] for w, c in points])
     return by_n1, by_n2
 
 
@@ -133,10 +134,11 @@ def slack_against_speed(base: ChainParams, speeds: FloatArray, driving: range, t
     """Eq. 12 slack tension against speed, one row per driving sprocket (the
     paper's Fig. 16 and 19)."""
     n2 = base.integer("reference_driven_teeth")
-    return np.array([_model(base, n1, n2).evaluate_array(speeds, torque_Nm).slack_tension_N for n1 in driving])
+    return np.array([pair_model(base, n1, n2).evaluate_array(speeds, torque_Nm).slack_tension_N for n1 in driving])
 
 
-def _model(base: ChainParams, n1: int, n2: int) -> ChainModel:
+def pair_model(base: ChainParams, n1: int, n2: int) -> ChainModel:
+    """The model of ``base`` on custom n1/n2 sprockets (links for the rig's centres)."""
     return ChainModel(
         base.with_values(
             {"sprocket_set": "", "driving_teeth": n1, "driven_teeth": n2, "chain_links": _links_for(n1, n2)}

@@ -25,6 +25,7 @@ import numpy.typing as npt
 matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt
 from ament_index_python.packages import get_package_prefix
+from chain_model_py.design import held
 from domain_coordinator import domain_id
 
 from .bag import Bag, read_bag
@@ -78,12 +79,6 @@ def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: floa
                 process.kill()
                 process.wait()
         log.close()
-
-
-def held(times: Array, values: Array, at: Array) -> Array:
-    """Step-held values of a series at the given times."""
-    idx = np.clip(np.searchsorted(times, at, side="right") - 1, 0, len(times) - 1)
-    return values[idx]
 
 
 def phase_table(ride: Bag, actual: Bag, outside: tuple[Array, Array]) -> list[dict[str, Any]]:

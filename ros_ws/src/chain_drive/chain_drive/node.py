@@ -292,7 +292,7 @@ class ChainDriveNode(Node):
         self._m = Float64()
         self._m_wrench = WrenchStamped()
         self._m_twist = TwistStamped()
-        self._m_joint = JointState()
+        self._m_joint = JointState(name=[self._config.wheel_joint])
 
     def _refresh_active(self) -> None:
         """Note which outputs have subscribers: a write to a topic nobody
@@ -335,7 +335,6 @@ class ChainDriveNode(Node):
         if self._p_joint in active:
             j = self._m_joint
             j.header.stamp = stamp
-            j.name = [self._config.wheel_joint]
             j.position = [state.driven_angle_rad]
             j.velocity = [state.wheel_speed_rad_s]
             j.effort = [state.wheel_torque_Nm]
@@ -398,6 +397,7 @@ class ChainDriveNode(Node):
         self._pending = None
         self._values = values
         self._config = config
+        self._m_joint.name = [config.wheel_joint]
         self._sim.set_model(model)
         p = model.params
         self.get_logger().info(f"now {p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)})")
