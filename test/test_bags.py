@@ -8,6 +8,7 @@ import contextlib
 import functools
 import json
 import math
+import re
 import signal
 import subprocess
 import time
@@ -16,14 +17,17 @@ from typing import Any
 
 import pytest
 from chain_drive.bag import BagError, BagWriter, message_definition, read_bag
+from chain_drive.compare import RECORDED_WINDOW_S
 from chain_drive.replay import replay
 from chain_drive.scenarios import OUTPUT_TOPICS, SCENARIOS
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from mcap_ros2.decoder import DecoderFactory
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
+from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
 from chain_model_py import ChainParams
@@ -195,6 +199,36 @@ def test_compare_exits_1_on_a_mismatch() -> None:
     assert "MISMATCH" in out.stdout
 
 
+def test_play_names_the_missing_subscribers_when_the_wait_runs_out(small_bag: Path, tmp_path: Path) -> None:
+    with ros_domain() as domain:
+        probe = Probe(domain)
+        clock = probe.inbox(Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        args = ["play", str(small_bag), "--clock", "--rate", "10", "--delay", "0"]
+        player = Process(
+            [executable("chain_drive", "chain-bag"), *args, "--wait-for-subscribers", "2", "--clock-subscribers", "2"],
+            domain,
+            tmp_path / "play.log",
+        )
+        try:
+            assert player.popen.wait(60) == 0, player.output()
+        finally:
+            player.stop()
+            probe.close()
+    # The probe is the only /clock subscriber, so the wait cannot succeed;
+    # the player says so and plays anyway.
+    assert re.search(
+        r"playing anyway after 2 s: /wheel/torque has 0 of 1 subscribers; /clock has [01] of 2", player.output()
+    )
+    assert clock.messages, "nothing was played"
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "1.5", "two"])
+def test_play_refuses_a_bad_clock_subscriber_count(small_bag: Path, value: str) -> None:
+    out = run_cli("play", str(small_bag), "--clock-subscribers", value)
+    assert out.returncode == 2
+    assert "--clock-subscribers" in out.stderr and len(out.stderr.strip().splitlines()) == 1
+
+
 def test_record_finishes_the_file_on_sigterm(tmp_path: Path) -> None:
     with ros_domain() as domain:
         path = tmp_path / "rec.mcap"
@@ -260,6 +294,8 @@ def test_through_the_graph(tmp_path: Path, name: str) -> None:
                 "2",
                 "--wait-for-subscribers",
                 "30",
+                "--clock-subscribers",
+                "2",
                 "--topics",
                 "/engine/speed",
                 "/engine/torque",
@@ -273,7 +309,9 @@ def test_through_the_graph(tmp_path: Path, name: str) -> None:
         time.sleep(0.5)
         assert recorder.stop() == 0
         assert node.stop() == 0
-    out = run_cli("compare", str(bag), str(record))
+    # Values must still equal expected ones to 1e-6; only the timing is
+    # allowed the wider window of a recording.
+    out = run_cli("compare", str(bag), str(record), "--window", str(RECORDED_WINDOW_S))
     assert out.returncode == 0, out.stdout + node.output()
     assert "7 passed, 0 failed" in out.stdout
     assert all(math.isfinite(m.data) for _, m in read_bag(record).decoded("/wheel/torque"))

@@ -55,6 +55,16 @@ def _positive(text: str) -> float:
     return value
 
 
+def _count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be 1 or more (got {text!r})")
+    return value
+
+
 DAMAGED = 3  # the command ran on the readable part of a damaged bag
 _warnings: list[str] = []
 
@@ -162,6 +172,8 @@ class Recorder(Node):
         self.writer = writer
         self.wanted = [self._absolute(t) for t in topics]
         self.count = 0
+        # On sim time, what arrives before the first /clock is stamped 0.
+        self.before_clock = 0
         self._subscribed: set[str] = set()
         self._lock = threading.Lock()
         self._time = self.get_clock()
@@ -211,6 +223,8 @@ class Recorder(Node):
         with self._lock:
             self.writer.write(topic, data, now)
             self.count += 1
+            if now == 0:
+                self.before_clock += 1
 
 
 def cmd_record(args: argparse.Namespace) -> int:
@@ -243,6 +257,8 @@ def cmd_record(args: argparse.Namespace) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     print(f"wrote {node.count} messages to {args.output}", file=sys.stderr)
+    if node.before_clock:
+        print(f"warning: {node.before_clock} arrived before the first /clock and are stamped 0", file=sys.stderr)
     return 0
 
 
@@ -307,16 +323,22 @@ def cmd_play(args: argparse.Namespace) -> int:
     try:
         if args.wait_for_subscribers:
             deadline = time.monotonic() + args.wait_for_subscribers
-            pubs = [p for p in node.publishers_by_topic.values() if p is not None]
+            needs = {t: (p, 1) for t, p in node.publishers_by_topic.items() if p is not None}
             if args.clock:
-                pubs.append(node.clock_pub)
-            clients = list(node.parameter_clients.values())
+                needs["/clock"] = (node.clock_pub, args.clock_subscribers)
+            clients = node.parameter_clients
 
-            def ready() -> bool:
-                return all(p.get_subscription_count() > 0 for p in pubs) and all(c.service_is_ready() for c in clients)
+            def missing() -> list[str]:
+                return [
+                    f"{topic} has {p.get_subscription_count()} of {n} subscribers"
+                    for topic, (p, n) in needs.items()
+                    if p.get_subscription_count() < n
+                ] + [f"no {name}/set_parameters_atomically" for name, c in clients.items() if not c.service_is_ready()]
 
-            while not ready() and time.monotonic() < deadline:
+            while (waiting := missing()) and time.monotonic() < deadline:
                 time.sleep(0.05)
+            if waiting:
+                node.get_logger().warning(f"playing anyway after {args.wait_for_subscribers:g} s: {'; '.join(waiting)}")
         time.sleep(args.delay)
         start_wall = time.perf_counter()
         start_bag = messages[0].log_time_ns if messages else 0
@@ -392,6 +414,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="S",
         help="first wait up to S seconds until every played topic has a subscriber and every node named in "
         "/parameter_events offers its parameter service",
+    )
+    play.add_argument(
+        "--clock-subscribers",
+        type=_count,
+        default=1,
+        metavar="N",
+        help="with --clock and --wait-for-subscribers: wait for N subscribers of /clock, one per node on sim time "
+        "(a recorder on sim time counts; default 1)",
     )
     play.set_defaults(func=cmd_play)
 

@@ -17,6 +17,11 @@ import numpy.typing as npt
 
 from .bag import Bag, BagError
 
+# For recordings made on sim time: the recorder stamps on receipt, and
+# rclpy takes /clock best effort with a depth of 1, so on a loaded host the
+# clock runs ahead of a backlog of data and stamps it late.
+RECORDED_WINDOW_S = 0.2
+
 NUMERIC_TYPES = {
     f"std_msgs/msg/{t}"
     for t in ("Float64", "Float32", "Int8", "Int16", "Int32", "Int64", "UInt8", "UInt16", "UInt32", "UInt64")

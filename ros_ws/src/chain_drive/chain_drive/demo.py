@@ -29,7 +29,7 @@ from chain_model_py.design import held
 from domain_coordinator import domain_id
 
 from .bag import Bag, read_bag
-from .compare import compare_bags, series
+from .compare import RECORDED_WINDOW_S, compare_bags, series
 from .replay import replay
 from .scenarios import OUTPUT_TOPICS
 
@@ -63,6 +63,8 @@ def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: floa
                 str(rate),
                 "--wait-for-subscribers",
                 "20",
+                "--clock-subscribers",
+                "2",
                 "--topics",
                 *INPUT_TOPICS,
             ],
@@ -187,7 +189,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         run_graph(Path(args.bag), record, env, args.rate)
     actual = read_bag(record)
     print(f"recorded {len(actual.messages)} output messages to {record}\n")
-    reports = compare_bags(ride, actual, window_s=0.05)
+    reports = compare_bags(ride, actual, window_s=RECORDED_WINDOW_S)
     failed = [r for r in reports if not r.ok]
     print(f"node against the bag's expected outputs: {len(reports) - len(failed)} of {len(reports)} topics match")
     for report in failed:
