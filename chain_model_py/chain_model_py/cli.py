@@ -30,7 +30,9 @@ class UsageError(Exception):
     """Bad command-line input: reported on one line, exit status 2."""
 
 
-class _Parser(argparse.ArgumentParser):
+class OneLineParser(argparse.ArgumentParser):
+    """Reports bad arguments as a UsageError, for one line and exit 2."""
+
     def error(self, message: str) -> NoReturn:
         raise UsageError(f"{self.prog}: {message}")
 
@@ -391,12 +393,12 @@ def _duty_from_bag(path: str) -> design.Duty:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = OneLineParser(
         prog="chain-model",
         description="Roller-chain final drive: the phenomenological efficiency and tension model, from the "
         "command line. Units: rad/s, N*m, N, W, m.",
     )
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
 
     def sprocket_options(p: argparse.ArgumentParser) -> None:
         """Overrides of the parameter file's sprockets and pitch."""

@@ -17,9 +17,10 @@ import threading
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import Any, NoReturn
+from typing import Any
 
 import rclpy
+from chain_model_py.cli import OneLineParser, UsageError, finite_float
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
@@ -36,21 +37,9 @@ from .replay import replay
 from .scenarios import SCENARIOS, write_bag
 
 
-class UsageError(Exception):
-    pass
-
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> NoReturn:
-        raise UsageError(f"{self.prog}: {message}")
-
-
 def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not value > 0 or value == float("inf"):
+    value = finite_float(text)
+    if not value > 0:
         raise argparse.ArgumentTypeError(f"must be a positive number (got {text!r})")
     return value
 
@@ -381,11 +370,11 @@ def _spin(executor: SingleThreadedExecutor) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(
+    parser = OneLineParser(
         prog="chain-bag",
         description="Record, play, inspect, compare and generate rosbag2-compatible MCAP bags for chain_drive.",
     )
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
 
     rec = sub.add_parser("record", help="record topics to an MCAP file until Ctrl-C or SIGTERM")
     rec.add_argument("-o", "--output", required=True, metavar="FILE.mcap")
