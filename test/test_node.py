@@ -185,6 +185,21 @@ def test_stamped_inputs_on_another_axis(graph: Graph) -> None:
     )
     assert out.wrench.torque.y == pytest.approx(expected.wheel_torque_Nm, rel=1e-9)
     assert out.wrench.torque.z == 0.0
+    # Back to z at runtime: the outputs leave y, rather than carry its last value.
+    assert all(r.successful for r in graph.probe.set_parameters(axis="z", wheel_frame_id="wheel_sprocket"))
+    graph.settle(expected)
+    out = wait_for(
+        lambda: (m := graph.wrench.last()) is not None and m.header.frame_id == "wheel_sprocket" and m,
+        what="wrench on wheel_sprocket",
+    )
+    assert out.wrench.torque.z == pytest.approx(expected.wheel_torque_Nm, rel=1e-9)
+    assert out.wrench.torque.y == 0.0
+    twist = wait_for(
+        lambda: (m := graph.twist.last()) is not None and m.header.frame_id == "wheel_sprocket" and m,
+        what="twist on wheel_sprocket",
+    )
+    assert twist.twist.angular.z == pytest.approx(expected.wheel_speed_rad_s, rel=1e-9)
+    assert twist.twist.angular.y == 0.0
 
 
 def test_joint_state_inputs(graph: Graph) -> None:

@@ -290,9 +290,16 @@ class ChainDriveNode(Node):
         self._active: frozenset[Any] = frozenset()
         # Messages are filled in place each tick; publish() serialises at once.
         self._m = Float64()
+        self._make_stamped(self._config)
+
+    def _make_stamped(self, config: NodeConfig) -> None:
+        """Fresh stamped messages for the configured frame, joint and axis:
+        a reused message would keep the last value on an axis left behind."""
         self._m_wrench = WrenchStamped()
+        self._m_wrench.header.frame_id = config.wheel_frame_id
         self._m_twist = TwistStamped()
-        self._m_joint = JointState(name=[self._config.wheel_joint])
+        self._m_twist.header.frame_id = config.wheel_frame_id
+        self._m_joint = JointState(name=[config.wheel_joint])
 
     def _refresh_active(self) -> None:
         """Note which outputs have subscribers: a write to a topic nobody
@@ -319,17 +326,15 @@ class ChainDriveNode(Node):
                 m.data = value
                 publisher.publish(m)
         stamp = _stamp(now_ns)
-        axis, frame = self._config.axis, self._config.wheel_frame_id
+        axis = self._config.axis
         if self._p_wrench in active:
             w = self._m_wrench
             w.header.stamp = stamp
-            w.header.frame_id = frame
             setattr(w.wrench.torque, axis, state.wheel_torque_Nm)
             self._p_wrench.publish(w)
         if self._p_twist in active:
             t = self._m_twist
             t.header.stamp = stamp
-            t.header.frame_id = frame
             setattr(t.twist.angular, axis, state.wheel_speed_rad_s)
             self._p_twist.publish(t)
         if self._p_joint in active:
@@ -397,7 +402,7 @@ class ChainDriveNode(Node):
         self._pending = None
         self._values = values
         self._config = config
-        self._m_joint.name = [config.wheel_joint]
+        self._make_stamped(config)
         self._sim.set_model(model)
         p = model.params
         self.get_logger().info(f"now {p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)})")
