@@ -16,23 +16,14 @@ from chain_model_py import ChainModel, ChainParams
 from chain_model_py import model as flags
 
 from .conftest import model_for
+from .oracle import PAPER, equations
+
 
 # An independent transcription of eq. 8, 11 and 12 with Tables 1-3, for the
 # "paper reproduced inside the envelope" property.
-T1 = {"c": 98.687, "m1": -0.37372, "m2": -0.90772, "a1": 4.7222, "a2": 5.4665}
-T2 = {"c01": 0.1623, "c1": 0.01772, "c2": -0.003692, "c02": 0.8429, "c3": -0.01835, "c4": 0.003707}
-T3 = {"n": -0.05334, "a": -6.304e-7, "b": 7.267e-5, "c": -0.3734, "d": 144.1}
-
-
 def paper(n1: int, n2: int, w: float, c: float) -> tuple[float, float, float]:
-    eta = (
-        T1["c"]
-        + T1["m1"] * c ** T1["m2"] * w
-        + T1["a1"] * (2 * math.pi / 16 - 2 * math.pi / n1)
-        + T1["a2"] * (2 * math.pi / 40 - 2 * math.pi / n2)
-    ) / 100
-    eta_t = (T2["c01"] + T2["c1"] * n1 + T2["c2"] * n2) + (T2["c02"] + T2["c3"] * n1 + T2["c4"] * n2) * eta
-    ts = c ** T3["n"] * (T3["a"] * w**2 / math.sin(math.pi / n1) ** 2 + T3["b"] * w + T3["c"]) * (n1 - T3["d"])
+    """eta, eta_T and T_s (N) with the paper's constants."""
+    eta, eta_t, ts, _ = equations(PAPER, n1, n2, w, c)
     return eta, eta_t, ts
 
 

@@ -15,6 +15,7 @@ from PIL import Image
 from chain_model_py import ChainModel, ChainParams, load_params
 
 from .conftest import PARAMS_FILE, ROOT, installed
+from .oracle import equations
 
 # Known constants that are not the paper's (Tables 1-3 are the starting point).
 TRUE = {
@@ -38,16 +39,8 @@ TRUE = {
 
 
 def truth(k: dict[str, float], n1: float, n2: float, w: float, c: float) -> tuple[float, float, float]:
-    """eq. 8, 11, 12 and 3, written out independently of the package."""
-    eta = (
-        k["c"]
-        + k["m1"] * c ** k["m2"] * w
-        + k["a1"] * (2 * math.pi / 16 - 2 * math.pi / n1)
-        + k["a2"] * (2 * math.pi / 40 - 2 * math.pi / n2)
-    ) / 100
-    eta_t = (k["c01"] + k["c1"] * n1 + k["c2"] * n2) + (k["c02"] + k["c3"] * n1 + k["c4"] * n2) * eta
-    ts = c ** k["n"] * (k["a"] * w**2 / math.sin(math.pi / n1) ** 2 + k["b"] * w + k["tc"]) * (n1 - k["d"])
-    tt = ts + eta_t * c / (0.015875 / (2 * math.sin(math.pi / n1)))
+    """eta, T_s (N) and T_t (N) of the independent transcription."""
+    eta, _, ts, tt = equations(k, n1, n2, w, c)
     return eta, ts, tt
 
 
