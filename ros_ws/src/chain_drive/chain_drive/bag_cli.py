@@ -319,9 +319,9 @@ def cmd_play(args: argparse.Namespace) -> int:
 
             def missing() -> list[str]:
                 return [
-                    f"{topic} has {p.get_subscription_count()} of {n} subscribers"
+                    f"{topic} has {k} of {n} subscribers"
                     for topic, (p, n) in needs.items()
-                    if p.get_subscription_count() < n
+                    if (k := p.get_subscription_count()) < n
                 ] + [f"no {name}/set_parameters_atomically" for name, c in clients.items() if not c.service_is_ready()]
 
             while (waiting := missing()) and time.monotonic() < deadline:
