@@ -91,7 +91,7 @@ def test_bad_map_files(tmp_path: Path, text: str, fragment: str) -> None:
 
 
 def test_missing_map_file_names_the_key() -> None:
-    with pytest.raises(ParameterError, match=r"model\.efficiency_map_file: .*cannot read"):
+    with pytest.raises(ParameterError, match=r"model\.efficiency_map_file: .*no such efficiency map"):
         map_model("/nonexistent/map.csv")
 
 

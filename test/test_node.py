@@ -212,6 +212,10 @@ def test_joint_state_inputs(graph: Graph) -> None:
 
     graph.settle(expected, send)
     assert list(wait_for(graph.joint.last).name) == ["rear_wheel"]
+    # Only the newest JointState is held: stop the good stream first, so
+    # that the bad sample is the newest.
+    graph.drive(None)
+    time.sleep(0.1)
     pub.publish(JointState(name=["other"], velocity=[1.0], effort=[1.0]))
     status = graph.status(lambda s: s.level == DiagnosticStatus.ERROR)
     assert "no joint 'crankshaft_sprocket'" in status.message
@@ -259,7 +263,7 @@ def test_atomic_multi_parameter_change(graph: Graph) -> None:
         ({"rate_hz": 50.0}, "read-only"),
         ({"pitch": 1}, "type"),
         ({"sprocket_sets.driving_teeth": [16, 15]}, "entries"),
-        ({"model.efficiency_source": "map", "model.efficiency_map_file": "missing.csv"}, "cannot read"),
+        ({"model.efficiency_source": "map", "model.efficiency_map_file": "missing.csv"}, "no such efficiency map"),
     ],
 )
 def test_invalid_changes_are_rejected_and_change_nothing(graph: Graph, change: dict[str, Any], fragment: str) -> None:
@@ -407,8 +411,7 @@ def test_malformed_parameter_file(graph: Graph, tmp_path: Path) -> None:
     process = graph.start("--params-file", str(bad))
     assert process.popen.wait(30) == 2
     assert process.output().strip() == (
-        f"chain_drive: cannot start: {bad}: not valid YAML at line 4, column 1: expected ',' or ']', but got "
-        "'<stream end>'"
+        f"chain_drive: cannot start: {bad}: not valid YAML at line 4, column 1: did not find expected ',' or ']'"
     )
 
 

@@ -62,7 +62,6 @@ def test_sprocket_sets_cover_the_required_cases(default_params: ChainParams) -> 
             "entries",
         ),
         (replaced('names:         ["16-40",', 'names:         ["15-36",'), "sprocket_sets.names", "unique"),
-        (replaced("      c: 98.687", "      cc: 98.687"), "efficiency.cc", "not a parameter"),
         (replaced("chordal_ripple: false", "chordal_ripple: 1"), "model.chordal_ripple", "true or false"),
         (
             replaced("tension_efficiency_form: full", "tension_efficiency_form: half"),
@@ -84,6 +83,13 @@ def test_bad_values_name_file_and_key(tmp_path: Path, text: str, key: str, fragm
     message = str(info.value)
     assert message.startswith(f"{path}: {key}: ")
     assert fragment in message
+
+
+def test_unknown_names_in_the_models_groups_are_ignored_and_reported(tmp_path: Path) -> None:
+    params = load_params(write(tmp_path, replaced("      c: 98.687", "      cc: 98.687")))
+    assert params.ignored == ("efficiency.cc",)
+    assert params["efficiency.c"] == PARAMETER_SPECS["efficiency.c"].default
+    assert load_params(str(PARAMS_FILE)).ignored == ()
 
 
 def test_chain_too_short_for_the_custom_sprockets(tmp_path: Path) -> None:

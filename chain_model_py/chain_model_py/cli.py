@@ -88,7 +88,12 @@ def params_from_args(args: argparse.Namespace) -> ChainParams:
         value = getattr(args, option, None)
         if value is not None:
             overrides[name] = value
-    return load_params(args.params or default_params_path(), overrides=overrides)
+    path = args.params or default_params_path()
+    params = load_params(path, overrides=overrides)
+    for name in params.ignored:
+        # The node warns about the same names and starts; so does the CLI.
+        print(f"chain-model: warning: {path}: ignoring unknown parameter '{name}'", file=sys.stderr)
+    return params
 
 
 def result_json(model: ChainModel, r: ChainResult) -> dict[str, Any]:

@@ -15,12 +15,16 @@ from __future__ import annotations
 
 import bisect
 import csv
+import io
 import itertools
 import math
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
+
+from .messages import brief
+from .textfile import TextFileError, read_text
 
 
 class EfficiencyMapError(ValueError):
@@ -55,10 +59,13 @@ class EfficiencyMap:
     def from_csv(cls, path: str) -> EfficiencyMap:
         """Read a map file; EfficiencyMapError names the file and the line."""
         try:
-            with open(path, encoding="utf-8", newline="") as f:
-                rows = [(i, r) for i, r in enumerate(csv.reader(f), 1) if r and not r[0].lstrip().startswith("#")]
-        except OSError as exc:
-            raise EfficiencyMapError(f"{path}: cannot read efficiency map: {exc.strerror}") from None
+            text = read_text(path, "efficiency map")
+            reader = csv.reader(io.StringIO(text, newline=""))
+            rows = [(i, r) for i, r in enumerate(reader, 1) if r and not r[0].lstrip().startswith("#")]
+        except TextFileError as exc:
+            raise EfficiencyMapError(str(exc)) from None
+        except csv.Error as exc:
+            raise EfficiencyMapError(f"{path}: line {reader.line_num}: not a CSV table: {exc}") from None
         if len(rows) < 3:
             raise EfficiencyMapError(f"{path}: an efficiency map needs a header and at least two rows")
 
@@ -66,7 +73,7 @@ class EfficiencyMap:
             try:
                 return [float(c) for c in cells]
             except ValueError:
-                raise EfficiencyMapError(f"{path}: line {line}: expected numbers, got {cells!r}") from None
+                raise EfficiencyMapError(f"{path}: line {line}: expected numbers, got {brief(cells)}") from None
 
         header_line, header = rows[0]
         torques = numbers(header_line, header[1:])

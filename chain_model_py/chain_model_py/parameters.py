@@ -12,11 +12,12 @@ dots are nesting levels (``efficiency: {c: 98.687}`` is ``efficiency.c``).
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
 from . import geometry
+from .messages import brief
 
 ParameterValue = bool | int | float | str | tuple[str, ...] | tuple[int, ...]
 
@@ -69,11 +70,11 @@ class ParamSpec:
         """Return ``value`` converted to this spec's type, or raise ParameterError."""
         if self.kind == "bool":
             if not isinstance(value, bool):
-                raise ParameterError(self.name, f"must be true or false (got {value!r})", source)
+                raise ParameterError(self.name, f"must be true or false (got {brief(value)})", source)
             return value
         if self.kind == "int":
             if isinstance(value, bool) or not isinstance(value, int):
-                raise ParameterError(self.name, f"must be a whole number (got {value!r})", source)
+                raise ParameterError(self.name, f"must be a whole number (got {brief(value)})", source)
             self._check_range(value, source)
             return value
         if self.kind == "float":
@@ -85,27 +86,27 @@ class ParamSpec:
                         "integer for a double parameter",
                         source,
                     )
-                raise ParameterError(self.name, f"must be a number (got {value!r})", source)
+                raise ParameterError(self.name, f"must be a number (got {brief(value)})", source)
             if not math.isfinite(value):
-                raise ParameterError(self.name, f"must be finite (got {value!r})", source)
+                raise ParameterError(self.name, f"must be finite (got {brief(value)})", source)
             self._check_range(value, source)
             return value
         if self.kind == "str":
             if not isinstance(value, str):
-                raise ParameterError(self.name, f"must be a string (got {value!r})", source)
+                raise ParameterError(self.name, f"must be a string (got {brief(value)})", source)
             if self.choices and value not in self.choices:
                 allowed = ", ".join(repr(c) for c in self.choices)
-                raise ParameterError(self.name, f"must be one of {allowed} (got {value!r})", source)
+                raise ParameterError(self.name, f"must be one of {allowed} (got {brief(value)})", source)
             return value
         if self.kind == "str[]":
             if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
-                raise ParameterError(self.name, f"must be a list of strings (got {value!r})", source)
+                raise ParameterError(self.name, f"must be a list of strings (got {brief(value)})", source)
             return tuple(value)
         if self.kind == "int[]":
             if not isinstance(value, list | tuple) or not all(
                 isinstance(v, int) and not isinstance(v, bool) for v in value
             ):
-                raise ParameterError(self.name, f"must be a list of whole numbers (got {value!r})", source)
+                raise ParameterError(self.name, f"must be a list of whole numbers (got {brief(value)})", source)
             for v in value:
                 self._check_range(v, source)
             return tuple(value)
@@ -113,7 +114,9 @@ class ParamSpec:
 
     def _check_range(self, value: float, source: str | None) -> None:
         if (self.low is not None and value < self.low) or (self.high is not None and value > self.high):
-            raise ParameterError(self.name, f"must be between {self.low:g} and {self.high:g} (got {value!r})", source)
+            raise ParameterError(
+                self.name, f"must be between {self.low:g} and {self.high:g} (got {brief(value)})", source
+            )
 
 
 def _spec(*args: Any, **kwargs: Any) -> tuple[str, ParamSpec]:
@@ -442,12 +445,93 @@ def _whole(value: ParameterValue) -> int:
     return value
 
 
+SET_KEYS = ("driving_teeth", "driven_teeth", "chain_links")
+"""The parameters a named sprocket set decides."""
+
+
 @dataclass(frozen=True)
 class SprocketSet:
     name: str
     driving_teeth: int
     driven_teeth: int
     chain_links: int
+
+
+def sprocket_sets_from(values: Mapping[str, Any], source: str | None = None) -> tuple[SprocketSet, ...]:
+    """The sets of the ``sprocket_sets.*`` table in ``values``, checked:
+    types and ranges, one entry per name in every column, unique non-empty
+    names.  Raises ParameterError naming the column."""
+    names = PARAMETER_SPECS["sprocket_sets.names"].check(values["sprocket_sets.names"], source)
+    assert isinstance(names, tuple)
+    columns: list[tuple[int, ...]] = []
+    for key in SET_KEYS:
+        name = f"sprocket_sets.{key}"
+        column = PARAMETER_SPECS[name].check(values[name], source)
+        assert isinstance(column, tuple)
+        if len(column) != len(names):
+            raise ParameterError(name, f"has {len(column)} entries but sprocket_sets.names has {len(names)}", source)
+        columns.append(column)  # type: ignore[arg-type]
+    if len(set(names)) != len(names):
+        raise ParameterError("sprocket_sets.names", "names must be unique", source)
+    if any(not n for n in names):
+        raise ParameterError("sprocket_sets.names", "names must not be empty", source)
+    return tuple(SprocketSet(str(n), a, b, c) for n, a, b, c in zip(names, *columns, strict=True))
+
+
+def resolved_values(
+    current: Mapping[str, Any], changes: Mapping[str, Any], source: str | None = None
+) -> dict[str, Any]:
+    """All values after ``changes`` to the consistent set ``current``, with
+    ``sprocket_set`` and SET_KEYS made to agree, so that the parameters say
+    what the model runs.  The one rule, for files, start-up and runtime:
+
+    1. A change naming a set takes its teeth and links from the (possibly
+       also changed) ``sprocket_sets.*`` table; teeth or links in the same
+       change must agree with it.  ``sprocket_set: ''`` keeps them as given.
+    2. A change of teeth or links to a new value that names no set leaves
+       the set: ``sprocket_set`` becomes ``''`` (custom sprockets).
+    3. Otherwise the active set stays, and an edit of its row in the table
+       carries over to the teeth and links.
+
+    Other values pass through unchecked.  Raises ParameterError when the
+    named set does not exist or the change contradicts it.
+    """
+    values = {**current, **changes}
+    explicit = {key: changes[key] for key in SET_KEYS if key in changes}
+    if "sprocket_set" in changes:
+        name = changes["sprocket_set"]
+    elif any(value != current.get(key) for key, value in explicit.items()):
+        name = ""
+    else:
+        name = current.get("sprocket_set", "")
+    name = PARAMETER_SPECS["sprocket_set"].check(name, source)
+    values["sprocket_set"] = name
+    if not name:
+        return values
+    sets = sprocket_sets_from(values, source)
+    match = next((s for s in sets if s.name == name), None)
+    if match is None:
+        known = brief(tuple(s.name for s in sets)) if sets else "none"
+        raise ParameterError("sprocket_set", f"no set named {brief(name)} (known: {known})", source)
+    for key, value in explicit.items():
+        if value != getattr(match, key):
+            raise ParameterError(
+                key,
+                f"{brief(value)} contradicts sprocket_set {brief(name)} ({getattr(match, key)}); "
+                "set sprocket_set to '' for custom sprockets",
+                source,
+            )
+    values.update({key: getattr(match, key) for key in SET_KEYS})
+    return values
+
+
+def unknown_model_names(names: Iterable[str]) -> list[str]:
+    """The names under the model's groups that are not parameters: typos,
+    warned about and ignored by the command line and the node alike."""
+    return [n for n in names if n not in PARAMETER_SPECS and n.split(".", 1)[0] in GROUPS]
+
+
+DEFAULT_VALUES: Mapping[str, ParameterValue] = {name: spec.default for name, spec in PARAMETER_SPECS.items()}
 
 
 @dataclass(frozen=True)
@@ -465,6 +549,8 @@ class ChainParams:
     chain_links: int = 0
     sprocket_sets: tuple[SprocketSet, ...] = ()
     base_dir: str | None = None
+    ignored: tuple[str, ...] = ()
+    """Unknown names under the model's groups that were ignored (typos to warn about)."""
 
     def __getitem__(self, name: str) -> ParameterValue:
         return self.values[name]
@@ -506,81 +592,36 @@ class ChainParams:
         source: str | None = None,
         base_dir: str | None = None,
     ) -> ChainParams:
-        """Validate ``values`` (dotted names; missing ones take their defaults).
+        """Validate ``values`` (dotted names; missing ones take their defaults),
+        a change to the defaults under :func:`resolved_values`' rule.
 
-        Unknown names under the model's groups raise ParameterError; other
-        unknown names are ignored, since a shared parameter file also holds
-        the node's own parameters.
+        Unknown names are ignored (:func:`unknown_model_names` lists the ones
+        worth a warning), since a shared parameter file also holds the node's
+        own parameters.
         """
-        merged: dict[str, ParameterValue] = {name: spec.default for name, spec in PARAMETER_SPECS.items()}
-        for name, value in values.items():
-            spec = PARAMETER_SPECS.get(name)
-            if spec is None:
-                if name.split(".", 1)[0] in GROUPS:
-                    raise ParameterError(name, "is not a parameter of the chain model", source)
-                continue
-            merged[name] = spec.check(value, source)
-        return cls._resolve(merged, source, base_dir)
-
-    def with_values(self, changes: Mapping[str, Any]) -> ChainParams:
-        """A new parameter set with ``changes`` applied, validated as a whole.
-
-        Changing a teeth count or chain_links without naming a sprocket_set
-        switches to custom sprockets (sprocket_set = '').
-        """
-        values = dict(self.values)
-        values.update(changes)
-        if "sprocket_set" not in changes and {"driving_teeth", "driven_teeth", "chain_links"} & changes.keys():
-            values["sprocket_set"] = ""
-        return ChainParams.from_values(values, self.source, self.base_dir)
-
-    @classmethod
-    def _resolve(cls, v: dict[str, ParameterValue], source: str | None, base_dir: str | None) -> ChainParams:
-        names = v["sprocket_sets.names"]
-        columns: dict[str, tuple[int, ...]] = {}
-        for key in ("driving_teeth", "driven_teeth", "chain_links"):
-            column = v[f"sprocket_sets.{key}"]
-            assert isinstance(column, tuple)
-            columns[key] = column  # type: ignore[assignment]
-        assert isinstance(names, tuple)
-        for key, column in columns.items():
-            if len(column) != len(names):
-                raise ParameterError(
-                    f"sprocket_sets.{key}",
-                    f"has {len(column)} entries but sprocket_sets.names has {len(names)}",
-                    source,
-                )
-        if len(set(names)) != len(names):
-            raise ParameterError("sprocket_sets.names", "names must be unique", source)
-        if any(not n for n in names):
-            raise ParameterError("sprocket_sets.names", "names must not be empty", source)
-        sets = tuple(
-            SprocketSet(str(n), a, b, c)
-            for n, a, b, c in zip(
-                names, columns["driving_teeth"], columns["driven_teeth"], columns["chain_links"], strict=True
-            )
-        )
-        chosen = str(v["sprocket_set"])
-        if chosen:
-            match = [s for s in sets if s.name == chosen]
-            if not match:
-                known = ", ".join(repr(s.name) for s in sets) or "none"
-                raise ParameterError("sprocket_set", f"no set named {chosen!r} (known: {known})", source)
-            n1, n2, links = match[0].driving_teeth, match[0].driven_teeth, match[0].chain_links
-            v["driving_teeth"], v["driven_teeth"], v["chain_links"] = n1, n2, links
-        else:
-            n1, n2, links = (_whole(v[k]) for k in ("driving_teeth", "driven_teeth", "chain_links"))
+        checked = {
+            name: PARAMETER_SPECS[name].check(value, source)
+            for name, value in values.items()
+            if name in PARAMETER_SPECS
+        }
+        merged: dict[str, ParameterValue] = resolved_values(DEFAULT_VALUES, checked, source)
         params = cls(
-            values=v,
+            values=merged,
             source=source,
-            driving_teeth=n1,
-            driven_teeth=n2,
-            chain_links=links,
-            sprocket_sets=sets,
+            driving_teeth=_whole(merged["driving_teeth"]),
+            driven_teeth=_whole(merged["driven_teeth"]),
+            chain_links=_whole(merged["chain_links"]),
+            sprocket_sets=sprocket_sets_from(merged, source),
             base_dir=base_dir,
+            ignored=tuple(unknown_model_names(values)),
         )
         params._check_consistency()
         return params
+
+    def with_values(self, changes: Mapping[str, Any]) -> ChainParams:
+        """A new parameter set with ``changes`` applied under
+        :func:`resolved_values`' rule, validated as a whole."""
+        return ChainParams.from_values(resolved_values(self.values, changes, self.source), self.source, self.base_dir)
 
     def _check_consistency(self) -> None:
         v, src = self.values, self.source
@@ -601,7 +642,7 @@ class ChainParams:
             try:
                 geometry.center_distance_m(s.chain_links, s.driving_teeth, s.driven_teeth, self.pitch_m)
             except ValueError as exc:
-                raise ParameterError("sprocket_sets.chain_links", f"set {s.name!r}: {exc}", src) from None
+                raise ParameterError("sprocket_sets.chain_links", f"set {brief(s.name)}: {exc}", src) from None
         for lo, hi in (
             ("envelope.driving_teeth_min", "envelope.driving_teeth_max"),
             ("envelope.driven_teeth_min", "envelope.driven_teeth_max"),

@@ -13,8 +13,18 @@ from typing import Any
 import yaml
 
 from .parameters import ChainParams, ParameterError
+from .textfile import TextFileError, read_text
 
 DEFAULT_NODE_NAME = "chain_drive"
+MAX_PARAMETER_FILE_BYTES = 256 * 1024
+"""Largest parameter file read, bytes (the shipped one and a full
+``ros2 param dump`` are about 3 kB)."""
+MAX_YAML_DEPTH = 32
+"""Deepest nesting of mappings and lists a parameter file may have (the
+shipped one has 3 levels)."""
+MAX_YAML_ALIASES = 100
+"""Most aliases (``*name``) a parameter file may use: each may stand for a
+whole subtree, so a few dozen can expand to billions of values."""
 
 
 class ParameterFileError(ValueError):
@@ -43,21 +53,58 @@ def _matches(key: str, node_name: str, namespace: str) -> bool:
     return all(p == "**" for p in prefix) or prefix == ns
 
 
+# libyaml's parser where PyYAML was built with it: ten times faster than
+# the pure-Python one, so that a file at the size limit parses in a fraction
+# of a second.
+_SAFE_LOADER: type = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def _check_cost(text: str) -> None:
+    """Refuse a document nested deeper than MAX_YAML_DEPTH or with more than
+    MAX_YAML_ALIASES aliases, from its event stream, before anything is built
+    from it (the parser itself keeps no stack of its own)."""
+    depth = 0
+    aliases = 0
+    for event in yaml.parse(text, Loader=_SAFE_LOADER):
+        if isinstance(event, yaml.CollectionStartEvent):
+            depth += 1
+            if depth > MAX_YAML_DEPTH:
+                raise _TooCostly(f"nested deeper than {MAX_YAML_DEPTH} levels", event.start_mark)
+        elif isinstance(event, yaml.CollectionEndEvent):
+            depth -= 1
+        elif isinstance(event, yaml.AliasEvent):
+            aliases += 1
+            if aliases > MAX_YAML_ALIASES:
+                raise _TooCostly(f"more than {MAX_YAML_ALIASES} aliases", event.start_mark)
+
+
+class _TooCostly(yaml.YAMLError):
+    def __init__(self, problem: str, mark: Any) -> None:
+        super().__init__(problem)
+        self.problem = problem
+        self.problem_mark = mark
+
+
 def load_yaml(path: str) -> Any:
-    """The YAML document in ``path``; ParameterFileError says where it is broken."""
+    """The YAML document in ``path``; ParameterFileError says where it is broken.
+
+    The file is read through :func:`~chain_model_py.textfile.read_text`
+    (a regular UTF-8 file of at most MAX_PARAMETER_FILE_BYTES) and checked
+    for depth and aliases before it is built, so no file can hang or exhaust
+    the reader.
+    """
     try:
-        with open(path, encoding="utf-8") as f:
-            doc = yaml.safe_load(f)
-    except FileNotFoundError:
-        raise ParameterFileError(f"{path}: no such parameter file") from None
-    except OSError as exc:
-        raise ParameterFileError(f"{path}: cannot read: {exc.strerror}") from None
+        text = read_text(path, "parameter file", MAX_PARAMETER_FILE_BYTES)
+    except TextFileError as exc:
+        raise ParameterFileError(str(exc)) from None
+    try:
+        _check_cost(text)
+        return yaml.load(text, Loader=_SAFE_LOADER)  # CSafeLoader or SafeLoader: no arbitrary objects
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
         problem = getattr(exc, "problem", None) or "malformed YAML"
         raise ParameterFileError(f"{path}: not valid YAML{where}: {problem}") from None
-    return doc
 
 
 def read_parameter_file(path: str, node_name: str = DEFAULT_NODE_NAME, namespace: str = "/") -> dict[str, Any]:

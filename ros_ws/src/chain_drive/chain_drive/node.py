@@ -11,15 +11,16 @@ import array
 import gc
 import os
 import sys
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+import time
+from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
+from chain_model_py.messages import brief
 from chain_model_py.model import ChainResult
-from chain_model_py.parameters import PARAMETER_SPECS
-from chain_model_py.paramfile import load_yaml
+from chain_model_py.parameters import PARAMETER_SPECS, SET_KEYS, resolved_values
+from chain_model_py.paramfile import load_yaml, read_parameter_file
 from chain_model_py.simulator import ChainState
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
@@ -36,6 +37,8 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
+from rclpy.serialization import deserialize_message
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
@@ -44,40 +47,24 @@ from chain_model_py import ChainModel, ChainParams, ChainSimulator, ParameterErr
 from .ros_params import (
     ALL_SPECS,
     NODE_NAME,
-    NODE_SPECS,
+    RCLPY_PARAMETERS,
+    NodeConfig,
     default_params_file,
     descriptor,
     installed_defaults,
     to_ros_value,
 )
 
-SET_KEYS = ("driving_teeth", "driven_teeth", "chain_links")
-OK, WARN, ERROR, STALE = (bytes([level]) for level in (0, 1, 2, 3))
+OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE)
 RCLError = _rclpy.RCLError
+MAX_JOINT_STATE_BYTES = 16 * 1024
+"""Largest engine/joint_state message decoded, bytes (some 300 joints with
+20-character names); a larger one is rejected from its size alone, so that
+a tick's decoding stays under a millisecond at any input rate."""
 
 
 class StartupError(Exception):
     """The node cannot start: a parameter or file is invalid.  One line."""
-
-
-@dataclass(frozen=True)
-class NodeConfig:
-    """The node's own parameters, validated."""
-
-    rate_hz: float
-    input_timeout: float
-    stale_input_action: str
-    stale_fade_time: float
-    axis: str
-    engine_joint: str
-    wheel_joint: str
-    wheel_frame_id: str
-    qos_profile: str
-    qos_depth: int
-
-    @classmethod
-    def from_values(cls, values: dict[str, Any]) -> NodeConfig:
-        return cls(**{name: spec.check(values[name]) for name, spec in NODE_SPECS.items()})  # type: ignore[arg-type]
 
 
 class HeldSignal:
@@ -101,57 +88,99 @@ def _plain(value: Any) -> Any:
     return list(value) if isinstance(value, array.array | tuple) else value
 
 
+def _changes(parameters: Sequence[Parameter]) -> dict[str, Any]:
+    """A parameter change as values by name, the node's own parameters only
+    (rclpy's, such as use_sim_time, are rclpy's business)."""
+    return {p.name: _plain(p.value) for p in parameters if p.name in ALL_SPECS}
+
+
+def _newest_only(qos: QoSProfile | int) -> QoSProfile:
+    """The data QoS with a history of one sample."""
+    if isinstance(qos, int):
+        return QoSProfile(depth=1)
+    return QoSProfile(history=qos.history, depth=1, reliability=qos.reliability, durability=qos.durability)
+
+
 def _stamp(now_ns: int) -> Time:
     return Time(sec=now_ns // 1_000_000_000, nanosec=now_ns % 1_000_000_000)
+
+
+class PolledInput:
+    """An input topic whose samples the tick takes itself (see
+    ChainDriveNode.subscriptions), with its counts for diagnostics."""
+
+    __slots__ = ("handler", "msg_type", "raw", "received", "subscription", "take", "topic")
+
+    def __init__(self, topic: str, subscription: Subscription, handler: Callable[[Any, int], None]) -> None:
+        self.topic = topic
+        self.subscription = subscription
+        self.take = subscription.handle.take_message
+        self.msg_type = subscription.msg_type
+        self.raw = subscription.raw
+        self.handler = handler
+        self.received = 0
+
+
+def _never_called(_msg: Any) -> None:
+    """The callback of a polled subscription, which no executor serves."""
 
 
 class ChainDriveNode(Node):
     """Engine speed and torque in; wheel torque, speed, tensions, losses and
     diagnostics out, stepped on a timer of the node's clock."""
 
-    def __init__(self, **kwargs: Any) -> None:
+    def __init__(self, params_files: Sequence[str] = (), **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
+        self._params_files = tuple(params_files)
         try:
             defaults = installed_defaults()
-        except (ParameterFileError, OSError, KeyError) as exc:
+        except (ParameterFileError, ParameterError, OSError, KeyError) as exc:
             raise StartupError(f"installed defaults ({default_params_file()}): {exc}") from None
-        unknown = sorted(set(self._parameter_overrides) - set(ALL_SPECS) - {"use_sim_time"})
-        for name in unknown:
+        overridden = self._overridden_names()
+        for name in sorted(overridden - set(ALL_SPECS) - RCLPY_PARAMETERS):
             self.get_logger().warning(f"ignoring unknown parameter '{name}'")
         for name, spec in ALL_SPECS.items():
             try:
                 self.declare_parameter(name, to_ros_value(spec, defaults[name]), descriptor(spec))
             except (InvalidParameterTypeException, InvalidParameterValueException, ParameterException) as exc:
-                raise StartupError(f"parameter '{name}': {exc}") from None
-        values = {name: _plain(self.get_parameter(name).value) for name in ALL_SPECS}
-        overridden = set(self._parameter_overrides)
-        if overridden & set(SET_KEYS) and "sprocket_set" not in overridden and values["sprocket_set"]:
-            # -p driving_teeth:=17 alone means custom sprockets, as in ChainParams.with_values.
-            values["sprocket_set"] = ""
-            self.set_parameters([Parameter("sprocket_set", value="")])
+                raise StartupError(f"{self._origin(name)}: parameter '{name}': {exc}") from None
+        declared = {name: _plain(self.get_parameter(name).value) for name in ALL_SPECS}
         try:
+            values = resolved_values(defaults, {k: declared[k] for k in overridden if k in ALL_SPECS})
             params, config = self._validate(values)
             model = ChainModel(params)
-        except (ParameterError, ValueError) as exc:
+        except ParameterError as exc:
+            raise StartupError(f"{self._origin(exc.key)}: {exc.key}: {exc.message}") from None
+        except ValueError as exc:
             raise StartupError(str(exc)) from None
+        # The parameters show what the model runs: the teeth a set resolved to.
+        resolved = [Parameter(k, value=values[k]) for k in ("sprocket_set", *SET_KEYS) if values[k] != declared[k]]
+        if resolved:
+            self.set_parameters(resolved)
         self._values = values
         self._config = config
         self._sim = ChainSimulator(model)
         self._pending: tuple[dict[str, Any], NodeConfig, ChainModel] | None = None
-        self._sync_set_parameters(model.params)
+        self._unlogged_changes: set[str] = set()
 
         self._speed = HeldSignal()
         self._torque = HeldSignal()
         self._rejected: dict[str, int] = {}
         self._rejected_since_report = 0
         self._last_rejection = ""
+        self._next_warning_s = 0.0
         self._ticks = 0
-        self._clock_jumps = 0
+        self._clock_jumps_back = 0
+        self._clock_jumps_forward = 0
+        self._jumps_since_report: list[str] = []
         self._last_tick_ns: int | None = None
         self._state: ChainState | None = None
         self._time: Clock = self.get_clock()
+        self._report_start_s = time.monotonic()
+        self._received_at_report: dict[str, int] = {}
 
         qos: QoSProfile | int = qos_profile_sensor_data if config.qos_profile == "sensor_data" else config.qos_depth
+        self._input_depth = qos_profile_sensor_data.depth if config.qos_profile == "sensor_data" else config.qos_depth
         self._make_inputs(qos)
         self._make_outputs(qos)
         self.add_pre_set_parameters_callback(self._on_pre_set)
@@ -161,61 +190,119 @@ class ChainDriveNode(Node):
         # Diagnostics keep their 1 Hz on the steady clock even when sim time stands still.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = self.create_timer(1.0, self._publish_diagnostics, clock=steady)
-        self._active_timer = self.create_timer(0.1, self._refresh_active, clock=steady)
+        self._active_timer = self.create_timer(0.1, self._refresh, clock=steady)
         p = model.params
         self.get_logger().info(
             f"{p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)}), {config.rate_hz:g} Hz, "
             f"qos {config.qos_profile}"
         )
 
+    def _overridden_names(self) -> set[str]:
+        """Names given by --params-file or -p.  rclpy keeps them only in a
+        private attribute; this is the one place that reads it."""
+        return set(self._parameter_overrides)
+
+    def _origin(self, key: str) -> str:
+        """Where the start-up value of ``key`` came from: the last parameter
+        file that sets it for this node (rcl lets files win over -p), the
+        command line, or the installed defaults."""
+        for path in reversed(self._params_files):
+            try:
+                if key in read_parameter_file(path, self.get_name(), self.get_namespace()):
+                    return path
+            except ParameterFileError:
+                continue
+        return "command line" if key in self._overridden_names() else default_params_file()
+
     # -- inputs --------------------------------------------------------------
 
+    @property
+    def subscriptions(self) -> Iterator[Subscription]:
+        """The subscriptions executors serve: all but the engine inputs,
+        which the tick takes itself (:meth:`_take_inputs`).  A sample-and-hold
+        input needs only its newest samples, so under any input rate DDS
+        drops the excess in its keep-last history at no cost to the node,
+        and no flood can queue callbacks ahead of the timer."""
+        polled = self._polled
+        return (s for s in super().subscriptions if s not in polled)
+
+    _polled: frozenset[Subscription] = frozenset()
+
     def _make_inputs(self, qos: QoSProfile | int) -> None:
-        self.create_subscription(Float64, "engine/speed", self._on_speed_msg, qos)
-        self.create_subscription(Float64, "engine/torque", self._on_torque_msg, qos)
-        self.create_subscription(TwistStamped, "engine/twist", self._on_twist, qos)
-        self.create_subscription(WrenchStamped, "engine/wrench", self._on_wrench, qos)
-        self.create_subscription(JointState, "engine/joint_state", self._on_joint_state, qos)
+        def polled(
+            msg_type: type, topic: str, handler: Callable[[Any, int], None], depth: QoSProfile | int, raw: bool = False
+        ) -> PolledInput:
+            subscription = self.create_subscription(msg_type, topic, _never_called, depth, raw=raw)
+            return PolledInput(topic, subscription, handler)
 
-    def _on_speed_msg(self, msg: Float64) -> None:
-        self._on_speed("engine/speed", msg.data)
+        self._inputs = (
+            polled(Float64, "engine/speed", lambda m, t: self._on_speed("engine/speed", m.data, t), qos),
+            polled(Float64, "engine/torque", lambda m, t: self._on_torque("engine/torque", m.data, t), qos),
+            polled(TwistStamped, "engine/twist", self._on_twist, qos),
+            polled(WrenchStamped, "engine/wrench", self._on_wrench, qos),
+            # A JointState can be of any size: taken raw, it costs only its
+            # copy until its size is checked (_on_joint_state_bytes), and
+            # DDS holds only the newest one, so that a flood of huge ones
+            # holds a single message in memory.
+            polled(JointState, "engine/joint_state", self._on_joint_state_bytes, _newest_only(qos), raw=True),
+        )
+        self._polled = frozenset(i.subscription for i in self._inputs)
 
-    def _on_torque_msg(self, msg: Float64) -> None:
-        self._on_torque("engine/torque", msg.data)
+    def _take_inputs(self, now_ns: int) -> None:
+        """Take what arrived since the last tick, at most the QoS depth per
+        topic, and check and count every sample."""
+        depth = self._input_depth
+        for source in self._inputs:
+            for _ in range(depth):
+                taken = source.take(source.msg_type, source.raw)
+                if taken is None:
+                    break
+                source.received += 1
+                source.handler(taken[0], now_ns)
 
-    def _on_twist(self, msg: TwistStamped) -> None:
-        self._on_speed("engine/twist", getattr(msg.twist.angular, self._config.axis))
+    def _on_twist(self, msg: TwistStamped, now_ns: int) -> None:
+        self._on_speed("engine/twist", getattr(msg.twist.angular, self._config.axis), now_ns)
 
-    def _on_wrench(self, msg: WrenchStamped) -> None:
-        self._on_torque("engine/wrench", getattr(msg.wrench.torque, self._config.axis))
+    def _on_wrench(self, msg: WrenchStamped, now_ns: int) -> None:
+        self._on_torque("engine/wrench", getattr(msg.wrench.torque, self._config.axis), now_ns)
 
-    def _accept(self, topic: str, value: float, signal: HeldSignal, check: Callable[[float], str | None]) -> None:
+    def _accept(
+        self, topic: str, value: float, now_ns: int, signal: HeldSignal, check: Callable[[float], str | None]
+    ) -> None:
         error = check(value)
         if error is not None:
             self._reject(topic, error)
             return
-        signal.hold(value, self._time.now().nanoseconds)
+        signal.hold(value, now_ns)
 
-    def _on_speed(self, topic: str, value: float) -> None:
-        self._accept(topic, value, self._speed, self._sim.model.speed_error)
+    def _on_speed(self, topic: str, value: float, now_ns: int) -> None:
+        self._accept(topic, value, now_ns, self._speed, self._sim.model.speed_error)
 
-    def _on_torque(self, topic: str, value: float) -> None:
-        self._accept(topic, value, self._torque, self._sim.model.torque_error)
+    def _on_torque(self, topic: str, value: float, now_ns: int) -> None:
+        self._accept(topic, value, now_ns, self._torque, self._sim.model.torque_error)
 
-    def _on_joint_state(self, msg: JointState) -> None:
+    def _on_joint_state_bytes(self, data: bytes, now_ns: int) -> None:
         topic = "engine/joint_state"
+        if len(data) > MAX_JOINT_STATE_BYTES:
+            self._reject(topic, f"message of {len(data)} bytes is over the limit of {MAX_JOINT_STATE_BYTES}")
+            return
+        try:
+            msg = deserialize_message(data, JointState)
+        except Exception as exc:  # rclpy raises a bare error for bytes that are not a JointState
+            self._reject(topic, f"undecodable message: {brief(str(exc))}")
+            return
         name = self._config.engine_joint
         if name:
             if name not in msg.name:
-                self._reject(topic, f"no joint '{name}' in the message")
+                self._reject(topic, f"no joint {brief(name)} in the message")
                 return
             i = list(msg.name).index(name)
         else:
             i = 0
         if i < len(msg.velocity):
-            self._on_speed(topic, msg.velocity[i])
+            self._on_speed(topic, msg.velocity[i], now_ns)
         if i < len(msg.effort):
-            self._on_torque(topic, msg.effort[i])
+            self._on_torque(topic, msg.effort[i], now_ns)
         if i >= len(msg.velocity) and i >= len(msg.effort):
             self._reject(topic, "message has neither velocity nor effort for the joint")
 
@@ -223,22 +310,38 @@ class ChainDriveNode(Node):
         self._rejected[topic] = self._rejected.get(topic, 0) + 1
         self._rejected_since_report += 1
         self._last_rejection = f"{topic}: {reason}"
-        self.get_logger().warning(f"rejected {self._last_rejection}", throttle_duration_sec=1.0)
+        now = time.monotonic()
+        # rclpy's own throttle inspects the caller on every call (~0.2 ms):
+        # too slow for a flood of rejections, so the check comes first.
+        if now >= self._next_warning_s:
+            self._next_warning_s = now + 1.0
+            self.get_logger().warning(f"rejected {self._last_rejection}")
 
     # -- the step ------------------------------------------------------------
 
-    def _tick(self) -> None:
-        now_ns = self._time.now().nanoseconds
+    def _step_length_s(self, now_ns: int) -> float:
+        """The step since the last tick, s; 0 across a jump of the clock
+        (back, or forward by more than max_step), which is counted."""
         last = self._last_tick_ns
         self._last_tick_ns = now_ns
         if last is None:
-            dt = 0.0
-        elif now_ns < last:
-            # Sim time restarted (a bag looped): step nothing across the jump.
-            self._clock_jumps += 1
-            dt = 0.0
-        else:
-            dt = (now_ns - last) * 1e-9
+            return 0.0
+        dt = (now_ns - last) * 1e-9
+        if dt < 0.0:
+            # Sim time restarted (a bag looped).
+            self._clock_jumps_back += 1
+            self._jumps_since_report.append(f"back by {-dt:.3g} s")
+            return 0.0
+        if dt > self._config.max_step:
+            self._clock_jumps_forward += 1
+            self._jumps_since_report.append(f"forward by {dt:.3g} s")
+            return 0.0
+        return dt
+
+    def _tick(self) -> None:
+        now_ns = self._time.now().nanoseconds
+        dt = self._step_length_s(now_ns)
+        self._take_inputs(now_ns)
         if not (self._speed.received and self._torque.received):
             return
         torque = self._torque.value
@@ -301,11 +404,21 @@ class ChainDriveNode(Node):
         self._m_twist.header.frame_id = config.wheel_frame_id
         self._m_joint = JointState(name=[config.wheel_joint])
 
-    def _refresh_active(self) -> None:
-        """Note which outputs have subscribers: a write to a topic nobody
-        reads costs as much as the step itself.  A new subscriber is served
-        within a tenth of a second."""
+    def _refresh(self) -> None:
+        """At 10 Hz: note which outputs have subscribers (a write to a topic
+        nobody reads costs as much as the step itself; a new subscriber is
+        served within a tenth of a second), and log the parameter changes
+        accepted since the last call in one line: ``ros2 param load`` sets a
+        file's parameters one by one."""
         self._active = frozenset(p for p in self._outputs if p.get_subscription_count() > 0)
+        if self._unlogged_changes:
+            names = sorted(self._unlogged_changes)
+            self._unlogged_changes.clear()
+            shown = ", ".join(names[:8]) + (f" and {len(names) - 8} more" if len(names) > 8 else "")
+            p = self._sim.model.params
+            self.get_logger().info(
+                f"parameters changed: {shown}; now {p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)})"
+            )
 
     def _publish(self, state: ChainState, now_ns: int) -> None:
         active = self._active
@@ -353,44 +466,34 @@ class ChainDriveNode(Node):
         return params, NodeConfig.from_values(values)
 
     def _on_pre_set(self, parameters: list[Parameter]) -> list[Parameter]:
-        """Keep sprocket_set and the teeth in step: naming a set brings its
-        teeth and links along; changing teeth alone leaves the set."""
-        names = {p.name for p in parameters}
-        if "sprocket_set" in names:
-            chosen = next(p.value for p in parameters if p.name == "sprocket_set")
-            by_name = {s.name: s for s in self._sim.model.params.sprocket_sets}
-            if chosen in by_name and not names & {f"sprocket_sets.{k}" for k in ("names", *SET_KEYS)}:
-                s = by_name[chosen]
-                for key in SET_KEYS:
-                    if key not in names:
-                        parameters.append(Parameter(key, value=getattr(s, key)))
-        elif names & set(SET_KEYS) and self._values["sprocket_set"]:
-            current = self._sim.model.params
-            if any(p.value != getattr(current, p.name) for p in parameters if p.name in SET_KEYS):
-                parameters.append(Parameter("sprocket_set", value=""))
-        return parameters
+        """Add the sprocket parameters a change implies (resolved_values'
+        rule), so that rclpy stores what the model will run.  Any value a
+        client can send passes through untouched when it cannot be resolved:
+        rclpy's type check or _on_set then rejects it with the reason."""
+        try:
+            resolved = resolved_values(self._values, _changes(parameters))
+        except (ParameterError, TypeError, ValueError):
+            return parameters
+        named = {p.name for p in parameters}
+        implied = [
+            Parameter(k, value=resolved[k])
+            for k in ("sprocket_set", *SET_KEYS)
+            if k not in named and resolved[k] != self._values[k]
+        ]
+        return [*parameters, *implied]
 
     def _on_set(self, parameters: list[Parameter]) -> SetParametersResult:
         """Validate the change as a whole; build the new model now, so that
         applying it between ticks cannot fail."""
         self._pending = None
-        values = dict(self._values)
         for p in parameters:
-            if p.name not in ALL_SPECS:
-                return SetParametersResult(successful=False, reason=f"{p.name}: not a parameter of {NODE_NAME}")
-            values[p.name] = _plain(p.value)
+            if p.name not in ALL_SPECS and p.name not in RCLPY_PARAMETERS:
+                return SetParametersResult(successful=False, reason=f"{brief(p.name)}: not a parameter of {NODE_NAME}")
         try:
+            values = resolved_values(self._values, _changes(parameters))
             params, config = self._validate(values)
-            explicit = {p.name: p.value for p in parameters if p.name in SET_KEYS}
-            for key, value in explicit.items():
-                if value != getattr(params, key):
-                    return SetParametersResult(
-                        successful=False,
-                        reason=f"{key}={value} contradicts sprocket_set '{params['sprocket_set']}' "
-                        f"({getattr(params, key)}); set sprocket_set to '' for custom sprockets",
-                    )
             model = ChainModel(params)
-        except (ParameterError, ValueError) as exc:
+        except (ParameterError, TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         self._pending = (values, config, model)
         return SetParametersResult(successful=True)
@@ -400,20 +503,11 @@ class ChainDriveNode(Node):
             return
         values, config, model = self._pending
         self._pending = None
+        self._unlogged_changes.update(k for k, v in values.items() if v != self._values[k])
         self._values = values
         self._config = config
         self._make_stamped(config)
         self._sim.set_model(model)
-        p = model.params
-        self.get_logger().info(f"now {p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)})")
-
-    def _sync_set_parameters(self, params: ChainParams) -> None:
-        """Show the teeth and links the chosen set resolved to."""
-        stale = [Parameter(k, value=getattr(params, k)) for k in SET_KEYS if self._values[k] != getattr(params, k)]
-        if stale:
-            self.set_parameters(stale)
-            for p in stale:
-                self._values[p.name] = p.value
 
     @staticmethod
     def _set_label(p: ChainParams) -> str:
@@ -433,6 +527,18 @@ class ChainDriveNode(Node):
             if self.context.ok():
                 raise
         self._rejected_since_report = 0
+        self._jumps_since_report.clear()
+        self._report_start_s = time.monotonic()
+        for source in self._inputs:
+            self._received_at_report[source.topic] = source.received
+
+    def _input_rates(self) -> list[tuple[str, str]]:
+        """Samples taken per second on each input since the last report."""
+        period = max(time.monotonic() - self._report_start_s, 1e-3)
+        return [
+            (f"input_rate_hz {s.topic}", f"{(s.received - self._received_at_report.get(s.topic, 0)) / period:.1f}")
+            for s in self._inputs
+        ]
 
     def diagnostic_status(self, now_ns: int) -> DiagnosticStatus:
         p = self._sim.model.params
@@ -443,10 +549,12 @@ class ChainDriveNode(Node):
             ("driving_teeth", str(p.driving_teeth)),
             ("driven_teeth", str(p.driven_teeth)),
             ("ticks", str(self._ticks)),
+            *self._input_rates(),
             ("rejected_total", str(sum(self._rejected.values()))),
             *((f"rejected {topic}", str(n)) for topic, n in sorted(self._rejected.items())),
             ("last_rejection", self._last_rejection),
-            ("clock_jumps_back", str(self._clock_jumps)),
+            ("clock_jumps_back", str(self._clock_jumps_back)),
+            ("clock_jumps_forward", str(self._clock_jumps_forward)),
             ("stale_input_action", cfg.stale_input_action),
         ]
         waiting = [
@@ -459,10 +567,14 @@ class ChainDriveNode(Node):
         state = self._state
         if state is not None:
             kv.extend(_state_values(state))
+        jumps = self._jumps_since_report
         if self._rejected_since_report:
             level, message = ERROR, f"rejected {self._rejected_since_report} inputs: {self._last_rejection}"
         elif waiting:
             level, message = STALE, "waiting for " + " and ".join(waiting)
+        elif jumps:
+            level = WARN
+            message = f"clock jumped {jumps[-1]}: not integrated ({len(jumps)} jump(s) in the last report)"
         elif age > cfg.input_timeout:
             action = "holding them" if cfg.stale_input_action == "hold" else "fading the torque to zero"
             level, message = WARN, f"inputs stale ({age:.2f} s > {cfg.input_timeout:g} s): {action}"
@@ -546,11 +658,12 @@ def main(args: Sequence[str] | None = None) -> int:
     if "-h" in user_args or "--help" in user_args:
         sys.stdout.write(_help())
         return 0
+    params_files = [argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg == "--params-file"]
     try:
-        # rcl's own parse error is a paragraph; say it in one line first.
-        for i, arg in enumerate(argv[:-1]):
-            if arg == "--params-file":
-                load_yaml(argv[i + 1])
+        # rcl's own parse error is a paragraph, and rcl reads a file with no
+        # bound on its size or nesting: say what is wrong in one line first.
+        for path in params_files:
+            load_yaml(path)
     except ParameterFileError as exc:
         print(f"{NODE_NAME}: cannot start: {exc}", file=sys.stderr)
         return 2
@@ -560,7 +673,7 @@ def main(args: Sequence[str] | None = None) -> int:
         print(f"{NODE_NAME}: cannot start: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
     try:
-        node = ChainDriveNode()
+        node = ChainDriveNode(params_files=params_files)
     except StartupError as exc:
         print(f"{NODE_NAME}: cannot start: {exc}", file=sys.stderr)
         rclpy.try_shutdown()

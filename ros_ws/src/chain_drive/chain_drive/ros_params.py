@@ -4,14 +4,20 @@ descriptors with units and ranges, and the installed defaults."""
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from typing import Any
 
 from ament_index_python.packages import get_package_share_directory
-from chain_model_py.parameters import PARAMETER_SPECS, ParamSpec
+from chain_model_py.parameters import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParamSpec, resolved_values
 from chain_model_py.paramfile import read_parameter_file
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 NODE_NAME = "chain_drive"
+
+RCLPY_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
+"""Parameters every rclpy node declares itself: ``ros2 param dump`` writes
+them, so a dump passed back with --params-file or ``ros2 param load`` must
+find them known.  rclpy's own descriptors and callbacks govern them."""
 
 NODE_SPECS: dict[str, ParamSpec] = {
     s.name: s
@@ -35,6 +41,17 @@ NODE_SPECS: dict[str, ParamSpec] = {
             choices=("hold", "fade"),
         ),
         ParamSpec("stale_fade_time", "float", 0.5, "Time to ramp the torque to zero when fading.", "s", 0.001, 60.0),
+        ParamSpec(
+            "max_step",
+            "float",
+            1.0,
+            "Longest step of the node's clock that is integrated; a longer one (a sim-time jump forward, a "
+            "suspended process) is stepped over like a jump back, counted and reported in diagnostics. At "
+            "least two tick periods (2 / rate_hz).",
+            "s",
+            0.001,
+            3600.0,
+        ),
         ParamSpec(
             "axis",
             "str",
@@ -60,6 +77,36 @@ NODE_SPECS: dict[str, ParamSpec] = {
 }
 
 ALL_SPECS: dict[str, ParamSpec] = {**PARAMETER_SPECS, **NODE_SPECS}
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    """The node's own parameters, validated."""
+
+    rate_hz: float
+    input_timeout: float
+    stale_input_action: str
+    stale_fade_time: float
+    max_step: float
+    axis: str
+    engine_joint: str
+    wheel_joint: str
+    wheel_frame_id: str
+    qos_profile: str
+    qos_depth: int
+
+    @classmethod
+    def from_values(cls, values: dict[str, Any]) -> NodeConfig:
+        """Raises ParameterError naming the parameter."""
+        config = cls(**{name: spec.check(values[name]) for name, spec in NODE_SPECS.items()})  # type: ignore[arg-type]
+        if config.max_step < 2.0 / config.rate_hz:
+            raise ParameterError(
+                "max_step",
+                f"{config.max_step:g} s is under two tick periods ({2.0 / config.rate_hz:g} s at rate_hz "
+                f"{config.rate_hz:g}): every step would be dropped",
+            )
+        return config
+
 
 _TYPES = {
     "bool": ParameterType.PARAMETER_BOOL,
@@ -97,9 +144,10 @@ def installed_defaults() -> dict[str, Any]:
     """Every parameter's default: the spec's, overridden by the installed
     parameter file, which thereby applies when the node starts with no
     arguments while --params-file and -p still override it."""
-    defaults: dict[str, Any] = {name: spec.default for name, spec in ALL_SPECS.items()}
-    defaults.update(read_parameter_file(default_params_file(), NODE_NAME))
-    return defaults
+    path = default_params_file()
+    defaults: dict[str, Any] = {**DEFAULT_VALUES, **{name: spec.default for name, spec in NODE_SPECS.items()}}
+    from_file = {k: v for k, v in read_parameter_file(path, NODE_NAME).items() if k in ALL_SPECS}
+    return resolved_values(defaults, from_file, path)
 
 
 def to_ros_value(spec: ParamSpec, value: Any) -> Any:
