@@ -1,9 +1,11 @@
-"""``chain-bag``: record, play, inspect, compare and generate MCAP bags.
+"""``chain-bag``: record, play, inspect, compare, replay, reindex and
+generate MCAP bags.
 
 Exit status: 0 success, 1 a comparison or replay mismatch, 2 bad arguments
-or a file that is not a readable MCAP bag (one line on standard error), 3
-the command ran on the part of a truncated or corrupt bag before the damage
-(with a warning line).
+or a file that cannot be read as a bag or cannot be written (one line on
+standard error), 3 the command ran on the readable part of a damaged bag: a
+truncation, a chunk that fails its CRC, a message that does not decode or a
+topic of the wrong type, each left out with a warning line.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ import signal
 import sys
 import threading
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -29,19 +31,42 @@ from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.validate_full_topic_name import validate_full_topic_name
 from rosgraph_msgs.msg import Clock
 
-from .bag import BagError, BagWriter, message_class, qos_yaml, read_bag
+from .bag import (
+    FLUSH_INTERVAL_S,
+    Bag,
+    BagError,
+    BagMessage,
+    BagWriteError,
+    BagWriter,
+    message_class,
+    qos_yaml,
+    read_bag,
+    reindex_bag,
+)
 from .compare import compare_bags
-from .replay import replay
+from .replay import PARAMETER_EVENT, replay
 from .scenarios import SCENARIOS, write_bag
 
+DAMAGED = 3  # the command ran on the readable part of a damaged bag
+# Longer waits are a typing error, and time.sleep overflows near 3e11 s.
+MAX_WAIT_S = 86_400.0
+MIN_RATE = 1e-3
 
-def _positive(text: str) -> float:
-    value = finite_float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be a positive number (got {text!r})")
-    return value
+
+def _bounded(low: float, high: float, low_open: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite number in [low, high] (or (low, high])."""
+
+    def parse(text: str) -> float:
+        value = finite_float(text)
+        if value < low or value > high or (low_open and value == low):
+            left = "(" if low_open else "["
+            raise argparse.ArgumentTypeError(f"must be in {left}{low:g}, {high:g}] (got {text!r})")
+        return value
+
+    return parse
 
 
 def _count(text: str) -> int:
@@ -54,26 +79,51 @@ def _count(text: str) -> int:
     return value
 
 
-DAMAGED = 3  # the command ran on the readable part of a damaged bag
-_warnings: list[str] = []
+def _time_offset(text: str) -> float | None:
+    return None if text == "auto" else finite_float(text)
 
 
-def _read(path: str) -> Any:
+def _topic(text: str) -> str:
+    name = text if text.startswith("/") else f"/{text}"
     try:
+        validate_full_topic_name(name)
+    except Exception as exc:  # rclpy's InvalidTopicNameException, with a multi-line message
+        first = str(exc).splitlines()[0]
+        raise argparse.ArgumentTypeError(f"{text!r} is not a topic name ({first})") from None
+    return name
+
+
+class Damage:
+    """The warnings of the bags a command reads, printed as they appear;
+    any of them makes the exit status 3."""
+
+    def __init__(self) -> None:
+        self.bags: list[Bag] = []
+        self._printed: dict[int, int] = {}
+
+    def read(self, path: str) -> Bag:
         bag = read_bag(path)
-    except BagError as exc:
-        raise UsageError(f"chain-bag: {exc}") from None
-    for warning in bag.warnings:
-        print(f"chain-bag: warning: {warning}", file=sys.stderr)
-        _warnings.append(warning)
-    return bag
+        self.bags.append(bag)
+        self.report()
+        return bag
+
+    def report(self) -> None:
+        for bag in self.bags:
+            done = self._printed.get(id(bag), 0)
+            for warning in bag.warnings[done:]:
+                print(f"chain-bag: warning: {warning}", file=sys.stderr)
+            self._printed[id(bag)] = len(bag.warnings)
+
+    @property
+    def found(self) -> bool:
+        return any(bag.warnings for bag in self.bags)
 
 
 # -- info -----------------------------------------------------------------------
 
 
-def cmd_info(args: argparse.Namespace) -> int:
-    bag = _read(args.bag)
+def cmd_info(args: argparse.Namespace, damage: Damage) -> int:
+    bag = damage.read(args.bag)
     data = {
         "topics": [{"name": t.name, "type": t.type_name, "count": t.count} for t in bag.topics.values()],
         "duration_s": bag.duration_s,
@@ -96,10 +146,10 @@ def cmd_info(args: argparse.Namespace) -> int:
 # -- compare --------------------------------------------------------------------
 
 
-def cmd_compare(args: argparse.Namespace) -> int:
-    expected, actual = _read(args.expected), _read(args.actual)
-    offset = None if args.time_offset == "auto" else float(args.time_offset)
-    reports = compare_bags(expected, actual, args.atol, args.rtol, args.window, args.min_coverage, offset)
+def cmd_compare(args: argparse.Namespace, damage: Damage) -> int:
+    expected, actual = damage.read(args.expected), damage.read(args.actual)
+    reports = compare_bags(expected, actual, args.atol, args.rtol, args.window, args.min_coverage, args.time_offset)
+    damage.report()
     if not reports:
         raise UsageError(f"chain-bag compare: {args.expected} has no numeric topics to compare")
     width = max(len(r.topic) for r in reports)
@@ -119,11 +169,12 @@ def cmd_compare(args: argparse.Namespace) -> int:
 # -- replay and generate --------------------------------------------------------
 
 
-def cmd_replay(args: argparse.Namespace) -> int:
-    bag = _read(args.bag)
+def cmd_replay(args: argparse.Namespace, damage: Damage) -> int:
+    bag = damage.read(args.bag)
     t0 = time.perf_counter()
     report = replay(bag)
-    elapsed = time.perf_counter() - t0
+    elapsed = max(time.perf_counter() - t0, 1e-9)
+    damage.report()
     for line in report.mismatches:
         print(f"mismatch: {line}")
     print(
@@ -133,7 +184,20 @@ def cmd_replay(args: argparse.Namespace) -> int:
     return 0 if report.ok else 1
 
 
-def cmd_generate(args: argparse.Namespace) -> int:
+def cmd_reindex(args: argparse.Namespace, damage: Damage) -> int:
+    target = args.output or args.bag
+    bag = reindex_bag(args.bag, target)
+    damage.bags.append(bag)
+    damage.report()
+    print(f"wrote {len(bag.messages)} messages on {len(bag.topics)} topics to {target}", file=sys.stderr)
+    return 0
+
+
+def cmd_generate(args: argparse.Namespace, damage: Damage) -> int:
+    names = {s.name for s in SCENARIOS}
+    unknown = [n for n in args.only or () if n not in names]
+    if unknown:
+        raise UsageError(f"chain-bag generate: no scenario {', '.join(unknown)} (there are {', '.join(sorted(names))})")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     summaries = []
@@ -154,24 +218,39 @@ RECORD_DEPTH = 100_000
 
 
 class Recorder(Node):
-    """Subscribes raw (no decoding) and writes each message as it is taken."""
+    """Subscribes raw (no decoding) and writes each message as it is taken.
+    A write error stops the recording: ``error`` holds it and ``stop`` is set."""
 
-    def __init__(self, writer: BagWriter, topics: list[str]) -> None:
+    def __init__(self, writer: BagWriter, topics: list[str], stop: threading.Event) -> None:
         super().__init__("chain_bag_recorder")
         self.writer = writer
-        self.wanted = [self._absolute(t) for t in topics]
+        self.wanted = topics
+        self.stop = stop
+        self.error: BagWriteError | None = None
         self.count = 0
         # On sim time, what arrives before the first /clock is stamped 0.
         self.before_clock = 0
         self._subscribed: set[str] = set()
-        self._lock = threading.Lock()
+        self.lock = threading.Lock()
         self._time = self.get_clock()
-        # Steady clock: on sim time, discovery must not wait for /clock.
-        self.create_timer(0.1, self._discover, clock=RosClock(clock_type=ClockType.STEADY_TIME))
+        # Steady clock: on sim time, discovery and flushing must not wait for /clock.
+        self.create_timer(0.1, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self._discover()
 
-    def _absolute(self, topic: str) -> str:
-        return topic if topic.startswith("/") else f"/{topic}"
+    def _tick(self) -> None:
+        self._discover()
+        # A topic that falls quiet still reaches the disk within the interval.
+        self._guarded(self.writer.flush_if_due)
+
+    def _guarded(self, action: Callable[[], None]) -> None:
+        with self.lock:
+            if self.error is not None:
+                return
+            try:
+                action()
+            except BagWriteError as exc:
+                self.error = exc
+                self.stop.set()
 
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
@@ -195,7 +274,7 @@ class Recorder(Node):
                 reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
                 durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
             )
-            with self._lock:
+            with self.lock:
                 self.writer.add_topic(
                     name,
                     types[0],
@@ -209,22 +288,31 @@ class Recorder(Node):
         # keeps up with thousands of messages a second, hands callbacks no
         # message info.
         now = self._time.now().nanoseconds
-        with self._lock:
+
+        def write() -> None:
             self.writer.write(topic, data, now)
             self.count += 1
             if now == 0:
                 self.before_clock += 1
 
+        self._guarded(write)
 
-def cmd_record(args: argparse.Namespace) -> int:
+
+def cmd_record(args: argparse.Namespace, damage: Damage) -> int:
     # Own signal handling: the context must outlive the signal so that what
     # DDS has already received can still be taken and written.
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
-    rclpy.init(args=["chain-bag", "--ros-args", *args.ros_args], signal_handler_options=SignalHandlerOptions.NO)
-    writer = BagWriter(args.output)
-    node = Recorder(writer, args.topics)
+    # Each chunk on the disk within the flush interval: a recorder killed
+    # (SIGKILL, power cut) loses about the last interval's messages.
+    writer = BagWriter(args.output, flush_interval_s=FLUSH_INTERVAL_S, fsync=True)
+    try:
+        rclpy.init(args=["chain-bag", "--ros-args", *args.ros_args], signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # rclpy's RCLError names the bad argument on its first line
+        writer.close()
+        raise UsageError(f"chain-bag record: --ros-args: {str(exc).splitlines()[0]}") from None
+    node = Recorder(writer, args.topics, stop)
     # The events executor takes messages ten times faster than the default
     # one, but on sim time it stamps bursts with a clock it has not yet
     # advanced; the default executor keeps /clock and data in order.
@@ -236,15 +324,17 @@ def cmd_record(args: argparse.Namespace) -> int:
             executor.spin_once(timeout_sec=0.1)
         # Drain: take whatever arrived before the signal.
         quiet_since = time.monotonic()
-        while time.monotonic() - quiet_since < 0.3:
+        while node.error is None and time.monotonic() - quiet_since < 0.3:
             before = node.count
             executor.spin_once(timeout_sec=0.05)
             if node.count != before:
                 quiet_since = time.monotonic()
     finally:
-        writer.close()
+        node._guarded(writer.close)
         node.destroy_node()
         rclpy.try_shutdown()
+    if node.error is not None:
+        raise node.error
     print(f"wrote {node.count} messages to {args.output}", file=sys.stderr)
     if node.before_clock:
         print(f"warning: {node.before_clock} arrived before the first /clock and are stamped 0", file=sys.stderr)
@@ -260,13 +350,15 @@ class Player(Node):
         self.publishers_by_topic: dict[str, Any] = {}
         self.clock_pub = self.create_publisher(Clock, "/clock", 10)
         self.parameter_clients: dict[str, Any] = {}
+        # Nodes whose parameter service was missing, with the changes skipped.
+        self.absent: dict[str, int] = {}
 
     def publisher_for(self, topic: str, type_name: str) -> Any:
         if topic not in self.publishers_by_topic:
             cls = message_class(type_name)
             self.publishers_by_topic[topic] = None if cls is None else self.create_publisher(cls, topic, 100)
             if cls is None:
-                self.get_logger().warning(f"not playing {topic}: type {type_name} is not installed")
+                self.get_logger().warning(f"not playing {topic}: type {type_name or 'unknown'} is not installed")
         return self.publishers_by_topic[topic]
 
     def parameter_client(self, node_name: str) -> Any:
@@ -279,10 +371,19 @@ class Player(Node):
         return self.parameter_clients[node_name]
 
     def apply_parameters(self, event: Any) -> None:
-        """Replay a recorded parameter change through the node's service."""
+        """Replay a recorded parameter change through the node's service.  A
+        node without the service is warned about once; its later changes go
+        to it only if it has appeared, without waiting for it."""
         client = self.parameter_client(event.node)
-        if not client.wait_for_service(timeout_sec=5.0):
-            self.get_logger().error(f"cannot apply parameters: no {event.node}/set_parameters_atomically")
+        if event.node in self.absent:
+            if not client.service_is_ready():
+                self.absent[event.node] += 1
+                return
+        elif not client.wait_for_service(timeout_sec=1.0):
+            self.get_logger().warning(
+                f"{event.node}/set_parameters_atomically is not offered: playing on without its parameter changes"
+            )
+            self.absent[event.node] = 1
             return
         future = client.call_async(SetParametersAtomically.Request(parameters=list(event.changed_parameters)))
         deadline = time.monotonic() + 5.0
@@ -294,21 +395,43 @@ class Player(Node):
             self.get_logger().error(f"parameters {[p.name for p in event.changed_parameters]} rejected: {reason}")
 
 
-def cmd_play(args: argparse.Namespace) -> int:
-    bag = _read(args.bag)
-    rclpy.init(args=["chain-bag", "--ros-args", *args.ros_args])
+def _played(topic: str, topics: list[str] | None) -> bool:
+    return not topics or topic.lstrip("/") in {t.lstrip("/") for t in topics}
+
+
+def _playable(bag: Bag, topics: list[str] | None) -> list[tuple[BagMessage, Any]]:
+    """The messages to play, each with its parameter event decoded (None for
+    the others).  Every payload is decoded first, so that only messages of
+    their type reach the graph; the rest are left out with a warning."""
+    selected = [m for m in bag.messages if _played(m.topic, topics)]
+    events = bag.topics.get("/parameter_events")
+    if events is not None and events.type_name != PARAMETER_EVENT:
+        bag.warnings.append(f"{bag.path}: /parameter_events is {events.type_name}, not {PARAMETER_EVENT}; skipped it")
+        selected = [m for m in selected if m.topic != "/parameter_events"]
+    # A type that is not installed is not damage: the player names it and plays the rest.
+    installed = [m for m in selected if message_class(m.type_name) is not None]
+    return [(m, msg if m.topic == "/parameter_events" else None) for m, msg in bag.decodable(installed)]
+
+
+def cmd_play(args: argparse.Namespace, damage: Damage) -> int:
+    bag = damage.read(args.bag)
+    messages = _playable(bag, args.topics)
+    damage.report()
+    try:
+        rclpy.init(args=["chain-bag", "--ros-args", *args.ros_args])
+    except Exception as exc:  # rclpy's RCLError names the bad argument on its first line
+        raise UsageError(f"chain-bag play: --ros-args: {str(exc).splitlines()[0]}") from None
     node = Player()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     spinner = threading.Thread(target=lambda: _spin(executor), daemon=True)
     spinner.start()
-    wanted = set(args.topics) if args.topics else None
-    messages = [m for m in bag.messages if wanted is None or m.topic.lstrip("/") in {t.lstrip("/") for t in wanted}]
-    for m in messages:
-        if m.topic == "/parameter_events":
-            node.parameter_client(m.decode().node)
-        else:
-            node.publisher_for(m.topic, m.type_name)
+    for topic in bag.topics.values():
+        if topic.count and topic.name != "/parameter_events" and _played(topic.name, args.topics):
+            node.publisher_for(topic.name, topic.type_name)
+    for _, event in messages:
+        if event is not None:
+            node.parameter_client(event.node)
     try:
         if args.wait_for_subscribers:
             deadline = time.monotonic() + args.wait_for_subscribers
@@ -330,19 +453,19 @@ def cmd_play(args: argparse.Namespace) -> int:
                 node.get_logger().warning(f"playing anyway after {args.wait_for_subscribers:g} s: {'; '.join(waiting)}")
         time.sleep(args.delay)
         start_wall = time.perf_counter()
-        start_bag = messages[0].log_time_ns if messages else 0
-        for i, m in enumerate(messages):
+        start_bag = messages[0][0].log_time_ns if messages else 0
+        for i, (m, event) in enumerate(messages):
             target = start_wall + (m.log_time_ns - start_bag) * 1e-9 / args.rate
             while (delay := target - time.perf_counter()) > 0:
                 time.sleep(min(delay, 0.05))
                 if not rclpy.ok():
                     raise ExternalShutdownException
-            if m.topic == "/parameter_events":
+            if event is not None:
                 # Applied to the node they name rather than re-published.
-                node.apply_parameters(m.decode())
+                node.apply_parameters(event)
             elif (pub := node.publishers_by_topic.get(m.topic)) is not None:
                 pub.publish(m.data)
-            last_of_instant = i + 1 == len(messages) or messages[i + 1].log_time_ns != m.log_time_ns
+            last_of_instant = i + 1 == len(messages) or messages[i + 1][0].log_time_ns != m.log_time_ns
             if args.clock and last_of_instant:
                 # After the instant's messages, so that a node ticking on the
                 # clock sees all of them.
@@ -355,6 +478,8 @@ def cmd_play(args: argparse.Namespace) -> int:
         rclpy.try_shutdown()
         spinner.join(timeout=5)
         node.destroy_node()
+    for name, skipped in node.absent.items():
+        print(f"chain-bag: warning: skipped {skipped} parameter changes for {name}, which was absent", file=sys.stderr)
     return 0
 
 
@@ -372,34 +497,45 @@ def _spin(executor: SingleThreadedExecutor) -> None:
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="chain-bag",
-        description="Record, play, inspect, compare and generate rosbag2-compatible MCAP bags for chain_drive.",
+        description="Record, play, inspect, compare, replay, reindex and generate rosbag2-compatible MCAP bags "
+        "for chain_drive.",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
+    wait = _bounded(0.0, MAX_WAIT_S)
 
-    rec = sub.add_parser("record", help="record topics to an MCAP file until Ctrl-C or SIGTERM")
+    rec = sub.add_parser(
+        "record",
+        help=f"record topics to an MCAP file until Ctrl-C or SIGTERM; on the disk every {FLUSH_INTERVAL_S:g} s",
+    )
     rec.add_argument("-o", "--output", required=True, metavar="FILE.mcap")
     rec.add_argument(
-        "topics", nargs="*", metavar="TOPIC", help="topics to record (default: all but /rosout and /parameter_events)"
+        "topics",
+        nargs="*",
+        type=_topic,
+        metavar="TOPIC",
+        help="topics to record (default: all but /rosout and /parameter_events)",
     )
     rec.set_defaults(func=cmd_record)
 
     play = sub.add_parser("play", help="publish a bag's messages with their recorded timing")
     play.add_argument("bag", metavar="FILE.mcap")
-    play.add_argument("--rate", type=_positive, default=1.0, help="speed factor (default 1)")
-    play.add_argument("--topics", nargs="+", metavar="TOPIC", help="play only these topics")
+    play.add_argument(
+        "--rate", type=_bounded(MIN_RATE, 1e9), default=1.0, help=f"speed factor, at least {MIN_RATE:g} (default 1)"
+    )
+    play.add_argument("--topics", nargs="+", type=_topic, metavar="TOPIC", help="play only these topics")
     play.add_argument(
         "--clock", action="store_true", help="also publish /clock with the bag's time, after each instant's messages"
     )
     play.add_argument(
         "--delay",
-        type=float,
+        type=wait,
         default=0.5,
         metavar="S",
-        help="seconds to wait before playing (default 0.5)",
+        help=f"seconds to wait before playing, 0 to {MAX_WAIT_S:g} (default 0.5)",
     )
     play.add_argument(
         "--wait-for-subscribers",
-        type=_positive,
+        type=_bounded(0.0, MAX_WAIT_S, low_open=True),
         metavar="S",
         help="first wait up to S seconds until every played topic has a subscriber and every node named in "
         "/parameter_events offers its parameter service",
@@ -419,35 +555,45 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--json", action="store_true")
     info.set_defaults(func=cmd_info)
 
+    tolerance = _bounded(0.0, 1e300)
     cmp_ = sub.add_parser("compare", help="compare the numeric topics of two bags; exit 1 on a mismatch")
     cmp_.add_argument("expected", metavar="EXPECTED.mcap")
     cmp_.add_argument("actual", metavar="ACTUAL.mcap")
-    cmp_.add_argument("--atol", type=float, default=1e-6, help="absolute tolerance (default 1e-6)")
-    cmp_.add_argument("--rtol", type=float, default=1e-6, help="relative tolerance (default 1e-6)")
+    cmp_.add_argument("--atol", type=tolerance, default=1e-6, help="absolute tolerance, >= 0 (default 1e-6)")
+    cmp_.add_argument("--rtol", type=tolerance, default=1e-6, help="relative tolerance, >= 0 (default 1e-6)")
     cmp_.add_argument(
         "--window",
-        type=float,
+        type=wait,
         default=0.05,
         metavar="S",
         help="time window an actual sample may be off by (default 0.05 s)",
     )
     cmp_.add_argument(
         "--min-coverage",
-        type=float,
+        type=_bounded(0.0, 1.0),
         default=0.9,
-        help="share of the expected time span the actual topic must cover (default 0.9)",
+        help="share of the expected time span the actual topic must cover, 0 to 1 (default 0.9)",
     )
     cmp_.add_argument(
         "--time-offset",
-        default="auto",
+        type=_time_offset,
+        default=None,
         metavar="S|auto",
-        help="actual minus expected time; auto: 0 if the bags overlap, else align their starts",
+        help="actual minus expected time; auto (default): 0 if the bags overlap, else align their starts",
     )
     cmp_.set_defaults(func=cmd_compare)
 
     rep = sub.add_parser("replay", help="replay a regression bag through the model, deterministically")
     rep.add_argument("bag", metavar="FILE.mcap")
     rep.set_defaults(func=cmd_replay)
+
+    rei = sub.add_parser(
+        "reindex",
+        help="rewrite what can be read of a bag (one never closed, or damaged) as a complete, indexed bag",
+    )
+    rei.add_argument("bag", metavar="FILE.mcap")
+    rei.add_argument("-o", "--output", metavar="OUT.mcap", help="write here (default: replace FILE.mcap)")
+    rei.set_defaults(func=cmd_reindex)
 
     gen = sub.add_parser("generate", help="write the regression bags from their scenario definitions")
     gen.add_argument("--out", default="bags", metavar="DIR", help="folder (default bags)")
@@ -462,16 +608,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     if "--ros-args" in argv:
         i = argv.index("--ros-args")
         argv, ros_args = argv[:i], argv[i + 1 :]
+    damage = Damage()
     try:
         args = build_parser().parse_args(argv)
         args.ros_args = ros_args
-        code = int(args.func(args))
-        return DAMAGED if code == 0 and _warnings else code
+        code = int(args.func(args, damage))
+        damage.report()
+        return DAMAGED if code == 0 and damage.found else code
     except UsageError as exc:
         print(exc, file=sys.stderr)
         return 2
     except BagError as exc:
         print(f"chain-bag: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # an output folder or file that cannot be made or written
+        print(f"chain-bag: {exc.filename or ''}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("chain-bag: out of memory (the bag is larger than this machine can hold)", file=sys.stderr)
         return 2
 
 

@@ -43,13 +43,12 @@ class TopicReport:
 
 
 def series(bag: Bag, topic: str) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-    """Times (s) and values of a numeric topic."""
+    """Times (s) and values of a numeric topic; messages that do not decode
+    are left out with a warning on the bag."""
     info = bag.topics.get(topic)
     if info is None:
         raise BagError(f"{bag.path}: no topic {topic}")
-    if info.type_name not in NUMERIC_TYPES:
-        raise BagError(f"{bag.path}: {topic} is {info.type_name}, not a number")
-    decoded = bag.decoded(topic)
+    decoded = bag.decoded(topic, NUMERIC_TYPES)
     times = np.array([t for t, _ in decoded], dtype=np.float64) * 1e-9
     values = np.array([float(m.data) for _, m in decoded], dtype=np.float64)
     return times, values
@@ -114,6 +113,10 @@ def compare_bags(
         e_t, e_v = series(expected, topic)
         if target not in actual.topics:
             reports.append(TopicReport(target, 0, 0, 0.0, 0.0, "missing from the actual bag"))
+            continue
+        kind = actual.topics[target].type_name
+        if kind not in NUMERIC_TYPES:
+            reports.append(TopicReport(target, 0, 0, 0.0, 0.0, f"{kind or 'untyped'} in the actual bag, not a number"))
             continue
         a_t, a_v = series(actual, target)
         reports.append(compare_topic(e_t, e_v, a_t - time_offset_s, a_v, target, atol, rtol, window_s, min_coverage))

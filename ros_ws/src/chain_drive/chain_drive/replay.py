@@ -7,10 +7,13 @@ from dataclasses import dataclass, field
 
 from rclpy.parameter import parameter_value_to_python
 
-from chain_model_py import ChainModel, ChainParams, ChainSimulator
+from chain_model_py import ChainModel, ChainParams, ChainSimulator, ParameterError
 
 from .bag import Bag
-from .scenarios import EXPECTED_PREFIX, base_params, output_values
+from .compare import NUMERIC_TYPES
+from .scenarios import EXPECTED_PREFIX, OUTPUTS, base_params, output_values
+
+PARAMETER_EVENT = "rcl_interfaces/msg/ParameterEvent"
 
 
 @dataclass
@@ -28,21 +31,28 @@ class ReplayReport:
 
 
 def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol: float = 1e-9) -> ReplayReport:
+    """A topic of another type than the node's and a message that does not
+    decode are damage: left out, with a warning on the bag; so is a
+    parameter change the model refuses, as the node refuses it."""
     params = params or base_params()
     sim = ChainSimulator(ChainModel(params))
     inputs: list[tuple[int, str, float]] = []
     changes: list[tuple[int, dict[str, object]]] = []
     expected: dict[int, dict[str, float]] = {}
-    for m in bag.messages:
-        if m.topic in ("/engine/speed", "/engine/torque"):
-            inputs.append((m.log_time_ns, m.topic, float(m.decode().data)))
-        elif m.topic == "/parameter_events":
-            event = m.decode()
-            changes.append(
-                (m.log_time_ns, {p.name: parameter_value_to_python(p.value) for p in event.changed_parameters})
-            )
-        elif m.topic.startswith(EXPECTED_PREFIX):
-            expected.setdefault(m.log_time_ns, {})[m.topic.removeprefix(EXPECTED_PREFIX)] = float(m.decode().data)
+    for topic in ("/engine/speed", "/engine/torque"):
+        inputs.extend((t, topic, float(msg.data)) for t, msg in bag.decoded(topic, NUMERIC_TYPES))
+    inputs.sort(key=lambda i: i[0])  # stable: the bag's order within an instant
+    for t, event in bag.decoded("/parameter_events", {PARAMETER_EVENT}):
+        try:
+            values = {p.name: parameter_value_to_python(p.value) for p in event.changed_parameters}
+        except Exception as exc:  # rclpy raises a bare RuntimeError for an unset value type
+            bag.warnings.append(f"{bag.path}: parameter change at {t * 1e-9:.3f} s unreadable ({exc}); skipped")
+            continue
+        changes.append((t, values))
+    for output in OUTPUTS:
+        topic = f"{EXPECTED_PREFIX}{output}"
+        for t, msg in bag.decoded(topic, NUMERIC_TYPES):
+            expected.setdefault(t, {})[output] = float(msg.data)
     held = {"/engine/speed": 0.0, "/engine/torque": 0.0}
     i = c = 0
     last = None
@@ -56,8 +66,11 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
             held[inputs[i][1]] = inputs[i][2]
             i += 1
         while c < len(changes) and changes[c][0] <= tick_ns:
-            params = params.with_values(changes[c][1])
-            sim.set_model(ChainModel(params))
+            try:
+                params = params.with_values(changes[c][1])
+                sim.set_model(ChainModel(params))
+            except ParameterError as exc:
+                bag.warnings.append(f"{bag.path}: parameter change at {changes[c][0] * 1e-9:.3f} s rejected: {exc}")
             c += 1
         dt = 0.0 if last is None else (tick_ns - last) * 1e-9
         last = tick_ns
