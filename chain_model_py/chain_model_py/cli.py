@@ -1,18 +1,23 @@
 """``chain-model``: evaluate the chain model from the command line.
 
-Exit status: 0 on success, 2 for bad arguments or parameters (one line on
-standard error saying what is wrong), 1 for other failures.
+Exit status: 0 on success, 2 for bad arguments or parameters or a file that
+cannot be read or written (one line on standard error saying what is
+wrong), 3 when ``select`` ranked the readable part of a damaged bag (with a
+warning line), 1 for other failures.  Every file written appears whole or
+not at all.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import itertools
 import json
 import math
 import os
+import stat
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from importlib import resources
 from typing import Any, NoReturn
 
@@ -22,8 +27,15 @@ from . import design, geometry
 from .model import ChainModel, ChainResult, tabulate_efficiency
 from .parameters import PARAMETER_SPECS, ChainParams, ParameterError
 from .paramfile import ParameterFileError, load_params
+from .tables import check_regular_file
 
 DEFAULT_PARAMS = os.path.join("params", "chain_drive.yaml")
+DAMAGED = 3
+# Grids beyond these take more memory or time than a design map is worth:
+# about 200 bytes a point for the efficiency and slack maps, and a model
+# built for every (speed, torque, teeth) combination of the teeth map.
+MAX_GRID_POINTS = 1_000_000
+MAX_TEETH_EVALUATIONS = 20_000
 
 
 class UsageError(Exception):
@@ -82,13 +94,49 @@ def default_params_path() -> str:
     return str(resources.files("chain_model_py") / "data" / "chain_drive.yaml")
 
 
+def _load(path: str, overrides: dict[str, Any] | None = None) -> ChainParams:
+    try:
+        check_regular_file(path)
+    except ValueError as exc:
+        raise UsageError(f"chain-model: {exc}") from None
+    return load_params(path, overrides=overrides)
+
+
 def params_from_args(args: argparse.Namespace) -> ChainParams:
     overrides: dict[str, Any] = {}
     for option, name in (("driving_teeth", "driving_teeth"), ("driven_teeth", "driven_teeth"), ("pitch", "pitch")):
         value = getattr(args, option, None)
         if value is not None:
             overrides[name] = value
-    return load_params(args.params or default_params_path(), overrides=overrides)
+    return _load(args.params or default_params_path(), overrides)
+
+
+@contextlib.contextmanager
+def output_file(path: str) -> Iterator[str]:
+    """A name to write ``path`` under: a partial file beside it, moved onto
+    ``path`` when the block ends without error and removed otherwise, so
+    that a full disk or a failed plot leaves no truncated file that looks
+    whole.  A path that is not a regular file (``/dev/stdout``) is written
+    directly.  A write error names ``path``."""
+    try:
+        special = not stat.S_ISREG(os.stat(path).st_mode)
+    except OSError:
+        special = False
+    folder, name = os.path.split(path)
+    stem, ext = os.path.splitext(name)
+    # The extension stays last: matplotlib takes the format from it.
+    partial = path if special else os.path.join(folder, f".{stem}.partial{ext}")
+    try:
+        yield partial
+        if not special:
+            os.replace(partial, path)
+    except BaseException as exc:
+        if not special:
+            with contextlib.suppress(OSError):
+                os.unlink(partial)
+        if isinstance(exc, OSError):
+            raise OSError(exc.errno, exc.strerror, path) from None
+        raise
 
 
 def result_json(model: ChainModel, r: ChainResult) -> dict[str, Any]:
@@ -191,7 +239,7 @@ CASES: tuple[tuple[str, str, float, float], ...] = (
 def cmd_cases(args: argparse.Namespace) -> int:
     """The paper's validation cases and the operating points a simulator
     meets outside the fitted envelope, in one table."""
-    base = load_params(args.params or default_params_path())
+    base = _load(args.params or default_params_path())
     print(
         f"{'case':<24} {'set':>6} {'w_p':>7} {'C_p':>7} {'eta %':>7} {'eta_T':>8} {'T_s N':>8} {'T_t N':>8} "
         f"{'C_c N*m':>8} {'loss W':>8}  flags"
@@ -210,23 +258,35 @@ def cmd_cases(args: argparse.Namespace) -> int:
 
 def grid(text: str) -> tuple[float, ...]:
     """``START:STOP:COUNT`` (inclusive, evenly spaced) or ``A,B,C``."""
+    values: tuple[float, ...]
     try:
         if ":" in text:
             start, stop, count = text.split(":")
-            n = int(count)
+            values, n = (float(start), float(stop)), int(count)
             if n < 2:
                 raise ValueError
-            values = tuple(float(x) for x in np.linspace(float(start), float(stop), n))
         else:
             values = tuple(float(x) for x in text.split(","))
+            n = len(values)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not START:STOP:COUNT (COUNT >= 2) or A,B,C") from None
-    if (
-        len(values) < 2
-        or not all(math.isfinite(v) for v in values)
-        or any(b <= a for a, b in itertools.pairwise(values))
-    ):
-        raise argparse.ArgumentTypeError(f"{text!r}: need at least two finite, increasing values")
+    if n > MAX_GRID_POINTS:
+        raise argparse.ArgumentTypeError(f"{text!r}: at most {MAX_GRID_POINTS} values")
+
+    def check(values: tuple[float, ...]) -> None:
+        if (
+            len(values) < 2
+            or not all(math.isfinite(v) for v in values)
+            or any(b <= a for a, b in itertools.pairwise(values))
+        ):
+            raise argparse.ArgumentTypeError(f"{text!r}: need at least two finite, increasing values")
+
+    # The ends are checked before linspace, which would warn about inf on
+    # lines of its own; the spread values after, for steps that underflow.
+    check(values)
+    if len(values) < n:
+        values = tuple(float(x) for x in np.linspace(values[0], values[1], n))
+        check(values)
     return values
 
 
@@ -235,6 +295,24 @@ def cmd_map(args: argparse.Namespace) -> int:
     teeth (Fig. 9) or slack tension against speed (Fig. 16, 19)."""
     if not (args.csv or args.png):
         raise UsageError("chain-model map: give --csv FILE, --png FILE or both")
+    driving = range(args.driving_range[0], args.driving_range[1] + 1)
+    driven = range(args.driven_range[0], args.driven_range[1] + 1)
+    points = len(args.speeds) * len(args.torques)
+    if args.kind == "efficiency" and points > MAX_GRID_POINTS:
+        raise UsageError(
+            f"chain-model map: {len(args.speeds)} speeds x {len(args.torques)} torques is {points} points; "
+            f"at most {MAX_GRID_POINTS}"
+        )
+    if args.kind == "teeth" and points * (len(driving) + len(driven)) > MAX_TEETH_EVALUATIONS:
+        raise UsageError(
+            f"chain-model map --kind teeth: {points} speed-torque points x {len(driving) + len(driven)} sprockets "
+            f"is more than {MAX_TEETH_EVALUATIONS}"
+        )
+    if args.kind == "slack" and len(args.speeds) * len(driving) > MAX_GRID_POINTS:
+        raise UsageError(
+            f"chain-model map --kind slack: {len(args.speeds)} speeds x {len(driving)} sprockets is more than "
+            f"{MAX_GRID_POINTS} points"
+        )
     model = ChainModel(params_from_args(args))
     p = model.params
     if args.kind == "efficiency":
@@ -244,64 +322,69 @@ def cmd_map(args: argparse.Namespace) -> int:
                 f"efficiency map of the {p.driving_teeth}/{p.driven_teeth} pair (fraction), rows: speed rad/s, "
                 f"columns: torque N*m\nwritten by: chain-model {' '.join(args.argv)}"
             )
-            table.to_csv(args.csv, comment)
+            with output_file(args.csv) as path:
+                table.to_csv(path, comment)
         if args.png:
             from .plots import efficiency_map_png
 
-            efficiency_map_png(
-                args.png,
-                np.array(args.speeds),
-                np.array(args.torques),
-                np.array(table.efficiency),
-                f"efficiency, {p.driving_teeth}/{p.driven_teeth} sprockets (eq. 8)",
-            )
+            with output_file(args.png) as path:
+                efficiency_map_png(
+                    path,
+                    np.array(args.speeds),
+                    np.array(args.torques),
+                    np.array(table.efficiency),
+                    f"efficiency, {p.driving_teeth}/{p.driven_teeth} sprockets (eq. 8)",
+                )
     elif args.kind == "teeth":
-        points = [(w, c) for w in args.speeds for c in args.torques]
-        driving, driven = (
-            range(args.driving_range[0], args.driving_range[1] + 1),
-            range(args.driven_range[0], args.driven_range[1] + 1),
-        )
-        by_n1, by_n2 = design.efficiency_against_teeth(p, points, driving, driven)
-        labels = [f"{w:g} rad/s, {c:g} N*m" for w, c in points]
+        pairs = [(w, c) for w in args.speeds for c in args.torques]
+        by_n1, by_n2 = design.efficiency_against_teeth(p, pairs, driving, driven)
+        labels = [f"{w:g} rad/s, {c:g} N*m" for w, c in pairs]
         if args.csv:
-            with open(args.csv, "w", encoding="utf-8") as f:
+            with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
                 f.write("speed_rad_s,torque_Nm,axis,teeth,efficiency\n")
-                for (w, c), r1, r2 in zip(points, by_n1, by_n2, strict=True):
+                for (w, c), r1, r2 in zip(pairs, by_n1, by_n2, strict=True):
                     f.writelines(f"{w:g},{c:g},driving,{n},{e:.9f}\n" for n, e in zip(driving, r1, strict=True))
                     f.writelines(f"{w:g},{c:g},driven,{n},{e:.9f}\n" for n, e in zip(driven, r2, strict=True))
         if args.png:
             from .plots import teeth_png
 
-            teeth_png(args.png, list(driving), list(driven), by_n1, by_n2, labels)
+            with output_file(args.png) as path:
+                teeth_png(path, list(driving), list(driven), by_n1, by_n2, labels)
     else:
-        driving = range(args.driving_range[0], args.driving_range[1] + 1)
         torque = args.torques[0]
         slack = design.slack_against_speed(p, np.array(args.speeds), driving, torque)
         if args.csv:
-            with open(args.csv, "w", encoding="utf-8") as f:
+            with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
                 f.write("speed_rad_s," + ",".join(f"N1={n}" for n in driving) + "\n")
                 for i, w in enumerate(args.speeds):
                     f.write(f"{w:g}," + ",".join(f"{slack[j, i]:.6f}" for j in range(len(driving))) + "\n")
         if args.png:
             from .plots import slack_png
 
-            slack_png(args.png, np.array(args.speeds), list(driving), slack, torque)
+            with output_file(args.png) as path:
+                slack_png(path, np.array(args.speeds), list(driving), slack, torque)
     for path in (args.csv, args.png):
         if path:
             print(f"wrote {path}")
     return 0
 
 
-def teeth_range(text: str) -> tuple[int, int]:
-    """``A..B`` whole numbers."""
-    lo, sep, hi = text.partition("..")
-    try:
-        a, b = int(lo), int(hi)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not A..B") from None
-    if not sep or not 3 <= a <= b:
-        raise argparse.ArgumentTypeError(f"{text!r}: need 3 <= A <= B")
-    return a, b
+def teeth_range(parameter: str) -> Callable[[str], tuple[int, int]]:
+    """An argparse type: ``A..B`` whole numbers within the parameter's range."""
+    spec = PARAMETER_SPECS[parameter]
+    low, high = int(spec.low or 3), int(spec.high or 1000)
+
+    def parse(text: str) -> tuple[int, int]:
+        lo, sep, hi = text.partition("..")
+        try:
+            a, b = int(lo), int(hi)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not A..B") from None
+        if not sep or not low <= a <= b <= high:
+            raise argparse.ArgumentTypeError(f"{text!r}: need {low} <= A <= B <= {high}")
+        return a, b
+
+    return parse
 
 
 def ratio_range(text: str) -> tuple[float, float]:
@@ -311,7 +394,7 @@ def ratio_range(text: str) -> tuple[float, float]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not LO..HI") from None
     if not sep or not (0 < a <= b) or not math.isfinite(b):
-        raise argparse.ArgumentTypeError(f"{text!r}: need 0 < LO <= HI")
+        raise argparse.ArgumentTypeError(f"{text!r}: need 0 < LO <= HI, finite")
     return a, b
 
 
@@ -334,9 +417,10 @@ def cmd_fit(args: argparse.Namespace) -> int:
     else:
         result = calibration.fit(data, base, reduced=args.reduced)
     text = calibration.parameter_file_text(result.values, f"fitted by: chain-model {' '.join(args.argv)}")
-    with open(args.output, "w", encoding="utf-8") as f:
-        f.write(text)
-    load_params(args.output)  # the file must load as it is written
+    with output_file(args.output) as path:
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(text)
+        load_params(path)  # the file must load as it is written
     for line in result.report:
         print(line)
     for name, value in result.values.items():
@@ -349,11 +433,15 @@ def cmd_fit(args: argparse.Namespace) -> int:
 def cmd_select(args: argparse.Namespace) -> int:
     """Rank sprocket pairs by the energy they lose over a duty cycle."""
     base = params_from_args(args)
-    duty = _duty_from_bag(args.duty) if args.duty.endswith(".mcap") else design.read_duty_csv(args.duty)
+    warnings: list[str] = []
+    duty = _duty_from_bag(args.duty, warnings) if args.duty.endswith(".mcap") else design.read_duty_csv(args.duty)
+    for warning in warnings:
+        print(f"chain-model select: warning: {warning}", file=sys.stderr)
+    code = DAMAGED if warnings else 0
     results = design.select_pairs(base, duty, args.ratio, args.driving, args.driven)
     if args.json:
         print(json.dumps([r.__dict__ for r in results], indent=2))
-        return 0
+        return code
     print(f"duty: {args.duty}, {duty.time_s[-1] - duty.time_s[0]:.1f} s; ratio = N2/N1")
     print(
         f"{'pair':>7} {'ratio':>7} {'mean eff %':>10} {'lost kJ':>9} {'peak T_t N':>10} {'fitted range':>12} "
@@ -365,14 +453,16 @@ def cmd_select(args: argparse.Namespace) -> int:
             f"{r.energy_lost_J / 1e3:9.3f} {r.peak_tight_tension_N:10.1f} {'yes' if r.in_envelope else 'no':>12} "
             f"{r.outside_time_s:9.2f}"
         )
-    return 0
+    return code
 
 
-def _duty_from_bag(path: str) -> design.Duty:
+def _duty_from_bag(path: str, warnings: list[str]) -> design.Duty:
     """engine/speed and engine/torque of a bag, through chain_drive's bag
-    module (installed with the ROS package)."""
+    module (installed with the ROS package); the damage it finds (as
+    ``chain-bag info`` reports it) goes to ``warnings``."""
     try:
         from chain_drive.bag import BagError, read_bag
+        from chain_drive.compare import NUMERIC_TYPES
     except ImportError:
         raise UsageError(
             "chain-model select: reading a bag needs the chain_drive package (source the workspace)"
@@ -381,8 +471,9 @@ def _duty_from_bag(path: str) -> design.Duty:
         bag = read_bag(path)
     except BagError as exc:
         raise UsageError(f"chain-model select: {exc}") from None
-    speed = [(t, m.data) for t, m in bag.decoded("/engine/speed")]
-    torque = [(t, m.data) for t, m in bag.decoded("/engine/torque")]
+    speed = [(t, m.data) for t, m in bag.decoded("/engine/speed", NUMERIC_TYPES)]
+    torque = [(t, m.data) for t, m in bag.decoded("/engine/torque", NUMERIC_TYPES)]
+    warnings.extend(bag.warnings)
     if len(speed) < 2 or len(torque) < 2:
         raise UsageError(f"chain-model select: {path} has no /engine/speed and /engine/torque samples")
     times = np.array(sorted({t for t, _ in speed} | {t for t, _ in torque}), dtype=np.float64)
@@ -467,14 +558,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     mp.add_argument(
         "--driving-range",
-        type=teeth_range,
+        type=teeth_range("driving_teeth"),
         default=(14, 20),
         metavar="A..B",
         help="driving teeth for --kind teeth and slack (default 14..20)",
     )
     mp.add_argument(
         "--driven-range",
-        type=teeth_range,
+        type=teeth_range("driven_teeth"),
         default=(36, 48),
         metavar="C..D",
         help="driven teeth for --kind teeth (default 36..48)",
@@ -508,10 +599,18 @@ def build_parser() -> argparse.ArgumentParser:
         help="CSV with time_s, speed_rad_s, torque_Nm, or a bag (.mcap) with /engine/speed and /engine/torque",
     )
     sel.add_argument(
-        "--driving", type=teeth_range, default=(13, 20), metavar="A..B", help="driving teeth to try (default 13..20)"
+        "--driving",
+        type=teeth_range("driving_teeth"),
+        default=(13, 20),
+        metavar="A..B",
+        help="driving teeth to try (default 13..20)",
     )
     sel.add_argument(
-        "--driven", type=teeth_range, default=(30, 50), metavar="C..D", help="driven teeth to try (default 30..50)"
+        "--driven",
+        type=teeth_range("driven_teeth"),
+        default=(30, 50),
+        metavar="C..D",
+        help="driven teeth to try (default 30..50)",
     )
     sel.add_argument("--json", action="store_true")
     sel.set_defaults(func=cmd_select)
@@ -535,6 +634,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except BrokenPipeError:
         return 1
+    except OSError as exc:  # an output folder that is missing, a full disk
+        print(f"chain-model: {exc.filename or ''}: cannot write: {exc.strerror or exc}", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print("chain-model: out of memory (a smaller grid or file would fit)", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
