@@ -124,6 +124,9 @@ class Damage:
 
 def cmd_info(args: argparse.Namespace, damage: Damage) -> int:
     bag = damage.read(args.bag)
+    # A payload that is not a message of its type is damage too.
+    bag.decodable(m for m in bag.messages if message_class(m.type_name) is not None)
+    damage.report()
     data = {
         "topics": [{"name": t.name, "type": t.type_name, "count": t.count} for t in bag.topics.values()],
         "duration_s": bag.duration_s,
