@@ -1,9 +1,11 @@
-"""Bag benchmarks: deterministic replay speed of a 1 kHz bag, and how fast
-chain-bag record takes messages with none lost."""
+"""Bag benchmarks: deterministic replay speed of a 1 kHz bag, how fast
+chain-bag record takes messages with none lost, and how much a recorder
+killed with SIGKILL loses."""
 
 from __future__ import annotations
 
 import dataclasses
+import random
 import signal
 import tempfile
 import time
@@ -70,10 +72,55 @@ def record_messages_per_s(folder: Path, count: int = 20000) -> float:
     return (count - 1) / ((decoded[-1][0] - decoded[0][0]) * 1e-9)
 
 
+def record_loss_on_sigkill_s(folder: Path, trials: int = 4, rate_hz: float = 1000.0) -> float:
+    """The longest span of messages (in seconds at ``rate_hz``) missing from
+    the file of a recorder killed with SIGKILL at a random moment, over
+    ``trials`` kills; what is kept must be a clean prefix."""
+    rng = random.Random(11)
+    worst = 0.0
+    for trial in range(trials):
+        path = folder / f"killed{trial}.mcap"
+        with ros_domain() as domain:
+            recorder = Process(
+                [executable("chain_drive", "chain-bag"), "record", "-o", str(path), "/bench/value"],
+                domain,
+                folder / "rec.log",
+            )
+            context = Context()
+            rclpy.init(context=context, domain_id=domain)
+            node = Node("bench_pub", context=context)
+            try:
+                deep = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10_000, reliability=ReliabilityPolicy.RELIABLE)
+                pub = node.create_publisher(Float64, "/bench/value", deep)
+                wait_for(pub.get_subscription_count, 20, "the recorder")
+                msg = Float64()
+                sent = 0
+                start = time.perf_counter()
+                until = start + 3.0 + 2.0 * rng.random()
+                while (now := time.perf_counter()) < until:
+                    while sent < (now - start) * rate_hz:
+                        msg.data = float(sent)
+                        pub.publish(msg)
+                        sent += 1
+                    time.sleep(0.0005)
+                recorder.popen.send_signal(signal.SIGKILL)
+                recorder.popen.wait(10)
+            finally:
+                recorder.stop()
+                node.destroy_node()
+                context.try_shutdown()
+        values = [m.data for _, m in read_bag(path).decoded("/bench/value")]
+        if values != [float(i) for i in range(len(values))]:
+            raise RuntimeError("a killed recording is not a clean prefix")
+        worst = max(worst, (sent - len(values)) / rate_hz)
+    return worst
+
+
 def run() -> dict[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         return {
             "replay_realtime_factor": replay_realtime_factor(folder),
             "record_messages_per_s": record_messages_per_s(folder),
+            "record_loss_on_sigkill_s": record_loss_on_sigkill_s(folder),
         }
