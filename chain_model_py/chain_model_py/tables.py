@@ -9,6 +9,11 @@ from collections.abc import Sequence
 import numpy as np
 import numpy.typing as npt
 
+from .textfile import TextFileError, read_text
+
+MAX_TABLE_BYTES = 64 << 20
+"""Largest CSV table read, bytes (a million rows of a few columns)."""
+
 
 def read_columns(
     path: str,
@@ -20,12 +25,16 @@ def read_columns(
     Raises ``error`` naming the file, and the line and column of a value
     that is not a finite number."""
     try:
-        with open(path, encoding="utf-8", newline="") as f:
-            reader = csv.DictReader(row for row in f if row.strip() and not row.lstrip().startswith("#"))
-            rows = list(reader)
-            header = reader.fieldnames or []
-    except OSError as exc:
-        raise error(f"{path}: cannot read: {exc.strerror}") from None
+        text = read_text(path, "table", MAX_TABLE_BYTES)
+    except TextFileError as exc:
+        raise error(str(exc)) from None
+    try:
+        lines = text.splitlines(keepends=True)
+        reader = csv.DictReader(row for row in lines if row.strip() and not row.lstrip().startswith("#"))
+        rows = list(reader)
+        header = reader.fieldnames or []
+    except csv.Error as exc:
+        raise error(f"{path}: not a CSV table ({exc})") from None
     missing = [c for c in required if c not in header]
     if missing:
         raise error(f"{path}: missing column(s) {', '.join(missing)} (need {', '.join(required)})")
