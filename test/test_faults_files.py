@@ -52,10 +52,13 @@ def test_costly_yaml_is_refused_quickly(tmp_path: Path, case: str) -> None:
 
 def test_a_value_of_any_size_is_quoted_briefly(tmp_path: Path) -> None:
     path = tmp_path / "p.yaml"
-    path.write_text(f"chain_drive:\n  ros__parameters:\n    sprocket_set: {'x' * 100_000}\n")
+    path.write_text(f"chain_drive:\n  ros__parameters:\n    sprocket_set: {'x' * 4000}\n")
     with pytest.raises(ParameterError) as info:
         load_params(str(path))
     assert "no set named" in str(info.value) and len(str(info.value)) < 400
+    path.write_text(f"chain_drive:\n  ros__parameters:\n    sprocket_set: {'x' * 100_000}\n")
+    with pytest.raises(ParameterError, match="100000 characters long, over the limit of 4096"):
+        load_params(str(path))
 
 
 @pytest.mark.parametrize(

@@ -21,6 +21,9 @@ from .messages import brief
 
 ParameterValue = bool | int | float | str | tuple[str, ...] | tuple[int, ...]
 
+MAX_TEXT_LENGTH = 4096
+"""Longest string value, characters: a path (PATH_MAX), a name or a frame id."""
+
 
 class ParameterError(ValueError):
     """A parameter value is missing, of the wrong type, out of range or
@@ -94,6 +97,7 @@ class ParamSpec:
         if self.kind == "str":
             if not isinstance(value, str):
                 raise ParameterError(self.name, f"must be a string (got {brief(value)})", source)
+            self._check_length(value, source)
             if self.choices and value not in self.choices:
                 allowed = ", ".join(repr(c) for c in self.choices)
                 raise ParameterError(self.name, f"must be one of {allowed} (got {brief(value)})", source)
@@ -101,6 +105,8 @@ class ParamSpec:
         if self.kind == "str[]":
             if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
                 raise ParameterError(self.name, f"must be a list of strings (got {brief(value)})", source)
+            for v in value:
+                self._check_length(v, source)
             return tuple(value)
         if self.kind == "int[]":
             if not isinstance(value, list | tuple) or not all(
@@ -111,6 +117,12 @@ class ParamSpec:
                 self._check_range(v, source)
             return tuple(value)
         raise AssertionError(f"unknown parameter kind {self.kind}")
+
+    def _check_length(self, value: str, source: str | None) -> None:
+        if len(value) > MAX_TEXT_LENGTH:
+            raise ParameterError(
+                self.name, f"is {len(value)} characters long, over the limit of {MAX_TEXT_LENGTH}", source
+            )
 
     def _check_range(self, value: float, source: str | None) -> None:
         if (self.low is not None and value < self.low) or (self.high is not None and value > self.high):
