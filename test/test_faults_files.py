@@ -108,16 +108,21 @@ def test_hostile_efficiency_maps(tmp_path: Path, content: bytes, fragment: str) 
     assert len(str(info.value)) < 400
 
 
-def test_chain_model_refuses_a_hostile_file_in_one_line(tmp_path: Path) -> None:
-    path = tmp_path / "bomb.yaml"
-    path.write_text(_alias_bomb())
-    run = subprocess.run(
+def evaluate_with(path: Path) -> subprocess.CompletedProcess[str]:
+    """``chain-model eval`` with a parameter file, as a user runs it."""
+    return subprocess.run(
         [installed("chain-model"), "eval", "--speed", "300", "--torque", "100", "--params", str(path)],
         capture_output=True,
         text=True,
         timeout=60,
         check=False,
     )
+
+
+def test_chain_model_refuses_a_hostile_file_in_one_line(tmp_path: Path) -> None:
+    path = tmp_path / "bomb.yaml"
+    path.write_text(_alias_bomb())
+    run = evaluate_with(path)
     assert run.returncode == 2
     assert run.stderr.count("\n") == 1 and str(path) in run.stderr and "aliases" in run.stderr
 
@@ -125,12 +130,6 @@ def test_chain_model_refuses_a_hostile_file_in_one_line(tmp_path: Path) -> None:
 def test_unknown_keys_warn_and_run_in_the_cli_as_in_the_node(tmp_path: Path) -> None:
     path = tmp_path / "typo.yaml"
     path.write_text(PARAMS_FILE.read_text().replace("      c: 98.687", "      cc: 98.687"))
-    run = subprocess.run(
-        [installed("chain-model"), "eval", "--speed", "300", "--torque", "100", "--params", str(path)],
-        capture_output=True,
-        text=True,
-        timeout=60,
-        check=False,
-    )
+    run = evaluate_with(path)
     assert run.returncode == 0, run.stderr
     assert run.stderr.strip() == f"chain-model: warning: {path}: ignoring unknown parameter 'efficiency.cc'"

@@ -20,7 +20,7 @@ from typing import Any
 import pytest
 import yaml
 from builtin_interfaces.msg import Time
-from chain_drive.ros_params import ALL_SPECS, RCLPY_PARAMETERS
+from chain_drive.ros_params import ALL_SPECS, PARAMETER_TYPES, RCLPY_PARAMETERS
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
@@ -32,7 +32,6 @@ from .ros_graph import ros_domain, ros_env, wait_for
 from .test_node import Graph, core, values
 
 pytestmark = pytest.mark.ros
-ROOT = Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture
@@ -45,14 +44,9 @@ def graph(tmp_path: Path) -> Iterator[Graph]:
             g.close()
 
 
-_KIND_TYPE = {
-    "bool": ParameterType.PARAMETER_BOOL,
-    "int": ParameterType.PARAMETER_INTEGER,
-    "float": ParameterType.PARAMETER_DOUBLE,
-    "str": ParameterType.PARAMETER_STRING,
-    "str[]": ParameterType.PARAMETER_STRING_ARRAY,
-    "int[]": ParameterType.PARAMETER_INTEGER_ARRAY,
-}
+ROOT = Path(__file__).resolve().parent.parent
+
+
 HUGE = "x" * 1_000_000
 
 
@@ -82,7 +76,7 @@ def must_fail(name: str, value: ParameterValue) -> bool:
     integer out of any range, a huge string, an empty or mismatched table)
     but a bool."""
     kind = ALL_SPECS[name].kind if name in ALL_SPECS else "bool"
-    return value.type != _KIND_TYPE[kind] or kind != "bool"
+    return value.type != PARAMETER_TYPES[kind] or kind != "bool"
 
 
 def test_every_parameter_survives_every_value_type(graph: Graph) -> None:

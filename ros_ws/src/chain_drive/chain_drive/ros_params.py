@@ -108,7 +108,7 @@ class NodeConfig:
         return config
 
 
-_TYPES = {
+PARAMETER_TYPES = {
     "bool": ParameterType.PARAMETER_BOOL,
     "int": ParameterType.PARAMETER_INTEGER,
     "float": ParameterType.PARAMETER_DOUBLE,
@@ -122,7 +122,7 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     """The parameter descriptor `ros2 param describe` shows for a spec."""
     d = ParameterDescriptor(
         name=spec.name,
-        type=_TYPES[spec.kind],
+        type=PARAMETER_TYPES[spec.kind],
         description=spec.describe(),
         additional_constraints=f"unit: {spec.unit}" if spec.unit else "",
         read_only=spec.read_only,
