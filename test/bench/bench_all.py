@@ -11,7 +11,7 @@ import platform
 import sys
 from pathlib import Path
 
-from . import bench_bags, bench_core, bench_node
+from . import bench_bags, bench_core, bench_flood, bench_node
 
 TARGETS = {
     "scalar_step_us": ("<=", 3.0, "us"),
@@ -24,6 +24,23 @@ TARGETS = {
     "node_cpu_percent": ("<=", 50.0, "% core"),
     "replay_realtime_factor": (">=", 100.0, "x"),
     "record_messages_per_s": ("", 0.0, "msg/s"),
+    "record_loss_on_sigkill_s": ("<=", 1.0, "s"),
+    "flood_base_ticks_per_s": ("", 0.0, "ticks/s"),
+    "flood_ticks_per_s": ("", 0.0, "ticks/s"),
+    "flood_diag_gap_max_s": ("", 0.0, "s"),
+    "flood_rss_before_MB": ("", 0.0, "MiB"),
+    "flood_rss_end_MB": ("", 0.0, "MiB"),
+    "flood_rss_peak_MB": ("", 0.0, "MiB"),
+    "flood_node_cpu_percent": ("", 0.0, "% core"),
+    "flood_sent_speed": ("", 0.0, "msg"),
+    "flood_sent_nan": ("", 0.0, "msg"),
+    "flood_sent_joint": ("", 0.0, "msg"),
+    "flood_sent_huge_joint": ("", 0.0, "msg"),
+    "flood_in_speed_hz": ("", 0.0, "Hz"),
+    "flood_in_torque_hz": ("", 0.0, "Hz"),
+    "flood_in_joint_hz": ("", 0.0, "Hz"),
+    "flood_rejected_per_s": ("", 0.0, "1/s"),
+    "flood_window_s": ("", 0.0, "s"),
 }
 
 
@@ -34,6 +51,7 @@ def main() -> int:
     results: dict[str, float] = {}
     # The node on one core and its feeder on the other.
     results.update(bench_node.run(out))
+    results.update(bench_flood.run(out))
     results.update(bench_bags.run())
     os.sched_setaffinity(0, {min(cores)})  # the model's figures are for one core
     results.update(bench_core.run())
