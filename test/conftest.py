@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import pytest
 from hypothesis import settings
 
 from chain_model_py import ChainModel, ChainParams, load_params
+
+if TYPE_CHECKING:
+    from .node_graph import Graph
 
 # Examples take microseconds; a deadline would only measure a busy host.
 settings.register_profile("chain_drive", deadline=None)
@@ -43,3 +48,18 @@ def installed(executable: str) -> str:
         if candidate.is_file() and os.access(candidate, os.X_OK):
             return str(candidate)
     pytest.fail(f"{executable} is not on PATH: run the tests with `make test`, which builds and sources ros_ws")
+
+
+@pytest.fixture
+def graph(tmp_path: Path) -> Iterator[Graph]:
+    """chain_drive_node (started by the test) and a probe on a private DDS
+    domain; ROS is imported only by the tests that ask for it."""
+    from .node_graph import Graph
+    from .ros_graph import ros_domain
+
+    with ros_domain() as domain:
+        g = Graph(domain, tmp_path)
+        try:
+            yield g
+        finally:
+            g.close()

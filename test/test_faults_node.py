@@ -13,7 +13,6 @@ import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -27,21 +26,12 @@ from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import ListParameters, SetParameters
 from rclpy.parameter_client import AsyncParameterClient
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
 
-from .ros_graph import ros_domain, ros_env, wait_for
-from .test_node import Graph, core, values
+from .node_graph import Graph, core, values
+from .ros_graph import ros_env, wait_for
 
 pytestmark = pytest.mark.ros
-
-
-@pytest.fixture
-def graph(tmp_path: Path) -> Iterator[Graph]:
-    with ros_domain() as domain:
-        g = Graph(domain, tmp_path)
-        try:
-            yield g
-        finally:
-            g.close()
 
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -150,6 +140,21 @@ def test_sprocket_parameters_follow_the_model(graph: Graph) -> None:
     assert graph.probe.get_parameters("sprocket_set", "driving_teeth") == ["15-36", 14]
 
 
+def test_undecodable_and_oversized_joint_states_are_rejected(graph: Graph) -> None:
+    graph.start()
+    graph.settle(core(300.0, 100.0))
+    graph.drive(None)
+    raw = graph.probe.publisher(JointState, "engine/joint_state")
+    # A publisher may send serialised bytes: these are no JointState.
+    raw.publish(b"\x00\x01\x00\x00" + b"\xff" * 40)
+    status = graph.status(lambda s: "undecodable" in values(s)["last_rejection"])
+    assert status.level == DiagnosticStatus.ERROR
+    raw.publish(JointState(name=["j"] * 5000, velocity=[1.0] * 5000, effort=[1.0] * 5000))
+    graph.status(lambda s: "over the limit of 16384" in values(s)["last_rejection"])
+    assert int(values(graph.status())["rejected engine/joint_state"]) == 2
+    graph.settle(core(300.0, 100.0))
+
+
 def rss_mb(pid: int) -> float:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("VmRSS:"):
@@ -174,8 +179,10 @@ def test_an_input_flood_does_not_stop_the_node(graph: Graph) -> None:
         )
         for kind in ("speed", "nan", "joint", "huge_joint")
     ]
-    for flood in floods:
-        flood.wait(60)
+    rss_samples = []
+    while any(f.poll() is None for f in floods) and time.monotonic() < start + 60:
+        rss_samples.append(rss_mb(process.popen.pid))
+        time.sleep(0.5)
     end = time.monotonic()
     sent = [int((f.stdout.read() if f.stdout else b"0").strip() or 0) for f in floods]
     rss_after = rss_mb(process.popen.pid)
@@ -184,7 +191,7 @@ def test_an_input_flood_does_not_stop_the_node(graph: Graph) -> None:
     ticks = [int(values(s)["ticks"]) for _, s in during]
     print(
         f"flood: sent {sent}; diagnostics gaps {[round(g, 2) for g in gaps]}; ticks {ticks}; "
-        f"RSS {rss_before:.0f} -> {rss_after:.0f} MB"
+        f"RSS {rss_before:.0f} -> {rss_after:.0f} MB ({[round(r) for r in rss_samples]})"
     )
     assert min(sent) > 0 and len(during) >= 3
     # Liveness, not speed (make bench measures the rate): the timer runs and
@@ -194,7 +201,11 @@ def test_an_input_flood_does_not_stop_the_node(graph: Graph) -> None:
     assert any(s.level == DiagnosticStatus.ERROR and "not finite" in s.message for _, s in during)
     assert any(float(values(s)["input_rate_hz engine/speed"]) > 100 for _, s in during)
     assert int(values(during[-1][1]).get("rejected engine/joint_state", "0")) > 0
-    assert rss_after - rss_before < 40
+    # Memory levels off: what DDS holds for the newest messages (some of
+    # them 5.6 MB), not a backlog that grows with the flood.
+    half = len(rss_samples) // 2
+    assert rss_after - max(rss_samples[:half]) < 20, rss_samples
+    assert rss_after - rss_before < 80, rss_samples
     graph.settle(core(300.0, 100.0))
     assert process.alive()
 
@@ -291,6 +302,9 @@ def test_use_sim_time_can_be_switched_at_runtime(graph: Graph) -> None:
         return last is not None and 1000 <= last.header.stamp.sec < 2000
 
     wait_for(sim_stamp, 15, "wheel/joint_state stamped with sim time")
+    # Switching the time source is no jump of the simulated time.
+    time.sleep(1.2)  # a diagnostics report from after the switch
+    assert values(graph.status())["clock_jumps_forward"] == "0"
     assert graph.probe.set_parameters(use_sim_time=False)[0].successful
     wait_for(lambda: (m := graph.joint.last()) is not None and m.header.stamp.sec > 1_000_000, 15, "wall time again")
 

@@ -15,7 +15,7 @@ from PIL import Image
 from chain_model_py import ChainModel, ChainParams, load_params
 
 from .conftest import PARAMS_FILE, ROOT, installed
-from .oracle import equations
+from .oracle import PAPER, equations
 
 # Known constants that are not the paper's (Tables 1-3 are the starting point).
 TRUE = {
@@ -82,24 +82,7 @@ def test_fit_recovers_known_constants_within_their_noise(tmp_path: Path) -> None
 
 
 def test_fit_of_the_papers_constants_round_trips(tmp_path: Path) -> None:
-    paper = {
-        "c": 98.687,
-        "m1": -0.37372,
-        "m2": -0.90772,
-        "a1": 4.7222,
-        "a2": 5.4665,
-        "c01": 0.1623,
-        "c1": 0.01772,
-        "c2": -0.003692,
-        "c02": 0.8429,
-        "c3": -0.01835,
-        "c4": 0.003707,
-        "n": -0.05334,
-        "a": -6.304e-7,
-        "b": 7.267e-5,
-        "tc": -0.3734,
-        "d": 144.1,
-    }
+    paper = dict(PAPER)
     path = write_data(tmp_path / "paper.csv", paper, (0.0, 0.0, 0.0))
     out_file = tmp_path / "fitted.yaml"
     out = cli("fit", str(path), "-o", str(out_file))

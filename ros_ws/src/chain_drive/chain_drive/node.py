@@ -57,6 +57,10 @@ from .ros_params import (
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE)
 RCLError = _rclpy.RCLError
+MAX_INPUT_SAMPLES_PER_TICK = 10
+"""History depth of the engine inputs, and so the most samples of one input
+a tick takes: a deeper history would only hold older samples of a
+sample-and-hold input and let a flood cost more per tick."""
 MAX_JOINT_STATE_BYTES = 16 * 1024
 """Largest engine/joint_state message decoded, bytes (some 300 joints with
 20-character names); a larger one is rejected from its size alone, so that
@@ -94,11 +98,11 @@ def _changes(parameters: Sequence[Parameter]) -> dict[str, Any]:
     return {p.name: _plain(p.value) for p in parameters if p.name in ALL_SPECS}
 
 
-def _newest_only(qos: QoSProfile | int) -> QoSProfile:
-    """The data QoS with a history of one sample."""
+def _with_depth(qos: QoSProfile | int, depth: int) -> QoSProfile:
+    """The data QoS with a history of ``depth`` samples."""
     if isinstance(qos, int):
-        return QoSProfile(depth=1)
-    return QoSProfile(history=qos.history, depth=1, reliability=qos.reliability, durability=qos.durability)
+        return QoSProfile(depth=depth)
+    return QoSProfile(history=qos.history, depth=depth, reliability=qos.reliability, durability=qos.durability)
 
 
 def _stamp(now_ns: int) -> Time:
@@ -180,8 +184,11 @@ class ChainDriveNode(Node):
         self._received_at_report: dict[str, int] = {}
 
         qos: QoSProfile | int = qos_profile_sensor_data if config.qos_profile == "sensor_data" else config.qos_depth
-        self._input_depth = qos_profile_sensor_data.depth if config.qos_profile == "sensor_data" else config.qos_depth
-        self._make_inputs(qos)
+        self._input_depth = min(
+            qos_profile_sensor_data.depth if config.qos_profile == "sensor_data" else config.qos_depth,
+            MAX_INPUT_SAMPLES_PER_TICK,
+        )
+        self._make_inputs(_with_depth(qos, self._input_depth))
         self._make_outputs(qos)
         self.add_pre_set_parameters_callback(self._on_pre_set)
         self.add_on_set_parameters_callback(self._on_set)
@@ -244,7 +251,7 @@ class ChainDriveNode(Node):
             # copy until its size is checked (_on_joint_state_bytes), and
             # DDS holds only the newest one, so that a flood of huge ones
             # holds a single message in memory.
-            polled(JointState, "engine/joint_state", self._on_joint_state_bytes, _newest_only(qos), raw=True),
+            polled(JointState, "engine/joint_state", self._on_joint_state_bytes, _with_depth(qos, 1), raw=True),
         )
         self._polled = frozenset(i.subscription for i in self._inputs)
 
@@ -288,7 +295,7 @@ class ChainDriveNode(Node):
             return
         try:
             msg = deserialize_message(data, JointState)
-        except Exception as exc:  # rclpy raises a bare error for bytes that are not a JointState
+        except RuntimeError as exc:  # rclpy's RMWError: bytes that are not a JointState
             self._reject(topic, f"undecodable message: {brief(str(exc))}")
             return
         name = self._config.engine_joint
@@ -340,6 +347,9 @@ class ChainDriveNode(Node):
 
     def _tick(self) -> None:
         now_ns = self._time.now().nanoseconds
+        if now_ns == 0:
+            # Sim time before the first /clock: there is no time to step in.
+            return
         dt = self._step_length_s(now_ns)
         self._take_inputs(now_ns)
         if not (self._speed.received and self._torque.received):
@@ -499,6 +509,8 @@ class ChainDriveNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_post_set(self, parameters: list[Parameter]) -> None:
+        if any(p.name == "use_sim_time" for p in parameters):
+            self._restart_timer()
         if self._pending is None:
             return
         values, config, model = self._pending
@@ -508,6 +520,18 @@ class ChainDriveNode(Node):
         self._config = config
         self._make_stamped(config)
         self._sim.set_model(model)
+
+    def _restart_timer(self) -> None:
+        """A new tick timer for the clock's new time source.  A timer made
+        before a runtime switch to sim time did not tick at all for 15 s in
+        2 of 5 runs on a loaded host (the events executor's timer thread
+        keeps the old schedule); one made now starts as one made at
+        start-up with use_sim_time, which ticks.
+        The switch is not a jump of the simulated time: nothing is stepped
+        across it, and it is not counted as one."""
+        self.destroy_timer(self._timer)
+        self._last_tick_ns = None
+        self._timer = self.create_timer(1.0 / self._config.rate_hz, self._tick)
 
     @staticmethod
     def _set_label(p: ChainParams) -> str:

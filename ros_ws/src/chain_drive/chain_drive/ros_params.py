@@ -72,7 +72,17 @@ NODE_SPECS: dict[str, ParamSpec] = {
             choices=("reliable", "sensor_data"),
             read_only=True,
         ),
-        ParamSpec("qos_depth", "int", 10, "History depth of the reliable QoS.", "messages", 1, 10000, read_only=True),
+        ParamSpec(
+            "qos_depth",
+            "int",
+            10,
+            "History depth of the reliable QoS; the engine inputs keep at most 10, since only their newest "
+            "samples matter.",
+            "messages",
+            1,
+            10000,
+            read_only=True,
+        ),
     )
 }
 
