@@ -93,7 +93,7 @@ def slope_bounds(m: ChainModel, w: float, c: float) -> tuple[float, float]:
     construction: eta's own slopes (eq. 8 with the torque held at least at
     the envelope's edge) and the smoothstep's, whose slope is at most 1.5."""
     p = m.params
-    m1, m2 = abs(p.number("efficiency.m1")), p.number("efficiency.m2")
+    m1, m2 = abs(p.efficiency.m1), p.efficiency.m2
     tmin, eta_min = m.torque_min_Nm, m.efficiency_min
     ce = max(abs(c), tmin)
     d_eta_dw = m1 * ce**m2 / 100 + 1.5 * abs(c) / m.power_threshold_W

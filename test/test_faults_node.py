@@ -165,14 +165,16 @@ def rss_mb(pid: int) -> float:
 def test_an_input_flood_does_not_stop_the_node(graph: Graph) -> None:
     process = graph.start()
     graph.settle(core(300.0, 100.0))
+    # Stamped by the node when it publishes (its clock is wall time here):
+    # the probe in this process may be slowed by the flood too, the stamps not.
     arrivals: list[tuple[float, DiagnosticStatus]] = []
 
     def arrived(msg: DiagnosticArray) -> None:
-        arrivals.append((time.monotonic(), msg.status[0]))
+        arrivals.append((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, msg.status[0]))
 
     graph.probe.node.create_subscription(DiagnosticArray, "/diagnostics", arrived, 10)
     rss_before = rss_mb(process.popen.pid)
-    start = time.monotonic()
+    start, start_wall = time.monotonic(), time.time()
     floods = [
         subprocess.Popen(
             [sys.executable, "-m", "test.flood", kind, "6"], cwd=ROOT, env=ros_env(graph.domain), stdout=subprocess.PIPE
@@ -183,10 +185,11 @@ def test_an_input_flood_does_not_stop_the_node(graph: Graph) -> None:
     while any(f.poll() is None for f in floods) and time.monotonic() < start + 60:
         rss_samples.append(rss_mb(process.popen.pid))
         time.sleep(0.5)
-    end = time.monotonic()
+    end_wall = time.time()
     sent = [int((f.stdout.read() if f.stdout else b"0").strip() or 0) for f in floods]
     rss_after = rss_mb(process.popen.pid)
-    during = [(t, s) for t, s in arrivals if start <= t <= end]
+    time.sleep(1.5)  # the reports of the flood's last second, however late they come
+    during = [(t, s) for t, s in arrivals if start_wall <= t <= end_wall]
     gaps = [b[0] - a[0] for a, b in itertools.pairwise(during)]
     ticks = [int(values(s)["ticks"]) for _, s in during]
     print(

@@ -56,7 +56,7 @@ def test_k1_plus_k2_is_nearly_one_and_trends() -> None:
 
 def test_table2_constants_pair_up() -> None:
     p = ChainParams.defaults()
-    te = {k: p.number(f"tension_efficiency.{k}") for k in ("c01", "c1", "c2", "c02", "c3", "c4")}
+    te = {k: getattr(p.tension_efficiency, k) for k in ("c01", "c1", "c2", "c02", "c3", "c4")}
     assert te["c1"] == pytest.approx(-te["c3"], rel=0.05)
     assert te["c2"] == pytest.approx(-te["c4"], rel=0.05)
     assert te["c01"] + te["c02"] == pytest.approx(1.0, abs=0.01)

@@ -3,10 +3,13 @@ an error that names the file and the key, and nothing half-applied."""
 
 from __future__ import annotations
 
+from dataclasses import fields
 from pathlib import Path
 
 import pytest
-from chain_model_py.parameters import PARAMETER_SPECS
+from chain_model_py.parameters import GROUP_TYPES
+from chain_model_py.specs import PARAMETER_SPECS
+from chain_model_py.sprockets import SET_KEYS
 
 from chain_model_py import ChainModel, ChainParams, ParameterError, ParameterFileError, load_params
 
@@ -169,3 +172,17 @@ def test_every_spec_is_described_with_a_range_or_choices() -> None:
             assert all(isinstance(d, int | float) and spec.low <= d <= spec.high for d in defaults), spec.name
         if spec.kind == "str" and spec.choices:
             assert spec.default in spec.choices
+
+
+def test_every_spec_has_one_typed_home() -> None:
+    """The typed groups and the spec table name the same parameters, so a
+    typo in either fails here rather than at run time."""
+    typed = {f"{prefix}.{f.name}" for prefix, group in GROUP_TYPES.items() for f in fields(group)}
+    top_level = {"sprocket_set", *SET_KEYS, "pitch", "reference_driving_teeth", "reference_driven_teeth"}
+    tables = {name for name in PARAMETER_SPECS if name.startswith("sprocket_sets.")}
+    assert typed | top_level | tables == set(PARAMETER_SPECS)
+    assert not typed & (top_level | tables)
+    params = ChainParams.defaults()
+    for name in typed:
+        prefix, key = name.split(".")
+        assert getattr(getattr(params, prefix), key) == params[name]

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from chain_model_py.parameters import SET_KEYS, resolved_values
+from chain_model_py.sprockets import SET_KEYS, resolved_values
 from hypothesis import given
 from hypothesis import strategies as st
 

@@ -90,9 +90,9 @@ def test_fit_of_the_papers_constants_round_trips(tmp_path: Path) -> None:
     assert "max error" in out.stdout
     fitted = load_params(str(out_file))
     for key in ("c", "m1", "m2", "a1", "a2"):
-        assert fitted.number(f"efficiency.{key}") == pytest.approx(paper[key], rel=1e-6)
+        assert getattr(fitted.efficiency, key) == pytest.approx(paper[key], rel=1e-6)
     for key in ("c01", "c1", "c2", "c02", "c3", "c4"):
-        assert fitted.number(f"tension_efficiency.{key}") == pytest.approx(paper[key], rel=1e-4, abs=1e-7)
+        assert getattr(fitted.tension_efficiency, key) == pytest.approx(paper[key], rel=1e-4, abs=1e-7)
     # and the written file is one `chain-model eval` takes as it is
     assert cli("eval", "--params", str(out_file), "--speed", "300", "--torque", "100").returncode == 0
 
@@ -161,8 +161,8 @@ def test_few_tests_mode(tmp_path: Path) -> None:
     )
     assert out.returncode == 0, out.stderr
     fitted = load_params(str(out_file))
-    assert fitted.number("efficiency.a1") == pytest.approx(a1, abs=0.02)  # the map interpolates
-    assert fitted.number("efficiency.a2") == pytest.approx(a2, abs=0.02)
+    assert fitted.efficiency.a1 == pytest.approx(a1, abs=0.02)  # the map interpolates
+    assert fitted.efficiency.a2 == pytest.approx(a2, abs=0.02)
     one = tmp_path / "one.csv"
     one.write_text("\n".join(rows[:2]) + "\n")
     assert (

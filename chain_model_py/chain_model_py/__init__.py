@@ -7,9 +7,10 @@ then :meth:`ChainModel.evaluate` one operating point,
 """
 
 from .model import ChainArrays, ChainModel, ChainResult
-from .parameters import PARAMETER_SPECS, ChainParams, ParameterError, ParamSpec
+from .parameters import ChainParams
 from .paramfile import ParameterFileError, load_params
 from .simulator import ChainSimulator, ChainState
+from .specs import PARAMETER_SPECS, ParameterError, ParamSpec
 
 __all__ = [
     "PARAMETER_SPECS",

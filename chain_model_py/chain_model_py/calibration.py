@@ -16,10 +16,12 @@ import numpy as np
 import numpy.typing as npt
 from scipy.optimize import least_squares
 
-from .efficiency import teeth_angle_difference_rad
+from .efficiency import efficiency_offset_percent, efficiency_percent, teeth_angle_difference_rad
 from .geometry import pitch_radius_m
-from .parameters import PARAMETER_SPECS, ChainParams
+from .parameters import ChainParams
+from .specs import PARAMETER_SPECS
 from .tables import read_columns
+from .tension import slack_speed_coefficient, slack_tension_N
 
 FloatArray = npt.NDArray[np.float64]
 REQUIRED = ("speed_rad_s", "torque_Nm", "driving_teeth", "driven_teeth", "efficiency")
@@ -106,24 +108,48 @@ def _solve(
     return np.asarray(result.x, dtype=np.float64), np.asarray(result.jac), np.asarray(result.fun)
 
 
+def _bounds(group: str, keys: tuple[str, ...]) -> tuple[list[float], list[float]]:
+    """The spec table's range of each constant, as least-squares bounds."""
+    specs = [PARAMETER_SPECS[f"{group}.{k}"] for k in keys]
+    return [float(s.low) for s in specs if s.low is not None], [float(s.high) for s in specs if s.high is not None]
+
+
 def fit(data: Data, base: ChainParams, reduced: bool = False) -> FitResult:
     """Least-squares fits of eq. 8, eq. 11 and eq. 12, starting from the
-    paper's constants and bounded by its physics (m2 < 1; k1 about 0.1-0.3
-    and k2 about 0.7-0.9; -1 < n < 0)."""
-    n1_ref, n2_ref = base.number("reference_driving_teeth"), base.number("reference_driven_teeth")
-    d1 = teeth_angle_difference_rad(n1_ref, data.n1)
-    d2 = teeth_angle_difference_rad(n2_ref, data.n2)
+    paper's constants and bounded by the spec table's ranges (m2 < 1;
+    -1 < n < 0; k1 about 0.1-0.3 and k2 about 0.7-0.9 are checked)."""
+    result = _fit_efficiency(data, base)
+    if data.slack is None:
+        result.report.append("slack and tight tension: no columns, eq. 11 and eq. 12 constants kept")
+        return result
+    _fit_slack_tension(data, data.slack, base, result)
+    if data.tight is not None:
+        r_p = np.array([pitch_radius_m(n, base.pitch_m) for n in data.n1])
+        eta_t = (data.tight - data.slack) / (data.torque / r_p)  # eq. 3 and 4
+        fitted, te_errors = _fit_tension_efficiency(data, eta_t, reduced, result.report)
+        result.values.update(fitted)
+        result.standard_errors.update(te_errors)
+        result.values["model.tension_efficiency_form"] = "reduced" if reduced else "full"
+    return result
+
+
+def _fit_efficiency(data: Data, base: ChainParams) -> FitResult:
+    """Eq. 8 to the measured efficiency."""
+    n1_ref, n2_ref = base.reference_driving_teeth, base.reference_driven_teeth
     eta_pct = 100 * data.efficiency
 
     def eq8(x: FloatArray) -> FloatArray:
         c, m1, m2, a1, a2 = x
-        eta: FloatArray = c + m1 * data.torque**m2 * data.speed + a1 * d1 + a2 * d2  # eq. 8
-        return eta
+        offset = efficiency_offset_percent(c, a1, a2, data.n1, data.n2, n1_ref, n2_ref)
+        return efficiency_percent(offset, m1, m2, data.torque, data.speed)
 
-    x0 = [base.number(f"efficiency.{k}") for k in EFFICIENCY_KEYS]
+    x0 = [getattr(base.efficiency, k) for k in EFFICIENCY_KEYS]
+    lower, upper = _bounds("efficiency", EFFICIENCY_KEYS)
+    # A teeth count the data do not vary cannot be fitted: its coefficient is kept.
     teeth_vary = (np.ptp(data.n1) > 0, np.ptp(data.n2) > 0)
-    lower = [0.0, -100.0, -5.0, -100.0 if teeth_vary[0] else x0[3] - 1e-9, -100.0 if teeth_vary[1] else x0[4] - 1e-9]
-    upper = [100.0, 100.0, 0.999, 100.0 if teeth_vary[0] else x0[3] + 1e-9, 100.0 if teeth_vary[1] else x0[4] + 1e-9]
+    for i, vary in ((3, teeth_vary[0]), (4, teeth_vary[1])):
+        if not vary:
+            lower[i], upper[i] = x0[i] - 1e-9, x0[i] + 1e-9
     x, jac, res = _solve(lambda p: eq8(p) - eta_pct, x0, lower, upper, "eq. 8", len(data))
     values: dict[str, float | str] = {f"efficiency.{k}": float(v) for k, v in zip(EFFICIENCY_KEYS, x, strict=True)}
     errors = _standard_errors(jac, res, [f"efficiency.{k}" for k in EFFICIENCY_KEYS])
@@ -134,37 +160,25 @@ def fit(data: Data, base: ChainParams, reduced: bool = False) -> FitResult:
             + ", ".join(name for name, vary in (("a1", teeth_vary[0]), ("a2", teeth_vary[1])) if not vary)
             + " kept (the data do not vary those teeth)"
         )
-
-    if data.slack is not None:
-        slack = data.slack
-        sin2 = np.sin(np.pi / data.n1) ** 2
-
-        def eq12(p: FloatArray) -> FloatArray:
-            n, a, b, c, d = p
-            ts: FloatArray = data.torque**n * (a * data.speed**2 / sin2 + b * data.speed + c) * (data.n1 - d)  # eq. 12
-            return ts
-
-        x0 = [base.number(f"slack_tension.{k}") for k in SLACK_KEYS]
-        # d must stay above the largest driving sprocket, where T_s would change sign.
-        lo = [-0.999, -1.0, -1.0, -1000.0, float(data.n1.max()) + 1.0]
-        hi = [0.0, 1.0, 1.0, 1000.0, 1000.0]
-        x0[4] = min(max(x0[4], lo[4] + 1.0), hi[4])
-        p, jac, res = _solve(
-            lambda q: (eq12(q) - slack) / np.maximum(np.abs(slack), 1.0), x0, lo, hi, "eq. 12", len(data)
-        )
-        values.update({f"slack_tension.{k}": float(v) for k, v in zip(SLACK_KEYS, p, strict=True)})
-        errors.update(_standard_errors(jac, res, [f"slack_tension.{k}" for k in SLACK_KEYS]))
-        report.append(_errors("slack tension (eq. 12)", eq12(p), slack))
-        if data.tight is not None:
-            r_p = np.array([pitch_radius_m(n, base.pitch_m) for n in data.n1])
-            eta_t = (data.tight - slack) / (data.torque / r_p)  # eq. 3 and 4
-            fitted, te_errors = _fit_tension_efficiency(data, eta_t, reduced, report)
-            values.update(fitted)
-            errors.update(te_errors)
-            values["model.tension_efficiency_form"] = "reduced" if reduced else "full"
-    else:
-        report.append("slack and tight tension: no columns, eq. 11 and eq. 12 constants kept")
     return FitResult(values, report, errors)
+
+
+def _fit_slack_tension(data: Data, slack: FloatArray, base: ChainParams, result: FitResult) -> None:
+    """Eq. 12 to the measured slack tension, added to ``result``."""
+
+    def eq12(p: FloatArray) -> FloatArray:
+        n, a, b, c, d = p
+        return slack_tension_N(data.torque, data.speed, n, slack_speed_coefficient(a, data.n1), b, c, data.n1 - d)
+
+    x0 = [getattr(base.slack_tension, k) for k in SLACK_KEYS]
+    lo, hi = _bounds("slack_tension", SLACK_KEYS)
+    # d must stay above the largest driving sprocket, where T_s would change sign.
+    lo[4] = max(lo[4], float(data.n1.max()) + 1.0)
+    x0[4] = min(max(x0[4], lo[4] + 1.0), hi[4])
+    p, jac, res = _solve(lambda q: (eq12(q) - slack) / np.maximum(np.abs(slack), 1.0), x0, lo, hi, "eq. 12", len(data))
+    result.values.update({f"slack_tension.{k}": float(v) for k, v in zip(SLACK_KEYS, p, strict=True)})
+    result.standard_errors.update(_standard_errors(jac, res, [f"slack_tension.{k}" for k in SLACK_KEYS]))
+    result.report.append(_errors("slack tension (eq. 12)", eq12(p), slack))
 
 
 def _fit_tension_efficiency(
@@ -202,8 +216,8 @@ def fit_teeth_coefficients(data: Data, base: ChainParams, map_efficiency: FloatA
     two tests differing in driving teeth give a1, a third with other driven
     teeth gives a2).  ``map_efficiency`` is the map at each test's speed and
     torque, as a fraction."""
-    d1 = teeth_angle_difference_rad(base.number("reference_driving_teeth"), data.n1)
-    d2 = teeth_angle_difference_rad(base.number("reference_driven_teeth"), data.n2)
+    d1 = teeth_angle_difference_rad(base.reference_driving_teeth, data.n1)
+    d2 = teeth_angle_difference_rad(base.reference_driven_teeth, data.n2)
     basis = np.column_stack([d1, d2])
     if len(data) < 2 or np.linalg.matrix_rank(basis) < 2:
         raise CalibrationError(

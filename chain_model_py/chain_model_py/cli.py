@@ -25,8 +25,9 @@ import numpy as np
 
 from . import design, geometry
 from .model import ChainModel, ChainResult, tabulate_efficiency
-from .parameters import PARAMETER_SPECS, ChainParams, ParameterError
+from .parameters import ChainParams
 from .paramfile import ParameterFileError, load_params
+from .specs import PARAMETER_SPECS, ParameterError
 
 DEFAULT_PARAMS = os.path.join("params", "chain_drive.yaml")
 DAMAGED = 3
@@ -401,12 +402,12 @@ def cmd_fit(args: argparse.Namespace) -> int:
     base = params_from_args(args)
     data = calibration.read_data(args.data)
     if args.few_tests:
-        if not base.text("model.efficiency_map_file"):
+        if not base.model.efficiency_map_file:
             raise UsageError("chain-model fit --few-tests: the parameter file must name model.efficiency_map_file")
         reference = design.pair_model(
             base.with_values({"model.efficiency_source": "map"}),
-            base.integer("reference_driving_teeth"),
-            base.integer("reference_driven_teeth"),
+            base.reference_driving_teeth,
+            base.reference_driven_teeth,
         )
         map_efficiency = reference.fitted_efficiency_array(data.speed, data.torque)
         result = calibration.fit_teeth_coefficients(data, base, map_efficiency)

@@ -122,7 +122,7 @@ def efficiency_against_teeth(
 ) -> tuple[FloatArray, FloatArray]:
     """Eq. 8 efficiency against N1 (at N2 = N2_0) and against N2 (at
     N1 = N1_0), one row per (speed, torque) point (the paper's Fig. 9)."""
-    n1_ref, n2_ref = base.integer("reference_driving_teeth"), base.integer("reference_driven_teeth")
+    n1_ref, n2_ref = base.reference_driving_teeth, base.reference_driven_teeth
     by_n1 = np.array(
         [[pair_model(base, n1, n2_ref).fitted_efficiency_array(w, c) for n1 in driving] for w, c in points]
     )
@@ -133,7 +133,7 @@ def efficiency_against_teeth(
 def slack_against_speed(base: ChainParams, speeds: FloatArray, driving: range, torque_Nm: float) -> FloatArray:
     """Eq. 12 slack tension against speed, one row per driving sprocket (the
     paper's Fig. 16 and 19)."""
-    n2 = base.integer("reference_driven_teeth")
+    n2 = base.reference_driven_teeth
     return np.array([pair_model(base, n1, n2).evaluate_array(speeds, torque_Nm).slack_tension_N for n1 in driving])
 
 

@@ -27,11 +27,11 @@ def efficiency_offset_percent(
     c: float,
     a1: float,
     a2: float,
-    driving_teeth: float,
-    driven_teeth: float,
+    driving_teeth: Number,
+    driven_teeth: Number,
     reference_driving_teeth: float = 16.0,
     reference_driven_teeth: float = 40.0,
-) -> float:
+) -> Number:
     """The speed- and torque-independent part of eq. 8, percent.
 
     c + a1 (2 pi/N1_0 - 2 pi/N1) + a2 (2 pi/N2_0 - 2 pi/N2)  (eq. 8)
@@ -43,7 +43,9 @@ def efficiency_offset_percent(
     )
 
 
-def efficiency_percent(offset_percent: float, m1: float, m2: float, torque_Nm: Number, speed_rad_s: Number) -> Number:
+def efficiency_percent(
+    offset_percent: float | npt.NDArray[np.float64], m1: float, m2: float, torque_Nm: Number, speed_rad_s: Number
+) -> Number:
     """System efficiency eta in percent (eq. 8).
 
     eta = c + m1 C_p^m2 w_p + teeth terms, with the teeth terms already in

@@ -4,29 +4,15 @@ inside the fitted envelope and a documented continuation outside it.
 Inside the envelope (driving torque at least ``envelope.torque_min``, speed
 0 to ``envelope.speed_max``, power flowing from engine to wheel) the results
 are eq. 2-12 exactly, with two safeguards that act only where the bare
-equations stop being physical (both reported in ``flags``): eta_T is kept
-between eta and 1 so that neither sprocket gains energy, and eta is kept in
-[efficiency_min, efficiency_max].
+equations stop being physical (both reported in ``flags``): eta is kept in
+[efficiency_min, efficiency_max] and eta_T between eta and 1, so that
+neither sprocket gains energy.
 
-Outside it:
-
-* Torque below ``envelope.torque_min``: eta (eq. 8) is evaluated at
-  ``envelope.torque_min``, so the loss torque C_p (1 - eta) goes to zero
-  linearly instead of with the infinite slope of C_p^(1 + m2).
-* Slack tension (eq. 12) is evaluated at no less than
-  ``continuation.slack_torque_floor``, since C_p^n is infinite at zero.
-* Negative torque or speed: the equations take their magnitudes.  When the
-  power C_p w_p is negative the wheel drives the engine (engine braking,
-  rolling back against the throttle); as in Modelica's LossyGear the
-  efficiency then applies on the side that receives the power: the engine
-  side gets eta times the wheel's power, so C_c = C_p / (eta tau).
-* Near zero power, |C_p w_p| < ``continuation.power_threshold``, the loss
-  fraction 1 - eta is blended to zero with a smoothstep (as Simscape blends
-  its efficiency below a power threshold), which makes the wheel torque
-  continuous, with a bounded slope, through zero torque and zero speed
-  while losses stay non-negative.
-* The loss is split between the sprockets in the paper's proportion,
-  (1 - eta_T) : (eta_T - eta), in every quadrant.
+The continuation is the eight rules of the README ("Outside the fitted
+envelope"): held torque, efficiency limits, loss share, low-power blend,
+power direction (LossyGear's rule when the wheel drives), loss split and
+the slack torque floor.  :meth:`ChainModel.evaluate` takes them as numbered
+steps; :meth:`ChainModel._evaluate_block` mirrors it on arrays.
 
 ``tight_tension_N`` is the loaded span and ``slack_tension_N`` the unloaded
 one, whichever strand that is; ``tension_efficiency`` is eq. 3's
@@ -52,7 +38,8 @@ from .efficiency import (
     tension_loss,
 )
 from .efficiency_map import EfficiencyMap
-from .parameters import ChainParams, ParameterError
+from .parameters import ChainParams, Continuation, Envelope
+from .specs import ParameterError
 from .tension import (
     ideal_tension_N,
     slack_speed_coefficient,
@@ -184,11 +171,11 @@ class ChainArrays(NamedTuple):
 
     @property
     def driving_friction_torque_Nm(self) -> FloatArray:
-        return _per_speed(self.driving_loss_power_W, np.abs(self.speed_rad_s))
+        return friction_torque_Nm_array(self.driving_loss_power_W, np.abs(self.speed_rad_s))
 
     @property
     def driven_friction_torque_Nm(self) -> FloatArray:
-        return _per_speed(self.driven_loss_power_W, np.abs(self.wheel_speed_rad_s))
+        return friction_torque_Nm_array(self.driven_loss_power_W, np.abs(self.wheel_speed_rad_s))
 
     @property
     def extrapolated(self) -> npt.NDArray[np.bool_]:
@@ -204,10 +191,47 @@ class ChainArrays(NamedTuple):
 _COMPUTED_FLOATS = 7  # efficiency .. driving_loss_power_W
 
 
-def _per_speed(power_W: FloatArray, speed_rad_s: FloatArray) -> FloatArray:
-    """Torque from power and speed; zero at standstill, where the model's
-    losses are zero too (the low-power blend)."""
-    return np.divide(power_W, speed_rad_s, out=np.zeros_like(power_W), where=speed_rad_s > 0.0)
+def friction_torque_Nm_array(loss_power_W: FloatArray, speed_rad_s: FloatArray) -> FloatArray:
+    """A sprocket's fictitious friction torque, its loss over its speed
+    (eq. 5, 6); zero at standstill, where the low-power blend has made the
+    losses zero too."""
+    return np.divide(loss_power_W, speed_rad_s, out=np.zeros_like(loss_power_W), where=speed_rad_s > 0.0)
+
+
+def note_table(n1: int, n2: int, envelope: Envelope, continuation: Continuation) -> NoteTable:
+    """The sentence that goes with each flag, for one parameter set."""
+    e, c = envelope, continuation
+    return (
+        (
+            DRIVING_TEETH_OUTSIDE,
+            f"driving sprocket of {n1} teeth is outside the fitted {e.driving_teeth_min}-{e.driving_teeth_max}: "
+            "equations extrapolated",
+        ),
+        (
+            DRIVEN_TEETH_OUTSIDE,
+            f"driven sprocket of {n2} teeth is outside the fitted {e.driven_teeth_min}-{e.driven_teeth_max}: "
+            "equations extrapolated",
+        ),
+        (
+            TORQUE_BELOW_ENVELOPE,
+            f"torque below the fitted {e.torque_min:g} N*m: efficiency held at its {e.torque_min:g} N*m value",
+        ),
+        (SPEED_ABOVE_ENVELOPE, f"speed above the fitted {e.speed_max:g} rad/s: equations extrapolated"),
+        (REVERSE, "reverse rotation: equations applied to the speed's magnitude"),
+        (BACK_DRIVEN, "wheel drives the engine: efficiency applied on the engine side"),
+        (MAP_EDGE, "outside the efficiency map's grid: map held at its edge"),
+        (
+            SLACK_TORQUE_FLOOR,
+            f"torque below {c.slack_torque_floor:g} N*m: slack tension evaluated at {c.slack_torque_floor:g} N*m",
+        ),
+        (EFFICIENCY_CEILING, f"efficiency limited to {c.efficiency_max:g}"),
+        (EFFICIENCY_FLOOR, f"efficiency limited to {c.efficiency_min:g}"),
+        (
+            LOSS_SHARE_LIMITED,
+            "tension efficiency limited to lie between the efficiency and 1, so that neither sprocket gains energy",
+        ),
+        (LOW_POWER_BLEND, f"transmitted power below {c.power_threshold:g} W: losses blended towards zero"),
+    )
 
 
 class ChainModel:
@@ -227,16 +251,14 @@ class ChainModel:
         self.ratio = geometry.velocity_ratio(n1, n2)
         self._inv_ratio = 1.0 / self.ratio
 
-        n1_ref, n2_ref = params.number("reference_driving_teeth"), params.number("reference_driven_teeth")
-        if params.text("model.teeth_coefficient_form") == "shared":
-            a1 = a2 = params.number("efficiency.a")
-        else:
-            a1, a2 = params.number("efficiency.a1"), params.number("efficiency.a2")
-        self._eta_offset = efficiency_offset_percent(params.number("efficiency.c"), a1, a2, n1, n2, n1_ref, n2_ref)
-        self._m1 = params.number("efficiency.m1")
-        self._m2 = params.number("efficiency.m2")
+        n1_ref, n2_ref = params.reference_driving_teeth, params.reference_driven_teeth
+        eff, options = params.efficiency, params.model
+        a1, a2 = (eff.a, eff.a) if options.teeth_coefficient_form == "shared" else (eff.a1, eff.a2)
+        self._eta_offset = efficiency_offset_percent(eff.c, a1, a2, n1, n2, n1_ref, n2_ref)
+        self._m1 = eff.m1
+        self._m2 = eff.m2
         self.efficiency_map = efficiency_map
-        if params.text("model.efficiency_source") == "map":
+        if options.efficiency_source == "map":
             if efficiency_map is None:
                 efficiency_map = self.efficiency_map = load_efficiency_map(params)
             # eq. 8's teeth terms shift the reference pair's map.
@@ -247,68 +269,38 @@ class ChainModel:
             self.efficiency_map = None
             self._map_shift = 0.0
 
-        te = [params.number(f"tension_efficiency.{k}") for k in ("c01", "c1", "c2", "c02", "c3", "c4")]
-        if params.text("model.tension_efficiency_form") == "reduced":
-            self.k1, self.k2 = reduced_tension_efficiency_coefficients(te[0], te[1], te[2], n1, n2)
+        te = params.tension_efficiency
+        if options.tension_efficiency_form == "reduced":
+            self.k1, self.k2 = reduced_tension_efficiency_coefficients(te.c01, te.c1, te.c2, n1, n2)
         else:
-            self.k1, self.k2 = tension_efficiency_coefficients(te[0], te[1], te[2], te[3], te[4], te[5], n1, n2)
+            self.k1, self.k2 = tension_efficiency_coefficients(te.c01, te.c1, te.c2, te.c02, te.c3, te.c4, n1, n2)
 
-        self._ts_n = params.number("slack_tension.n")
-        self._ts_a = slack_speed_coefficient(params.number("slack_tension.a"), n1)
-        self._ts_b = params.number("slack_tension.b")
-        self._ts_c = params.number("slack_tension.c")
-        self._ts_teeth = n1 - params.number("slack_tension.d")
+        ts = params.slack_tension
+        self._ts_n = ts.n
+        self._ts_a = slack_speed_coefficient(ts.a, n1)
+        self._ts_b = ts.b
+        self._ts_c = ts.c
+        self._ts_teeth = n1 - ts.d
 
-        self.torque_min_Nm = params.number("envelope.torque_min")
-        self.speed_max_rad_s = params.number("envelope.speed_max")
-        self.power_threshold_W = params.number("continuation.power_threshold")
+        envelope, continuation = params.envelope, params.continuation
+        self.torque_min_Nm = envelope.torque_min
+        self.speed_max_rad_s = envelope.speed_max
+        self.power_threshold_W = continuation.power_threshold
         self._inv_power_threshold = 1.0 / self.power_threshold_W
-        self.efficiency_min = params.number("continuation.efficiency_min")
-        self.efficiency_max = params.number("continuation.efficiency_max")
-        self.slack_torque_floor_Nm = params.number("continuation.slack_torque_floor")
-        self.max_speed_rad_s = params.number("limits.max_speed")
-        self.max_torque_Nm = params.number("limits.max_torque")
-        self.chordal_ripple = params.flag("model.chordal_ripple")
+        self.efficiency_min = continuation.efficiency_min
+        self.efficiency_max = continuation.efficiency_max
+        self.slack_torque_floor_Nm = continuation.slack_torque_floor
+        self.max_speed_rad_s = params.limits.max_speed
+        self.max_torque_Nm = params.limits.max_torque
+        self.chordal_ripple = options.chordal_ripple
 
         flags = 0
-        d_lo, d_hi = params.integer("envelope.driving_teeth_min"), params.integer("envelope.driving_teeth_max")
-        c_lo, c_hi = params.integer("envelope.driven_teeth_min"), params.integer("envelope.driven_teeth_max")
-        if not d_lo <= n1 <= d_hi:
+        if not envelope.driving_teeth_min <= n1 <= envelope.driving_teeth_max:
             flags |= DRIVING_TEETH_OUTSIDE
-        if not c_lo <= n2 <= c_hi:
+        if not envelope.driven_teeth_min <= n2 <= envelope.driven_teeth_max:
             flags |= DRIVEN_TEETH_OUTSIDE
         self.static_flags = flags
-        self.note_table: NoteTable = (
-            (
-                DRIVING_TEETH_OUTSIDE,
-                f"driving sprocket of {n1} teeth is outside the fitted {d_lo}-{d_hi}: equations extrapolated",
-            ),
-            (
-                DRIVEN_TEETH_OUTSIDE,
-                f"driven sprocket of {n2} teeth is outside the fitted {c_lo}-{c_hi}: equations extrapolated",
-            ),
-            (
-                TORQUE_BELOW_ENVELOPE,
-                f"torque below the fitted {self.torque_min_Nm:g} N*m: efficiency held at "
-                f"its {self.torque_min_Nm:g} N*m value",
-            ),
-            (SPEED_ABOVE_ENVELOPE, f"speed above the fitted {self.speed_max_rad_s:g} rad/s: equations extrapolated"),
-            (REVERSE, "reverse rotation: equations applied to the speed's magnitude"),
-            (BACK_DRIVEN, "wheel drives the engine: efficiency applied on the engine side"),
-            (MAP_EDGE, "outside the efficiency map's grid: map held at its edge"),
-            (
-                SLACK_TORQUE_FLOOR,
-                f"torque below {self.slack_torque_floor_Nm:g} N*m: slack tension evaluated at "
-                f"{self.slack_torque_floor_Nm:g} N*m",
-            ),
-            (EFFICIENCY_CEILING, f"efficiency limited to {self.efficiency_max:g}"),
-            (EFFICIENCY_FLOOR, f"efficiency limited to {self.efficiency_min:g}"),
-            (
-                LOSS_SHARE_LIMITED,
-                "tension efficiency limited to lie between the efficiency and 1, so that neither sprocket gains energy",
-            ),
-            (LOW_POWER_BLEND, f"transmitted power below {self.power_threshold_W:g} W: losses blended towards zero"),
-        )
+        self.note_table = note_table(n1, n2, envelope, continuation)
 
     def speed_error(self, speed_rad_s: float) -> str | None:
         """Why a driving-sprocket speed cannot be used (non-finite or absurd), or None."""
@@ -356,82 +348,91 @@ class ChainModel:
     def evaluate(self, speed_rad_s: float, torque_Nm: float) -> ChainResult:
         """The drive at one operating point (the scalar fast path).
 
-        Inputs must be finite (see :meth:`input_error`).
+        Inputs must be finite (see :meth:`input_error`).  The steps are the
+        README's continuation rules, in order and by number;
+        :meth:`_evaluate_block` mirrors them line for line on arrays.  They
+        stay in one function: a call costs a tenth of the step's budget.
         """
-        w = speed_rad_s if speed_rad_s >= 0.0 else -speed_rad_s
-        c = torque_Nm if torque_Nm >= 0.0 else -torque_Nm
         flags = self.static_flags
+        # Rule 6 (power direction) begins here: the equations see magnitudes.
+        speed = speed_rad_s if speed_rad_s >= 0.0 else -speed_rad_s
+        torque = torque_Nm if torque_Nm >= 0.0 else -torque_Nm
         if speed_rad_s < 0.0:
             flags |= REVERSE
-        if w > self.speed_max_rad_s:
+        if speed > self.speed_max_rad_s:
             flags |= SPEED_ABOVE_ENVELOPE
-        if c < self.torque_min_Nm:
-            ce = self.torque_min_Nm
+        # Rule 2, held torque: eq. 8 at no less than the envelope's torque.
+        if torque < self.torque_min_Nm:
+            held_torque = self.torque_min_Nm
             flags |= TORQUE_BELOW_ENVELOPE
         else:
-            ce = c
-        if self.efficiency_map is not None and not self.efficiency_map.contains(w, ce):
+            held_torque = torque
+        if self.efficiency_map is not None and not self.efficiency_map.contains(speed, held_torque):
             flags |= MAP_EDGE
-        eta = self._bare_efficiency(w, ce)
-        if eta > self.efficiency_max:
-            eta = self.efficiency_max
+        # Rule 1: eq. 8 (or the map).  Rule 3, efficiency limits.
+        efficiency = self._bare_efficiency(speed, held_torque)
+        if efficiency > self.efficiency_max:
+            efficiency = self.efficiency_max
             flags |= EFFICIENCY_CEILING
-        elif eta < self.efficiency_min:
-            eta = self.efficiency_min
+        elif efficiency < self.efficiency_min:
+            efficiency = self.efficiency_min
             flags |= EFFICIENCY_FLOOR
-        loss = 1.0 - eta
-        # Share of the loss on the driving sprocket, (1 - eta_T) / (1 - eta).
-        share = tension_loss(self.k1, self.k2, eta) / loss
+        # Rule 4, loss share: the driving sprocket's (1 - eta_T) / (1 - eta) (eq. 9), in [0, 1].
+        loss_fraction = 1.0 - efficiency
+        share = tension_loss(self.k1, self.k2, efficiency) / loss_fraction
         if share < 0.0:
             share = 0.0
             flags |= LOSS_SHARE_LIMITED
         elif share > 1.0:
             share = 1.0
             flags |= LOSS_SHARE_LIMITED
+        # Rule 5, low-power blend: the loss fraction goes to zero with a smoothstep.
         power = speed_rad_s * torque_Nm
-        ap = power if power >= 0.0 else -power
-        if ap < self.power_threshold_W:
-            x = ap * self._inv_power_threshold
-            loss *= x * x * (3.0 - 2.0 * x)
+        power_magnitude = power if power >= 0.0 else -power
+        if power_magnitude < self.power_threshold_W:
+            x = power_magnitude * self._inv_power_threshold
+            loss_fraction *= x * x * (3.0 - 2.0 * x)
             flags |= LOW_POWER_BLEND
-        eta_eff = 1.0 - loss
-        if c < self.slack_torque_floor_Nm:
-            slack = slack_tension_N(
-                self.slack_torque_floor_Nm, w, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth
-            )
-            flags |= SLACK_TORQUE_FLOOR
-        else:
-            slack = slack_tension_N(c, w, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth)
-        ideal = ideal_tension_N(c, self.driving_pitch_radius_m)
+        transmitted = 1.0 - loss_fraction
+        # Rule 6, power direction: back-driven, the efficiency applies on the engine side.
         if power >= 0.0:
-            g = loss  # loss per unit of engine-side power
-            f = eta_eff
-            eta_t = 1.0 - share * g
+            loss_per_input = loss_fraction
+            torque_factor = transmitted
+            tension_efficiency = 1.0 - share * loss_per_input
         else:
             flags |= BACK_DRIVEN
-            g = loss / eta_eff
-            f = 1.0 / eta_eff
-            eta_t = 1.0 + share * g
-        lost = ap * g
-        drv_loss = share * lost
-        c_rp = c * share * g
+            loss_per_input = loss_fraction / transmitted
+            torque_factor = 1.0 / transmitted
+            tension_efficiency = 1.0 + share * loss_per_input
+        # Rule 7, loss split: (1 - eta_T) : (eta_T - eta) between the sprockets (eq. 5, 6).
+        lost = power_magnitude * loss_per_input
+        driving_lost = share * lost
+        # Rule 8, slack torque floor: eq. 12 at no less than the floor.
+        if torque < self.slack_torque_floor_Nm:
+            slack_torque = self.slack_torque_floor_Nm
+            flags |= SLACK_TORQUE_FLOOR
+        else:
+            slack_torque = torque
+        slack = slack_tension_N(slack_torque, speed, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth)
+        ideal = ideal_tension_N(torque, self.driving_pitch_radius_m)
         return ChainResult(
             speed_rad_s,
             torque_Nm,
-            eta_eff,
-            eta_t,
+            transmitted,
+            tension_efficiency,
             slack,
-            tight_tension_N(slack, eta_t, ideal),
+            tight_tension_N(slack, tension_efficiency, ideal),
             ideal,
-            f * torque_Nm * self._inv_ratio,  # eq. 2 (and its mirror when back-driven)
+            torque_factor * torque_Nm * self._inv_ratio,  # eq. 2 (and its mirror when back-driven)
             speed_rad_s * self.ratio,
-            ap + lost if power < 0.0 else ap,
-            ap if power < 0.0 else ap - lost,
+            power_magnitude + lost if power < 0.0 else power_magnitude,
+            power_magnitude if power < 0.0 else power_magnitude - lost,
             lost,
-            drv_loss,
-            lost - drv_loss,
-            c_rp,  # eq. 5
-            (c * g - c_rp) * self._inv_ratio,  # eq. 6
+            driving_lost,
+            lost - driving_lost,
+            # Eq. 5, 6: each sprocket's loss over its speed, as friction_torque_Nm_array.
+            driving_lost / speed if speed > 0.0 else 0.0,
+            (lost - driving_lost) / (speed * self.ratio) if speed > 0.0 else 0.0,
             flags,
             self.note_table,
         )
@@ -470,56 +471,62 @@ class ChainModel:
     def _evaluate_block(
         self, s: FloatArray, t: FloatArray, out: list[FloatArray], flags: npt.NDArray[np.uint16]
     ) -> None:
+        """:meth:`evaluate`'s steps on arrays, line for line under the same
+        names; the 0/1 masks blend instead of np.where, which is several
+        times slower when the mask changes from point to point."""
         o_eff, o_eta_t, o_slack, o_wheel, o_in, o_loss, o_drv = out
-        w = np.abs(s)
-        c = np.abs(t)
-        ce = np.maximum(c, self.torque_min_Nm)
-        bare = self._bare_efficiency_array(w, ce)
-        eta = np.clip(bare, self.efficiency_min, self.efficiency_max)
-        loss = 1.0 - eta
-        share_raw = tension_loss(self.k1, self.k2, eta) / loss
-        share = np.clip(share_raw, 0.0, 1.0)
-        power = s * t
-        ap = np.abs(power)
-        low_power = ap < self.power_threshold_W
-        # The blend touches few points; doing it on those alone saves passes.
-        blend_at = np.flatnonzero(low_power)
-        if blend_at.size:
-            x = ap[blend_at] * self._inv_power_threshold
-            loss[blend_at] *= x * x * (3.0 - 2.0 * x)
-        eta_eff = np.subtract(1.0, loss, out=o_eff)
-        back = power < 0.0
-        # Arithmetic blends with the 0/1 mask instead of np.where, which is
-        # several times slower when the mask changes from point to point.
-        bf = back.astype(np.float64)
-        inv_eta = 1.0 / eta_eff
-        q = 1.0 + bf * (inv_eta - 1.0)  # 1 driving, 1/eta back-driven
-        g = loss * q
-        o_slack[...] = slack_tension_N(
-            np.maximum(c, self.slack_torque_floor_Nm), w, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth
-        )
-        sg = share * g
-        # +sg back-driven, -sg driving; at zero power sg is zero either way.
-        np.add(1.0, np.copysign(sg, -power), out=o_eta_t)
-        lost = np.multiply(ap, g, out=o_loss)
-        np.multiply(share, lost, out=o_drv)
-        f = q - loss + bf * loss  # eta driving, 1/eta back-driven
-        np.multiply(f * t, self._inv_ratio, out=o_wheel)
-        np.add(ap, bf * lost, out=o_in)
-
         u16 = np.uint16
         flags[...] = self.static_flags
-        flags |= low_power * u16(LOW_POWER_BLEND)
-        flags |= (share_raw != share) * u16(LOSS_SHARE_LIMITED)
-        flags |= (bare < self.efficiency_min) * u16(EFFICIENCY_FLOOR)
-        flags |= (bare > self.efficiency_max) * u16(EFFICIENCY_CEILING)
-        flags |= (c < self.slack_torque_floor_Nm) * u16(SLACK_TORQUE_FLOOR)
-        if self.efficiency_map is not None:
-            flags |= ~self.efficiency_map.inside_array(w, ce) * u16(MAP_EDGE)
-        flags |= back * u16(BACK_DRIVEN)
+        # Rule 6 (power direction) begins here: the equations see magnitudes.
+        speed = np.abs(s)
+        torque = np.abs(t)
         flags |= (s < 0.0) * u16(REVERSE)
-        flags |= (w > self.speed_max_rad_s) * u16(SPEED_ABOVE_ENVELOPE)
-        flags |= (c < self.torque_min_Nm) * u16(TORQUE_BELOW_ENVELOPE)
+        flags |= (speed > self.speed_max_rad_s) * u16(SPEED_ABOVE_ENVELOPE)
+        # Rule 2, held torque: eq. 8 at no less than the envelope's torque.
+        held_torque = np.maximum(torque, self.torque_min_Nm)
+        flags |= (torque < self.torque_min_Nm) * u16(TORQUE_BELOW_ENVELOPE)
+        if self.efficiency_map is not None:
+            flags |= ~self.efficiency_map.inside_array(speed, held_torque) * u16(MAP_EDGE)
+        # Rule 1: eq. 8 (or the map).  Rule 3, efficiency limits.
+        bare = self._bare_efficiency_array(speed, held_torque)
+        efficiency = np.clip(bare, self.efficiency_min, self.efficiency_max)
+        flags |= (bare > self.efficiency_max) * u16(EFFICIENCY_CEILING)
+        flags |= (bare < self.efficiency_min) * u16(EFFICIENCY_FLOOR)
+        loss_fraction = 1.0 - efficiency
+        # Rule 4, loss share: the driving sprocket's (1 - eta_T) / (1 - eta) (eq. 9), in [0, 1].
+        raw_share = tension_loss(self.k1, self.k2, efficiency) / loss_fraction
+        share = np.clip(raw_share, 0.0, 1.0)
+        flags |= (raw_share != share) * u16(LOSS_SHARE_LIMITED)
+        # Rule 5, low-power blend: the loss fraction goes to zero with a smoothstep.
+        power = s * t
+        power_magnitude = np.abs(power)
+        blend = power_magnitude < self.power_threshold_W
+        # The blend touches few points; doing it on those alone saves passes.
+        blend_at = np.flatnonzero(blend)
+        if blend_at.size:
+            x = power_magnitude[blend_at] * self._inv_power_threshold
+            loss_fraction[blend_at] *= x * x * (3.0 - 2.0 * x)
+        flags |= blend * u16(LOW_POWER_BLEND)
+        transmitted = np.subtract(1.0, loss_fraction, out=o_eff)
+        # Rule 6, power direction: back-driven, the efficiency applies on the engine side.
+        back_driven = power < 0.0
+        flags |= back_driven * u16(BACK_DRIVEN)
+        back = back_driven.astype(np.float64)
+        loss_per_input = loss_fraction * (1.0 + back * (1.0 / transmitted - 1.0))
+        torque_factor = transmitted + back * (1.0 / transmitted - transmitted)
+        # +share*loss back-driven, -share*loss driving; at zero power both are zero.
+        np.add(1.0, np.copysign(share * loss_per_input, -power), out=o_eta_t)
+        # Rule 7, loss split: (1 - eta_T) : (eta_T - eta) between the sprockets (eq. 5, 6).
+        lost = np.multiply(power_magnitude, loss_per_input, out=o_loss)
+        np.multiply(share, lost, out=o_drv)
+        # Rule 8, slack torque floor: eq. 12 at no less than the floor.
+        slack_torque = np.maximum(torque, self.slack_torque_floor_Nm)
+        flags |= (torque < self.slack_torque_floor_Nm) * u16(SLACK_TORQUE_FLOOR)
+        o_slack[...] = slack_tension_N(
+            slack_torque, speed, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth
+        )
+        np.multiply(torque_factor * t, self._inv_ratio, out=o_wheel)  # eq. 2 (and its mirror when back-driven)
+        np.add(power_magnitude, back * lost, out=o_in)
 
 
 _BLOCK = 16384
@@ -538,7 +545,7 @@ def tabulate_efficiency(
 def load_efficiency_map(params: ChainParams) -> EfficiencyMap:
     """The map named by ``model.efficiency_map_file``, relative paths taken
     from the parameter file's folder."""
-    path = params.text("model.efficiency_map_file")
+    path = params.model.efficiency_map_file
     if params.base_dir and not os.path.isabs(path):
         path = os.path.join(params.base_dir, path)
     try:

@@ -1,455 +1,122 @@
-"""The model's parameters: one table of specs, one immutable validated object.
-
-The table :data:`PARAMETER_SPECS` is the single source of names, types,
-defaults, units, ranges and descriptions.  The parameter-file loader, the
-command line and the ROS node (which turns each spec into a parameter
-descriptor) all read it, so a range is written once.
-
-Names are the dotted ROS 2 parameter names; in a YAML parameter file the
-dots are nesting levels (``efficiency: {c: 98.687}`` is ``efficiency.c``).
-"""
+"""The model's parameters as one immutable, validated object, built from
+the spec table (:mod:`.specs`) under the sprocket-set rule
+(:func:`.sprockets.resolved_values`)."""
 
 from __future__ import annotations
 
-import math
-from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
-from typing import Any
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from typing import Any, TypeVar
 
 from . import geometry
 from .messages import brief
-
-ParameterValue = bool | int | float | str | tuple[str, ...] | tuple[int, ...]
-
-MAX_TEXT_LENGTH = 4096
-"""Longest string value, characters: a path (PATH_MAX), a name or a frame id."""
-
-
-class ParameterError(ValueError):
-    """A parameter value is missing, of the wrong type, out of range or
-    inconsistent.  ``key`` is the dotted parameter name, ``source`` the file
-    or other origin of the value, when known."""
-
-    def __init__(self, key: str, message: str, source: str | None = None) -> None:
-        self.key = key
-        self.message = message
-        self.source = source
-        where = f"{source}: " if source else ""
-        super().__init__(f"{where}{key}: {message}")
+from .specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParameterValue
+from .sprockets import SprocketSet, resolved_values, sprocket_sets_from, unknown_model_names
 
 
 @dataclass(frozen=True)
-class ParamSpec:
-    """One parameter: name, type, default, unit, range and what it means.
+class EfficiencyConstants:
+    """Eq. 8, Table 1, in percent as the paper prints it."""
 
-    ``kind`` is one of ``bool``, ``int``, ``float``, ``str``, ``str[]``,
-    ``int[]``.  ``low``/``high`` bound numbers (and every element of an
-    ``int[]``); ``choices`` restricts strings.  ``read_only`` parameters
-    need a restart of the node to change.
-    """
-
-    name: str
-    kind: str
-    default: ParameterValue
-    description: str
-    unit: str = ""
-    low: float | None = None
-    high: float | None = None
-    choices: tuple[str, ...] = ()
-    read_only: bool = False
-
-    def describe(self) -> str:
-        """Description with unit and range, as a parameter descriptor shows it."""
-        parts = [self.description]
-        if self.unit:
-            parts.append(f"Unit: {self.unit}.")
-        if self.low is not None and self.high is not None:
-            parts.append(f"Range: {self.low:g} to {self.high:g}.")
-        if self.choices:
-            parts.append("One of: " + ", ".join(repr(c) for c in self.choices) + ".")
-        return " ".join(parts)
-
-    def check(self, value: Any, source: str | None = None) -> ParameterValue:
-        """Return ``value`` converted to this spec's type, or raise ParameterError."""
-        if self.kind == "bool":
-            if not isinstance(value, bool):
-                raise ParameterError(self.name, f"must be true or false (got {brief(value)})", source)
-            return value
-        if self.kind == "int":
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ParameterError(self.name, f"must be a whole number (got {brief(value)})", source)
-            self._check_range(value, source)
-            return value
-        if self.kind == "float":
-            if isinstance(value, bool) or not isinstance(value, float):
-                if isinstance(value, int):
-                    raise ParameterError(
-                        self.name,
-                        f"must be a floating-point number: write {value}.0, since ROS 2 rejects an "
-                        "integer for a double parameter",
-                        source,
-                    )
-                raise ParameterError(self.name, f"must be a number (got {brief(value)})", source)
-            if not math.isfinite(value):
-                raise ParameterError(self.name, f"must be finite (got {brief(value)})", source)
-            self._check_range(value, source)
-            return value
-        if self.kind == "str":
-            if not isinstance(value, str):
-                raise ParameterError(self.name, f"must be a string (got {brief(value)})", source)
-            self._check_length(value, source)
-            if self.choices and value not in self.choices:
-                allowed = ", ".join(repr(c) for c in self.choices)
-                raise ParameterError(self.name, f"must be one of {allowed} (got {brief(value)})", source)
-            return value
-        if self.kind == "str[]":
-            if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
-                raise ParameterError(self.name, f"must be a list of strings (got {brief(value)})", source)
-            for v in value:
-                self._check_length(v, source)
-            return tuple(value)
-        if self.kind == "int[]":
-            if not isinstance(value, list | tuple) or not all(
-                isinstance(v, int) and not isinstance(v, bool) for v in value
-            ):
-                raise ParameterError(self.name, f"must be a list of whole numbers (got {brief(value)})", source)
-            for v in value:
-                self._check_range(v, source)
-            return tuple(value)
-        raise AssertionError(f"unknown parameter kind {self.kind}")
-
-    def _check_length(self, value: str, source: str | None) -> None:
-        if len(value) > MAX_TEXT_LENGTH:
-            raise ParameterError(
-                self.name, f"is {len(value)} characters long, over the limit of {MAX_TEXT_LENGTH}", source
-            )
-
-    def _check_range(self, value: float, source: str | None) -> None:
-        if (self.low is not None and value < self.low) or (self.high is not None and value > self.high):
-            raise ParameterError(
-                self.name, f"must be between {self.low:g} and {self.high:g} (got {brief(value)})", source
-            )
+    c: float
+    m1: float
+    m2: float
+    a1: float
+    a2: float
+    a: float
+    """The shared teeth coefficient (model.teeth_coefficient_form 'shared')."""
 
 
-def _spec(*args: Any, **kwargs: Any) -> tuple[str, ParamSpec]:
-    spec = ParamSpec(*args, **kwargs)
-    return spec.name, spec
+@dataclass(frozen=True)
+class TensionEfficiencyConstants:
+    """Eq. 10-11, Table 2, fractions (c02, c3, c4 unused in the reduced form)."""
+
+    c01: float
+    c1: float
+    c2: float
+    c02: float
+    c3: float
+    c4: float
 
 
-_PCT = "percent"
-PARAMETER_SPECS: dict[str, ParamSpec] = dict(
-    [
-        _spec(
-            "sprocket_set",
-            "str",
-            "16-40",
-            "Name of a set in sprocket_sets.names whose teeth and links replace driving_teeth, "
-            "driven_teeth and chain_links; empty to use those three as given.",
-        ),
-        _spec("driving_teeth", "int", 16, "Teeth of the driving (engine, front) sprocket N1.", "teeth", 8, 120),
-        _spec("driven_teeth", "int", 40, "Teeth of the driven (wheel, rear) sprocket N2.", "teeth", 8, 150),
-        _spec(
-            "chain_links", "int", 120, "Chain length in links (pitches), for the centre distance.", "links", 10, 1000
-        ),
-        _spec("pitch", "float", geometry.DEFAULT_PITCH_M, "Chain pitch p (5/8 in = 0.015875 m).", "m", 0.004, 0.1),
-        _spec(
-            "reference_driving_teeth",
-            "int",
-            16,
-            "Driving teeth N1_0 of the pair the efficiency constants or map were fitted on (eq. 8).",
-            "teeth",
-            8,
-            120,
-        ),
-        _spec(
-            "reference_driven_teeth",
-            "int",
-            40,
-            "Driven teeth N2_0 of the pair the efficiency constants or map were fitted on (eq. 8).",
-            "teeth",
-            8,
-            150,
-        ),
-        # Table 1, in percent as the paper prints it.
-        _spec("efficiency.c", "float", 98.687, "Eq. 8 constant c (Table 1).", _PCT, 0.0, 100.0),
-        _spec(
-            "efficiency.m1",
-            "float",
-            -0.37372,
-            "Eq. 8 speed-torque coefficient m1 (Table 1).",
-            "percent (N*m)^-m2 s/rad",
-            -100.0,
-            100.0,
-        ),
-        _spec(
-            "efficiency.m2",
-            "float",
-            -0.90772,
-            "Eq. 8 torque exponent m2 (Table 1); the paper requires m2 < 1.",
-            "",
-            -5.0,
-            0.999,
-        ),
-        _spec(
-            "efficiency.a1",
-            "float",
-            4.7222,
-            "Eq. 8 driving-sprocket teeth coefficient a1 (Table 1).",
-            "percent/rad",
-            -100.0,
-            100.0,
-        ),
-        _spec(
-            "efficiency.a2",
-            "float",
-            5.4665,
-            "Eq. 8 driven-sprocket teeth coefficient a2 (Table 1).",
-            "percent/rad",
-            -100.0,
-            100.0,
-        ),
-        _spec(
-            "efficiency.a",
-            "float",
-            5.09435,
-            "Shared teeth coefficient used for both sprockets when model.teeth_coefficient_form is "
-            "'shared' (default: the mean of the paper's a1 and a2).",
-            "percent/rad",
-            -100.0,
-            100.0,
-        ),
-        # Table 2, fractions.
-        _spec("tension_efficiency.c01", "float", 0.1623, "Eq. 10-11 constant c01 (Table 2).", "", -10.0, 10.0),
-        _spec(
-            "tension_efficiency.c1",
-            "float",
-            0.01772,
-            "Eq. 10-11 coefficient c1 of N1 in k1 (Table 2).",
-            "1/tooth",
-            -1.0,
-            1.0,
-        ),
-        _spec(
-            "tension_efficiency.c2",
-            "float",
-            -0.003692,
-            "Eq. 10-11 coefficient c2 of N2 in k1 (Table 2).",
-            "1/tooth",
-            -1.0,
-            1.0,
-        ),
-        _spec(
-            "tension_efficiency.c02",
-            "float",
-            0.8429,
-            "Eq. 10-11 constant c02 (Table 2); unused in the reduced form.",
-            "",
-            -10.0,
-            10.0,
-        ),
-        _spec(
-            "tension_efficiency.c3",
-            "float",
-            -0.01835,
-            "Eq. 10-11 coefficient c3 of N1 in k2 (Table 2); unused in the reduced form.",
-            "1/tooth",
-            -1.0,
-            1.0,
-        ),
-        _spec(
-            "tension_efficiency.c4",
-            "float",
-            0.003707,
-            "Eq. 10-11 coefficient c4 of N2 in k2 (Table 2); unused in the reduced form.",
-            "1/tooth",
-            -1.0,
-            1.0,
-        ),
-        # Table 3.
-        _spec(
-            "slack_tension.n",
-            "float",
-            -0.05334,
-            "Eq. 12 torque exponent n (Table 3); the paper has -1 < n < 0.",
-            "",
-            -0.999,
-            0.0,
-        ),
-        _spec(
-            "slack_tension.a",
-            "float",
-            -6.304e-7,
-            "Eq. 12 centrifugal coefficient a (Table 3).",
-            "N^(1-n) m^-n / (rad/s)^2",
-            -1.0,
-            1.0,
-        ),
-        _spec(
-            "slack_tension.b",
-            "float",
-            7.267e-5,
-            "Eq. 12 linear speed coefficient b (Table 3).",
-            "N^(1-n) m^-n / (rad/s)",
-            -1.0,
-            1.0,
-        ),
-        _spec(
-            "slack_tension.c",
-            "float",
-            -0.3734,
-            "Eq. 12 static coefficient c (Table 3).",
-            "N^(1-n) m^-n",
-            -1000.0,
-            1000.0,
-        ),
-        _spec("slack_tension.d", "float", 144.1, "Eq. 12 teeth offset d (Table 3).", "teeth", -1000.0, 1000.0),
-        # The fitted envelope: outside it results are flagged as extrapolated.
-        _spec("envelope.driving_teeth_min", "int", 16, "Smallest driving sprocket of the fit.", "teeth", 8, 120),
-        _spec("envelope.driving_teeth_max", "int", 18, "Largest driving sprocket of the fit.", "teeth", 8, 120),
-        _spec("envelope.driven_teeth_min", "int", 38, "Smallest driven sprocket of the fit.", "teeth", 8, 150),
-        _spec("envelope.driven_teeth_max", "int", 45, "Largest driven sprocket of the fit.", "teeth", 8, 150),
-        _spec(
-            "envelope.torque_min",
-            "float",
-            20.0,
-            "Smallest driving torque of the fit; below it eq. 8 is evaluated at this torque.",
-            "N*m",
-            0.1,
-            1000.0,
-        ),
-        _spec(
-            "envelope.speed_max", "float", 1000.0, "Largest driving-sprocket speed of the fit.", "rad/s", 1.0, 10000.0
-        ),
-        # How the model continues outside the envelope.
-        _spec(
-            "continuation.power_threshold",
-            "float",
-            10.0,
-            "Below this transmitted power the efficiency blends smoothly to 1, so the wheel torque is "
-            "continuous through zero speed and zero torque.",
-            "W",
-            0.001,
-            10000.0,
-        ),
-        _spec("continuation.efficiency_min", "float", 0.5, "Lower limit on the system efficiency.", "", 0.01, 0.99),
-        _spec(
-            "continuation.efficiency_max",
-            "float",
-            0.999,
-            "Upper limit on the system efficiency; below 1 so that a drive never runs lossless.",
-            "",
-            0.5,
-            0.9999,
-        ),
-        _spec(
-            "continuation.slack_torque_floor",
-            "float",
-            1.0,
-            "Eq. 12 is evaluated at no less than this torque (C_p^n is infinite at zero).",
-            "N*m",
-            0.001,
-            100.0,
-        ),
-        _spec(
-            "model.tension_efficiency_form",
-            "str",
-            "full",
-            "'full': eq. 11 with six constants; 'reduced': three constants with k1 + k2 = 1.",
-            choices=("full", "reduced"),
-        ),
-        _spec(
-            "model.teeth_coefficient_form",
-            "str",
-            "separate",
-            "'separate': a1 and a2 of eq. 8; 'shared': efficiency.a for both sprockets.",
-            choices=("separate", "shared"),
-        ),
-        _spec(
-            "model.efficiency_source",
-            "str",
-            "equation",
-            "'equation': eq. 8; 'map': the reference pair's efficiency map from model.efficiency_map_file, "
-            "shifted by the teeth terms of eq. 8.",
-            choices=("equation", "map"),
-        ),
-        _spec(
-            "model.efficiency_map_file",
-            "str",
-            "",
-            "CSV efficiency map of the reference pair (rows: speed in rad/s, columns: torque in N*m, cells: "
-            "efficiency as a fraction); a relative path is taken from the parameter file's folder.",
-        ),
-        _spec(
-            "model.chordal_ripple",
-            "bool",
-            False,
-            "Modulate the wheel speed and torque with the driving sprocket's polygonal (chordal) action.",
-        ),
-        _spec(
-            "limits.max_speed",
-            "float",
-            3000.0,
-            "Inputs of larger magnitude are rejected as absurd.",
-            "rad/s",
-            1.0,
-            100000.0,
-        ),
-        _spec(
-            "limits.max_torque",
-            "float",
-            5000.0,
-            "Inputs of larger magnitude are rejected as absurd.",
-            "N*m",
-            1.0,
-            100000.0,
-        ),
-        _spec(
-            "sprocket_sets.names",
-            "str[]",
-            ("16-40", "15-36", "20-20", "16-38", "16-45", "18-38", "18-45"),
-            "Names of the sprocket sets that sprocket_set can pick.",
-        ),
-        _spec(
-            "sprocket_sets.driving_teeth",
-            "int[]",
-            (16, 15, 20, 16, 16, 18, 18),
-            "Driving teeth of each set, in the order of sprocket_sets.names.",
-            "teeth",
-            8,
-            120,
-        ),
-        _spec(
-            "sprocket_sets.driven_teeth",
-            "int[]",
-            (40, 36, 20, 38, 45, 38, 45),
-            "Driven teeth of each set, in the order of sprocket_sets.names.",
-            "teeth",
-            8,
-            150,
-        ),
-        _spec(
-            "sprocket_sets.chain_links",
-            "int[]",
-            (120, 118, 112, 118, 122, 120, 124),
-            "Chain links of each set, in the order of sprocket_sets.names.",
-            "links",
-            10,
-            1000,
-        ),
-    ]
-)
+@dataclass(frozen=True)
+class SlackTensionConstants:
+    """Eq. 12, Table 3."""
 
-GROUPS = (
-    "efficiency",
-    "tension_efficiency",
-    "slack_tension",
-    "envelope",
-    "continuation",
-    "model",
-    "limits",
-    "sprocket_sets",
-)
-"""Prefixes owned by the model: an unknown name under one of them is a typo."""
+    n: float
+    a: float
+    b: float
+    c: float
+    d: float
+
+
+@dataclass(frozen=True)
+class Envelope:
+    """The range the constants were fitted over; outside it results are
+    flagged as extrapolated."""
+
+    driving_teeth_min: int
+    driving_teeth_max: int
+    driven_teeth_min: int
+    driven_teeth_max: int
+    torque_min: float
+    """N*m"""
+    speed_max: float
+    """rad/s"""
+
+
+@dataclass(frozen=True)
+class Continuation:
+    """The rules that carry the equations outside the envelope (README)."""
+
+    power_threshold: float
+    """W"""
+    efficiency_min: float
+    efficiency_max: float
+    slack_torque_floor: float
+    """N*m"""
+
+
+@dataclass(frozen=True)
+class ModelOptions:
+    """Which form of each equation the model uses."""
+
+    tension_efficiency_form: str
+    teeth_coefficient_form: str
+    efficiency_source: str
+    efficiency_map_file: str
+    chordal_ripple: bool
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Inputs of larger magnitude are rejected as absurd."""
+
+    max_speed: float
+    """rad/s"""
+    max_torque: float
+    """N*m"""
+
+
+GROUP_TYPES: Mapping[str, type] = {
+    "efficiency": EfficiencyConstants,
+    "tension_efficiency": TensionEfficiencyConstants,
+    "slack_tension": SlackTensionConstants,
+    "envelope": Envelope,
+    "continuation": Continuation,
+    "model": ModelOptions,
+    "limits": Limits,
+}
+"""The typed group of each dotted prefix; a spec without a field here, or a
+field without a spec, fails the tests (test_parameters)."""
+
+G = TypeVar("G")
+
+
+def _group(cls: type[G], prefix: str, values: Mapping[str, ParameterValue]) -> G:
+    """The typed group ``cls`` from the values named ``<prefix>.<field>``;
+    the spec table has already checked each value's type."""
+    return cls(**{f.name: values[f"{prefix}.{f.name}"] for f in fields(cls)})  # type: ignore[arg-type]
 
 
 def _whole(value: ParameterValue) -> int:
@@ -457,140 +124,41 @@ def _whole(value: ParameterValue) -> int:
     return value
 
 
-SET_KEYS = ("driving_teeth", "driven_teeth", "chain_links")
-"""The parameters a named sprocket set decides."""
-
-
-@dataclass(frozen=True)
-class SprocketSet:
-    name: str
-    driving_teeth: int
-    driven_teeth: int
-    chain_links: int
-
-
-def sprocket_sets_from(values: Mapping[str, Any], source: str | None = None) -> tuple[SprocketSet, ...]:
-    """The sets of the ``sprocket_sets.*`` table in ``values``, checked:
-    types and ranges, one entry per name in every column, unique non-empty
-    names.  Raises ParameterError naming the column."""
-    names = PARAMETER_SPECS["sprocket_sets.names"].check(values["sprocket_sets.names"], source)
-    assert isinstance(names, tuple)
-    columns: list[tuple[int, ...]] = []
-    for key in SET_KEYS:
-        name = f"sprocket_sets.{key}"
-        column = PARAMETER_SPECS[name].check(values[name], source)
-        assert isinstance(column, tuple)
-        if len(column) != len(names):
-            raise ParameterError(name, f"has {len(column)} entries but sprocket_sets.names has {len(names)}", source)
-        columns.append(column)  # type: ignore[arg-type]
-    if len(set(names)) != len(names):
-        raise ParameterError("sprocket_sets.names", "names must be unique", source)
-    if any(not n for n in names):
-        raise ParameterError("sprocket_sets.names", "names must not be empty", source)
-    return tuple(SprocketSet(str(n), a, b, c) for n, a, b, c in zip(names, *columns, strict=True))
-
-
-def resolved_values(
-    current: Mapping[str, Any], changes: Mapping[str, Any], source: str | None = None
-) -> dict[str, Any]:
-    """All values after ``changes`` to the consistent set ``current``, with
-    ``sprocket_set`` and SET_KEYS made to agree, so that the parameters say
-    what the model runs.  The one rule, for files, start-up and runtime:
-
-    1. A change naming a set takes its teeth and links from the (possibly
-       also changed) ``sprocket_sets.*`` table; teeth or links in the same
-       change must agree with it.  ``sprocket_set: ''`` keeps them as given.
-    2. A change of teeth or links to a new value that names no set leaves
-       the set: ``sprocket_set`` becomes ``''`` (custom sprockets).
-    3. Otherwise the active set stays, and an edit of its row in the table
-       carries over to the teeth and links.
-
-    Other values pass through unchecked.  Raises ParameterError when the
-    named set does not exist or the change contradicts it.
-    """
-    values = {**current, **changes}
-    explicit = {key: changes[key] for key in SET_KEYS if key in changes}
-    if "sprocket_set" in changes:
-        name = changes["sprocket_set"]
-    elif any(value != current.get(key) for key, value in explicit.items()):
-        name = ""
-    else:
-        name = current.get("sprocket_set", "")
-    name = PARAMETER_SPECS["sprocket_set"].check(name, source)
-    values["sprocket_set"] = name
-    if not name:
-        return values
-    sets = sprocket_sets_from(values, source)
-    match = next((s for s in sets if s.name == name), None)
-    if match is None:
-        known = brief(tuple(s.name for s in sets)) if sets else "none"
-        raise ParameterError("sprocket_set", f"no set named {brief(name)} (known: {known})", source)
-    for key, value in explicit.items():
-        if value != getattr(match, key):
-            raise ParameterError(
-                key,
-                f"{brief(value)} contradicts sprocket_set {brief(name)} ({getattr(match, key)}); "
-                "set sprocket_set to '' for custom sprockets",
-                source,
-            )
-    values.update({key: getattr(match, key) for key in SET_KEYS})
-    return values
-
-
-def unknown_model_names(names: Iterable[str]) -> list[str]:
-    """The names under the model's groups that are not parameters: typos,
-    warned about and ignored by the command line and the node alike."""
-    return [n for n in names if n not in PARAMETER_SPECS and n.split(".", 1)[0] in GROUPS]
-
-
-DEFAULT_VALUES: Mapping[str, ParameterValue] = {name: spec.default for name, spec in PARAMETER_SPECS.items()}
+def _real(value: ParameterValue) -> float:
+    assert isinstance(value, float)
+    return value
 
 
 @dataclass(frozen=True)
 class ChainParams:
     """A complete, validated parameter set.  Build it with :meth:`from_values`
     (or :func:`chain_model_py.paramfile.load_params`); change it with
-    :meth:`with_values`, which validates the result as a whole."""
+    :meth:`with_values`, which validates the result as a whole.  The typed
+    groups hold the same values as ``values``, by equation."""
 
     values: Mapping[str, ParameterValue] = field(repr=False)
-    source: str | None = None
-
-    # Resolved quantities, filled in by from_values.
-    driving_teeth: int = 0
-    driven_teeth: int = 0
-    chain_links: int = 0
-    sprocket_sets: tuple[SprocketSet, ...] = ()
+    source: str | None
+    sprocket_set: str
+    driving_teeth: int
+    driven_teeth: int
+    chain_links: int
+    pitch_m: float
+    reference_driving_teeth: int
+    reference_driven_teeth: int
+    efficiency: EfficiencyConstants
+    tension_efficiency: TensionEfficiencyConstants
+    slack_tension: SlackTensionConstants
+    envelope: Envelope
+    continuation: Continuation
+    model: ModelOptions
+    limits: Limits
+    sprocket_sets: tuple[SprocketSet, ...]
     base_dir: str | None = None
     ignored: tuple[str, ...] = ()
     """Unknown names under the model's groups that were ignored (typos to warn about)."""
 
     def __getitem__(self, name: str) -> ParameterValue:
         return self.values[name]
-
-    def number(self, name: str) -> float:
-        """A numeric parameter as a float."""
-        value = self.values[name]
-        assert isinstance(value, int | float), name
-        return float(value)
-
-    def integer(self, name: str) -> int:
-        value = self.values[name]
-        assert isinstance(value, int), name
-        return value
-
-    def text(self, name: str) -> str:
-        value = self.values[name]
-        assert isinstance(value, str), name
-        return value
-
-    def flag(self, name: str) -> bool:
-        value = self.values[name]
-        assert isinstance(value, bool), name
-        return value
-
-    @property
-    def pitch_m(self) -> float:
-        return self.number("pitch")
 
     @classmethod
     def defaults(cls) -> ChainParams:
@@ -620,9 +188,14 @@ class ChainParams:
         params = cls(
             values=merged,
             source=source,
+            sprocket_set=str(merged["sprocket_set"]),
             driving_teeth=_whole(merged["driving_teeth"]),
             driven_teeth=_whole(merged["driven_teeth"]),
             chain_links=_whole(merged["chain_links"]),
+            pitch_m=_real(merged["pitch"]),
+            reference_driving_teeth=_whole(merged["reference_driving_teeth"]),
+            reference_driven_teeth=_whole(merged["reference_driven_teeth"]),
+            **{name: _group(group, name, merged) for name, group in GROUP_TYPES.items()},
             sprocket_sets=sprocket_sets_from(merged, source),
             base_dir=base_dir,
             ignored=tuple(unknown_model_names(values)),
@@ -636,34 +209,35 @@ class ChainParams:
         return ChainParams.from_values(resolved_values(self.values, changes, self.source), self.source, self.base_dir)
 
     def _check_consistency(self) -> None:
-        v, src = self.values, self.source
-        key = "sprocket_set" if v["sprocket_set"] else "driving_teeth"
-        if self.driving_teeth >= self.number("slack_tension.d"):
+        src, named = self.source, bool(self.sprocket_set)
+        d = self.slack_tension.d
+        if self.driving_teeth >= d:
             raise ParameterError(
-                key,
-                f"{self.driving_teeth} driving teeth reach eq. 12's d = {v['slack_tension.d']}, where the "
-                "slack tension changes sign",
+                "sprocket_set" if named else "driving_teeth",
+                f"{self.driving_teeth} driving teeth reach eq. 12's d = {d}, where the slack tension changes sign",
                 src,
             )
-        links_key = "sprocket_set" if v["sprocket_set"] else "chain_links"
         try:
             geometry.center_distance_m(self.chain_links, self.driving_teeth, self.driven_teeth, self.pitch_m)
         except ValueError as exc:
-            raise ParameterError(links_key, str(exc), src) from None
+            raise ParameterError("sprocket_set" if named else "chain_links", str(exc), src) from None
         for s in self.sprocket_sets:
             try:
                 geometry.center_distance_m(s.chain_links, s.driving_teeth, s.driven_teeth, self.pitch_m)
             except ValueError as exc:
                 raise ParameterError("sprocket_sets.chain_links", f"set {brief(s.name)}: {exc}", src) from None
-        for lo, hi in (
-            ("envelope.driving_teeth_min", "envelope.driving_teeth_max"),
-            ("envelope.driven_teeth_min", "envelope.driven_teeth_max"),
+        e = self.envelope
+        for which, lo, hi in (
+            ("driving", e.driving_teeth_min, e.driving_teeth_max),
+            ("driven", e.driven_teeth_min, e.driven_teeth_max),
         ):
-            if self.integer(lo) > self.integer(hi):
-                raise ParameterError(hi, f"must not be below {lo} ({v[lo]})", src)
-        if self.number("continuation.efficiency_min") >= self.number("continuation.efficiency_max"):
+            if lo > hi:
+                raise ParameterError(
+                    f"envelope.{which}_teeth_max", f"must not be below envelope.{which}_teeth_min ({lo})", src
+                )
+        if self.continuation.efficiency_min >= self.continuation.efficiency_max:
             raise ParameterError("continuation.efficiency_max", "must be above continuation.efficiency_min", src)
-        if v["model.efficiency_source"] == "map" and not v["model.efficiency_map_file"]:
+        if self.model.efficiency_source == "map" and not self.model.efficiency_map_file:
             raise ParameterError(
                 "model.efficiency_map_file", "must name a file when model.efficiency_source is 'map'", src
             )

@@ -12,7 +12,8 @@ from typing import Any
 
 import yaml
 
-from .parameters import ChainParams, ParameterError
+from .parameters import ChainParams
+from .specs import ParameterError
 from .textfile import TextFileError, read_text
 
 DEFAULT_NODE_NAME = "chain_drive"

@@ -8,6 +8,9 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+import numpy.typing as npt
+
 from .efficiency import Number
 
 
@@ -19,23 +22,23 @@ def ideal_tension_N(torque_Nm: Number, driving_pitch_radius_m: float) -> Number:
     return torque_Nm / driving_pitch_radius_m  # eq. 4
 
 
-def slack_speed_coefficient(a: float, driving_teeth: float) -> float:
+def slack_speed_coefficient(a: float, driving_teeth: Number) -> Number:
     """a / sin^2(pi / N1) of eq. 12, N^(1-n) m^-n / (rad/s)^2.
 
     The centrifugal term of eq. 12 grows with the square of the chain's
     peripheral speed R_p w_p, hence the 1 / sin^2(pi / N1).
     """
-    return a / math.sin(math.pi / driving_teeth) ** 2
+    return a / np.sin(math.pi / driving_teeth) ** 2  # type: ignore[no-any-return]
 
 
 def slack_tension_N(
     torque_Nm: Number,
     speed_rad_s: Number,
     n: float,
-    speed_coefficient: float,
+    speed_coefficient: float | npt.NDArray[np.float64],
     b: float,
     c: float,
-    teeth_factor: float,
+    teeth_factor: float | npt.NDArray[np.float64],
 ) -> Number:
     """Slack-span tension T_s, N (eq. 12).
 

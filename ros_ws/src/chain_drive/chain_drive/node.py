@@ -19,9 +19,10 @@ import rclpy
 from builtin_interfaces.msg import Time
 from chain_model_py.messages import brief
 from chain_model_py.model import ChainResult
-from chain_model_py.parameters import PARAMETER_SPECS, SET_KEYS, resolved_values
 from chain_model_py.paramfile import load_yaml, read_parameter_file
 from chain_model_py.simulator import ChainState
+from chain_model_py.specs import PARAMETER_SPECS
+from chain_model_py.sprockets import SET_KEYS, resolved_values
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult

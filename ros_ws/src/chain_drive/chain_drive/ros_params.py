@@ -8,8 +8,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from ament_index_python.packages import get_package_share_directory
-from chain_model_py.parameters import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParamSpec, resolved_values
 from chain_model_py.paramfile import read_parameter_file
+from chain_model_py.specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParamSpec
+from chain_model_py.sprockets import resolved_values
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 NODE_NAME = "chain_drive"
