@@ -15,7 +15,7 @@ ROS_ENV := source $(VENV)/bin/activate && export AMENT_PREFIX_PATH=$(VENV) && \
 # `ros2 run chain_drive X` runs $(LIB)/X; there is no ros2 CLI on these machines.
 LIB := $(WS)/install/chain_drive/lib/chain_drive
 
-.PHONY: all setup build test lint demo bench bags clean
+.PHONY: all setup build test lint demo bench bags params clean
 
 all: test
 
@@ -52,6 +52,9 @@ demo: build
 
 bags: build
 	$(ROS_ENV) && $(LIB)/chain-bag generate --out bags
+
+params: build
+	$(ROS_ENV) && chain-model params -o params/chain_drive.yaml
 
 bench: build
 	$(ROS_ENV) && python -m test.bench.bench_all

@@ -54,7 +54,7 @@ def test_eval_default_params_is_the_reference_pair() -> None:
     assert data["extrapolated"] is False and data["notes"] == []
 
 
-def test_eval_outside_the_working_copy_uses_the_packaged_file(tmp_path: Path) -> None:
+def test_eval_outside_the_working_copy_uses_the_built_in_defaults(tmp_path: Path) -> None:
     data = json.loads(run("eval", "--speed", "300", "--torque", "100", "--json", cwd=tmp_path).stdout)
     assert data["tight_tension_N"] == pytest.approx(2580.00, abs=5e-3)
 
@@ -110,7 +110,7 @@ def test_geometry_json() -> None:
 def test_help_lists_the_commands() -> None:
     out = run("--help")
     assert out.returncode == 0
-    for command in ("eval", "geometry", "cases", "map", "fit", "select"):
+    for command in ("eval", "geometry", "cases", "map", "fit", "select", "params"):
         assert command in out.stdout
 
 
@@ -137,3 +137,13 @@ def test_shipped_map_is_current(tmp_path: Path) -> None:
     command[command.index("--csv") + 1] = str(tmp_path / "again.csv")
     assert run(*command).returncode == 0
     assert (tmp_path / "again.csv").read_text().splitlines()[2:] == shipped.read_text().splitlines()[2:]
+
+
+def test_params_writes_the_shipped_file(tmp_path: Path) -> None:
+    out = run("params")
+    assert out.returncode == 0 and out.stdout == PARAMS_FILE.read_text()
+    target = tmp_path / "mine.yaml"
+    assert run("params", "-o", str(target)).returncode == 0
+    assert target.read_text() == out.stdout
+    missing = run("params", "-o", str(tmp_path / "no" / "such.yaml"))
+    assert missing.returncode == 2 and missing.stderr.count("\n") == 1 and "such.yaml" in missing.stderr

@@ -8,7 +8,8 @@ from pathlib import Path
 
 import pytest
 from chain_model_py.parameters import GROUP_TYPES
-from chain_model_py.specs import PARAMETER_SPECS
+from chain_model_py.paramfile import DEFAULTS_HEADER, parameter_file_text
+from chain_model_py.specs import DEFAULT_VALUES, PARAMETER_SPECS
 from chain_model_py.sprockets import SET_KEYS
 
 from chain_model_py import ChainModel, ChainParams, ParameterError, ParameterFileError, load_params
@@ -37,8 +38,17 @@ def test_every_shipped_parameter_file_loads() -> None:
 
 
 def test_default_file_matches_the_specs_defaults(default_params: ChainParams) -> None:
-    """params/chain_drive.yaml and the built-in defaults are the same model."""
+    """params/chain_drive.yaml and the built-in defaults are the same model,
+    and the file is what `make params` writes from the spec table."""
     assert default_params.to_values() == ChainParams.defaults().to_values()
+    assert PARAMS_FILE.read_text() == parameter_file_text(DEFAULT_VALUES, DEFAULTS_HEADER), "run `make params`"
+
+
+def test_a_written_parameter_file_reads_back_the_same_values(tmp_path: Path) -> None:
+    values = dict(ChainParams.defaults().values)
+    values.update({"slack_tension.a": 1e-05, "efficiency.c": 97.0, "sprocket_set": "", "model.chordal_ripple": True})
+    path = write(tmp_path, parameter_file_text(values, "a header\nof two lines"))
+    assert load_params(path).to_values() == ChainParams.from_values(values).to_values()
 
 
 def test_sprocket_sets_cover_the_required_cases(default_params: ChainParams) -> None:
@@ -60,21 +70,21 @@ def test_sprocket_sets_cover_the_required_cases(default_params: ChainParams) -> 
         (replaced("driving_teeth: 16\n", "driving_teeth: 16.5\n"), "driving_teeth", "whole number"),
         (replaced('sprocket_set: "16-40"', 'sprocket_set: "99-99"'), "sprocket_set", "no set named"),
         (
-            replaced("chain_links:   [120, 118, 112, 118, 122, 120, 124]", "chain_links: [120]"),
+            replaced("chain_links: [120, 118, 112, 118, 122, 120, 124]", "chain_links: [120]"),
             "sprocket_sets.chain_links",
             "entries",
         ),
-        (replaced('names:         ["16-40",', 'names:         ["15-36",'), "sprocket_sets.names", "unique"),
+        (replaced('names: ["16-40",', 'names: ["15-36",'), "sprocket_sets.names", "unique"),
         (replaced("chordal_ripple: false", "chordal_ripple: 1"), "model.chordal_ripple", "true or false"),
         (
-            replaced("tension_efficiency_form: full", "tension_efficiency_form: half"),
+            replaced('tension_efficiency_form: "full"', 'tension_efficiency_form: "half"'),
             "model.tension_efficiency_form",
             "one of",
         ),
         (replaced("torque_min: 20.0", "torque_min: .nan"), "envelope.torque_min", "finite"),
         (replaced("driving_teeth_max: 18", "driving_teeth_max: 15"), "envelope.driving_teeth_max", "below"),
         (replaced("efficiency_max: 0.999", "efficiency_max: 0.5"), "continuation.efficiency_max", "above"),
-        (replaced("efficiency_source: equation", "efficiency_source: map"), "model.efficiency_map_file", "name"),
+        (replaced('efficiency_source: "equation"', 'efficiency_source: "map"'), "model.efficiency_map_file", "name"),
         (replaced("d: 144.1", "d: 10.0"), "sprocket_set", "d = 10"),
     ],
 )

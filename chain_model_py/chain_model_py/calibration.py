@@ -9,7 +9,6 @@ scipy is imported here only: the model itself does not need it.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -231,20 +230,3 @@ def fit_teeth_coefficients(data: Data, base: ChainParams, map_efficiency: FloatA
         {"efficiency.a1": float(a1), "efficiency.a2": float(a2)},
         [_errors("efficiency (map + eq. 8 teeth terms)", model, data.efficiency)],
     )
-
-
-def parameter_file_text(values: Mapping[str, float | str], comment: str) -> str:
-    """A ROS 2 parameter file with the fitted values; floats stay floats."""
-    groups: dict[str, dict[str, float | str]] = {}
-    for name, value in values.items():
-        group, _, key = name.partition(".")
-        groups.setdefault(group, {})[key] = value
-    lines = [f"# {line}" for line in comment.splitlines()]
-    lines += ["chain_drive:", "  ros__parameters:"]
-    for group, entries in groups.items():
-        lines.append(f"    {group}:")
-        for key, value in entries.items():
-            spec = PARAMETER_SPECS[f"{group}.{key}"]
-            text = repr(float(value)) if spec.kind == "float" else str(value)
-            lines.append(f"      {key}: {text}")
-    return "\n".join(lines) + "\n"

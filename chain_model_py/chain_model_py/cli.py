@@ -18,7 +18,6 @@ import os
 import stat
 import sys
 from collections.abc import Callable, Iterator, Sequence
-from importlib import resources
 from typing import Any, NoReturn
 
 import numpy as np
@@ -26,8 +25,8 @@ import numpy as np
 from . import design, geometry
 from .model import ChainModel, ChainResult, tabulate_efficiency
 from .parameters import ChainParams
-from .paramfile import ParameterFileError, load_params
-from .specs import PARAMETER_SPECS, ParameterError
+from .paramfile import DEFAULTS_HEADER, ParameterFileError, load_params, parameter_file_text
+from .specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError
 
 DEFAULT_PARAMS = os.path.join("params", "chain_drive.yaml")
 DAMAGED = 3
@@ -86,21 +85,18 @@ links_type = _ranged("chain_links", _whole)
 pitch_type = _ranged("pitch", finite_float)
 
 
-def default_params_path() -> str:
-    """``params/chain_drive.yaml`` in the working directory when there is one,
-    else the copy shipped with the package."""
-    if os.path.exists(DEFAULT_PARAMS):
-        return DEFAULT_PARAMS
-    return str(resources.files("chain_model_py") / "data" / "chain_drive.yaml")
-
-
 def params_from_args(args: argparse.Namespace) -> ChainParams:
+    """The model's parameters: ``--params`` FILE, else ``params/chain_drive.yaml``
+    in the working directory when there is one, else the built-in defaults
+    (the paper's constants); the sprocket options on top."""
     overrides: dict[str, Any] = {}
-    for option, name in (("driving_teeth", "driving_teeth"), ("driven_teeth", "driven_teeth"), ("pitch", "pitch")):
-        value = getattr(args, option, None)
+    for name in ("driving_teeth", "driven_teeth", "pitch"):
+        value = getattr(args, name, None)
         if value is not None:
             overrides[name] = value
-    path = args.params or default_params_path()
+    path = args.params or (DEFAULT_PARAMS if os.path.exists(DEFAULT_PARAMS) else None)
+    if path is None:
+        return ChainParams.from_values(overrides, source="the built-in defaults")
     params = load_params(path, overrides=overrides)
     for name in params.ignored:
         # The node warns about the same names and starts; so does the CLI.
@@ -236,7 +232,7 @@ CASES: tuple[tuple[str, str, float, float], ...] = (
 def cmd_cases(args: argparse.Namespace) -> int:
     """The paper's validation cases and the operating points a simulator
     meets outside the fitted envelope, in one table."""
-    base = load_params(args.params or default_params_path())
+    base = params_from_args(args)
     print(
         f"{'case':<24} {'set':>6} {'w_p':>7} {'C_p':>7} {'eta %':>7} {'eta_T':>8} {'T_s N':>8} {'T_t N':>8} "
         f"{'C_c N*m':>8} {'loss W':>8}  flags"
@@ -413,7 +409,7 @@ def cmd_fit(args: argparse.Namespace) -> int:
         result = calibration.fit_teeth_coefficients(data, base, map_efficiency)
     else:
         result = calibration.fit(data, base, reduced=args.reduced)
-    text = calibration.parameter_file_text(result.values, f"fitted by: chain-model {' '.join(args.argv)}")
+    text = parameter_file_text(result.values, f"fitted by: chain-model {' '.join(args.argv)}")
     with output_file(args.output) as path:
         with open(path, "w", encoding="utf-8") as f:
             f.write(text)
@@ -424,6 +420,19 @@ def cmd_fit(args: argparse.Namespace) -> int:
         error = result.standard_errors.get(name)
         print(f"  {name} = {value!r}" + (f"  (± {error:.3g})" if error is not None else ""))
     print(f"wrote {args.output} (every other parameter keeps its default)")
+    return 0
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    """The built-in defaults as a commented parameter file: the one home of
+    the paper's constants is the spec table, and params/chain_drive.yaml is
+    this command's output."""
+    text = parameter_file_text(DEFAULT_VALUES, DEFAULTS_HEADER)
+    if args.output is None:
+        sys.stdout.write(text)
+        return 0
+    with output_file(args.output) as path, open(path, "w", encoding="utf-8") as f:
+        f.write(text)
     return 0
 
 
@@ -498,7 +507,7 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument(
             "--params",
             metavar="FILE",
-            help=f"ROS 2 parameter file (default: {DEFAULT_PARAMS} here, else the packaged copy)",
+            help=f"ROS 2 parameter file (default: {DEFAULT_PARAMS} here, else the built-in defaults)",
         )
 
     ev = sub.add_parser("eval", help="evaluate the model at one operating point")
@@ -611,6 +620,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sel.add_argument("--json", action="store_true")
     sel.set_defaults(func=cmd_select)
+
+    prm = sub.add_parser("params", help="write the parameter file of the built-in defaults, with every description")
+    prm.add_argument("-o", "--output", metavar="FILE.yaml", help="file to write (default: standard output)")
+    prm.set_defaults(func=cmd_params)
     return parser
 
 

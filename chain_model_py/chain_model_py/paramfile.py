@@ -6,14 +6,16 @@ so both see one set of constants.
 
 from __future__ import annotations
 
+import json
 import os
+import textwrap
 from collections.abc import Mapping
 from typing import Any
 
 import yaml
 
 from .parameters import ChainParams
-from .specs import ParameterError
+from .specs import PARAMETER_SPECS, ParameterError, ParameterValue
 from .textfile import TextFileError, read_text
 
 DEFAULT_NODE_NAME = "chain_drive"
@@ -153,4 +155,57 @@ def load_params(
     return params.with_values(overrides) if overrides else params
 
 
-__all__ = ["DEFAULT_NODE_NAME", "ParameterError", "ParameterFileError", "load_params", "read_parameter_file"]
+def _yaml_scalar(value: ParameterValue) -> str:
+    """A value as the parameter file writes it, read back as the same type
+    by rcl and by PyYAML (which needs a dot in a float: 1.0e-05, not 1e-05)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        text = repr(value)
+        mantissa, e, exponent = text.partition("e")
+        return text if "." in mantissa or not e else f"{mantissa}.0e{exponent}"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return json.dumps(value)
+    return "[" + ", ".join(_yaml_scalar(v) for v in value) + "]"
+
+
+def parameter_file_text(
+    values: Mapping[str, ParameterValue], header: str = "", node_name: str = DEFAULT_NODE_NAME
+) -> str:
+    """A ROS 2 parameter file for ``node_name`` with ``values`` (dotted names,
+    any subset of the spec table) nested at the dots, each under its spec's
+    description, unit and range as a comment."""
+    lines = [f"# {line}".rstrip() for line in header.splitlines()]
+    lines += [f"{node_name}:", "  ros__parameters:"]
+    open_group = ""
+    for name in (n for n in PARAMETER_SPECS if n in values):
+        group, dot, key = name.rpartition(".")
+        indent = "      " if dot else "    "
+        if group != open_group:
+            lines.append(f"    {group}:")
+            open_group = group
+        for comment in textwrap.wrap(PARAMETER_SPECS[name].describe(), 110 - len(indent)):
+            lines.append(f"{indent}# {comment}")
+        lines.append(f"{indent}{key or name}: {_yaml_scalar(values[name])}")
+    return "\n".join(lines) + "\n"
+
+
+DEFAULTS_HEADER = """chain_drive: the paper's fitted constants and the named sprocket sets.
+
+A ROS 2 parameter file: `ros2 run chain_drive chain_drive_node --ros-args
+--params-file params/chain_drive.yaml`, and `chain-model eval --params ...`
+reads the same file.  Every value is the built-in default; copy the file,
+edit the copy and pass it.  Written by `chain-model params` from the
+parameter table (chain_model_py/specs.py), the one home of these values."""
+
+
+__all__ = [
+    "DEFAULT_NODE_NAME",
+    "ParameterError",
+    "ParameterFileError",
+    "load_params",
+    "parameter_file_text",
+    "read_parameter_file",
+]

@@ -406,7 +406,9 @@ PARAMETER_SPECS: dict[str, ParamSpec] = dict(
             "sprocket_sets.names",
             "str[]",
             ("16-40", "15-36", "20-20", "16-38", "16-45", "18-38", "18-45"),
-            "Names of the sprocket sets that sprocket_set can pick.",
+            "Names of the sprocket sets that sprocket_set can pick. The defaults: the 16/40 validation rig "
+            "(120 links, 727.6 mm centres), the 300 km/h run (15/36), the 20/20 extrapolation case and the "
+            "corners of the fitted range, with links for about the rig's centre distance.",
         ),
         _spec(
             "sprocket_sets.driving_teeth",

@@ -47,12 +47,12 @@ from chain_model_py import ChainModel, ChainParams, ChainSimulator, ParameterErr
 
 from .ros_params import (
     ALL_SPECS,
+    DEFAULTS,
     NODE_NAME,
     RCLPY_PARAMETERS,
     NodeConfig,
     default_params_file,
     descriptor,
-    installed_defaults,
     to_ros_value,
 )
 
@@ -137,21 +137,17 @@ class ChainDriveNode(Node):
     def __init__(self, params_files: Sequence[str] = (), **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self._params_files = tuple(params_files)
-        try:
-            defaults = installed_defaults()
-        except (ParameterFileError, ParameterError, OSError, KeyError) as exc:
-            raise StartupError(f"installed defaults ({default_params_file()}): {exc}") from None
         overridden = self._overridden_names()
         for name in sorted(overridden - set(ALL_SPECS) - RCLPY_PARAMETERS):
             self.get_logger().warning(f"ignoring unknown parameter '{name}'")
         for name, spec in ALL_SPECS.items():
             try:
-                self.declare_parameter(name, to_ros_value(spec, defaults[name]), descriptor(spec))
+                self.declare_parameter(name, to_ros_value(spec, DEFAULTS[name]), descriptor(spec))
             except (InvalidParameterTypeException, InvalidParameterValueException, ParameterException) as exc:
                 raise StartupError(f"{self._origin(name)}: parameter '{name}': {exc}") from None
         declared = {name: _plain(self.get_parameter(name).value) for name in ALL_SPECS}
         try:
-            values = resolved_values(defaults, {k: declared[k] for k in overridden if k in ALL_SPECS})
+            values = resolved_values(DEFAULTS, {k: declared[k] for k in overridden if k in ALL_SPECS})
             params, config = self._validate(values)
             model = ChainModel(params)
         except ParameterError as exc:
@@ -213,14 +209,14 @@ class ChainDriveNode(Node):
     def _origin(self, key: str) -> str:
         """Where the start-up value of ``key`` came from: the last parameter
         file that sets it for this node (rcl lets files win over -p), the
-        command line, or the installed defaults."""
+        command line, or the built-in defaults."""
         for path in reversed(self._params_files):
             try:
                 if key in read_parameter_file(path, self.get_name(), self.get_namespace()):
                     return path
             except ParameterFileError:
                 continue
-        return "command line" if key in self._overridden_names() else default_params_file()
+        return "command line" if key in self._overridden_names() else "the built-in defaults"
 
     # -- inputs --------------------------------------------------------------
 

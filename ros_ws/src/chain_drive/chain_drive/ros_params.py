@@ -1,5 +1,5 @@
 """ROS 2 parameters of the node: the model's specs plus the node's own, as
-descriptors with units and ranges, and the installed defaults."""
+descriptors with units and ranges, and their defaults."""
 
 from __future__ import annotations
 
@@ -8,9 +8,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ament_index_python.packages import get_package_share_directory
-from chain_model_py.paramfile import read_parameter_file
 from chain_model_py.specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParamSpec
-from chain_model_py.sprockets import resolved_values
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
 NODE_NAME = "chain_drive"
@@ -151,14 +149,9 @@ def default_params_file() -> str:
     return os.path.join(get_package_share_directory("chain_drive"), "params", "chain_drive.yaml")
 
 
-def installed_defaults() -> dict[str, Any]:
-    """Every parameter's default: the spec's, overridden by the installed
-    parameter file, which thereby applies when the node starts with no
-    arguments while --params-file and -p still override it."""
-    path = default_params_file()
-    defaults: dict[str, Any] = {**DEFAULT_VALUES, **{name: spec.default for name, spec in NODE_SPECS.items()}}
-    from_file = {k: v for k, v in read_parameter_file(path, NODE_NAME).items() if k in ALL_SPECS}
-    return resolved_values(defaults, from_file, path)
+DEFAULTS: dict[str, Any] = {**DEFAULT_VALUES, **{name: spec.default for name, spec in NODE_SPECS.items()}}
+"""Every parameter's default, from the spec tables: the installed
+params/chain_drive.yaml holds the same values (it is written from them)."""
 
 
 def to_ros_value(spec: ParamSpec, value: Any) -> Any:

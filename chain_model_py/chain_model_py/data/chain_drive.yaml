@@ -1,1 +1,0 @@
-../../../params/chain_drive.yaml
