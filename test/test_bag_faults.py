@@ -7,6 +7,7 @@ reading of the undamaged file, never chain_drive's reader."""
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import random
 import signal
@@ -418,3 +419,43 @@ def test_chain_model_refuses_grids_that_cannot_fit(
     assert model_cli.main(args) == 2
     (line,) = lines(capsys.readouterr().err)
     assert says in line
+
+
+def test_replay_refuses_inputs_the_node_refuses(tmp_path: Path) -> None:
+    """Inputs that are not finite or beyond the limits, as the node refuses
+    them: left out with a count, the last good input held."""
+    source = read_bag(BAGS / "torque_sweep.mcap")
+    speeds = [m.log_time_ns for m in source.on("/engine/speed")]
+    bad = {"/engine/speed": [math.nan, math.inf, 1e9], "/engine/torque": [-math.inf, 1e9]}
+    path = tmp_path / "bad_inputs.mcap"
+    with BagWriter(path) as w:
+        for info in source.topics.values():
+            w.add_topic(info.name, info.type_name)
+        for m in source.messages:
+            w.write(m.topic, m.data, m.log_time_ns, m.publish_time_ns)
+        for k, (topic, values) in enumerate(bad.items()):
+            for j, value in enumerate(values):
+                # A nanosecond after a good input, long before the next tick.
+                w.write(topic, Float64(data=value), speeds[len(speeds) // 8 * (1 + j + 3 * k)] + 1)
+    out = chain_bag("replay", str(path))
+    assert out.returncode == 3, out.stdout + out.stderr
+    warnings = lines(out.stderr)
+    assert len(warnings) == 2
+    for topic, values in bad.items():
+        assert any(f"{len(values)} inputs on {topic} refused" in w for w in warnings), warnings
+    assert "mismatch" not in out.stdout
+
+
+def test_compare_counts_a_nan_sample_as_a_mismatch(tmp_path: Path) -> None:
+    expected, actual = tmp_path / "expected.mcap", tmp_path / "actual.mcap"
+    times = [1_000_000_000 + i * 20_000_000 for i in range(100)]
+    with BagWriter(expected) as w:
+        for t in times:
+            w.write("/expected/wheel/speed", Float64(data=40.0), t)
+    with BagWriter(actual) as w:
+        for i, t in enumerate(times):
+            w.write("/wheel/speed", Float64(data=math.nan if i == 50 else 40.0), t)
+    out = chain_bag("compare", str(expected), str(actual))
+    assert out.returncode == 1, out.stdout
+    assert "MISMATCH" in out.stdout and "1 of 100 samples off" in out.stdout
+    lines(out.stderr)

@@ -81,7 +81,8 @@ def compare_topic(
         e = e_v[idx]
         err = np.abs(a_v - e) - (atol + rtol * np.abs(e))
         best = np.minimum(best, err)
-    bad = best > 0
+    # Not "best > 0": a NaN sample compares false with everything, and is a mismatch.
+    bad = ~(best <= 0)
     worst = int(np.argmax(best))
     note = "" if covered >= min_coverage else f"actual covers {100 * covered:.0f} % of the expected span"
     return TopicReport(topic, len(a_t), int(bad.sum()), float(max(best[worst], 0.0)), float(a_t[worst]), note)

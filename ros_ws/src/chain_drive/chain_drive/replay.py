@@ -32,8 +32,9 @@ class ReplayReport:
 
 def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol: float = 1e-9) -> ReplayReport:
     """A topic of another type than the node's and a message that does not
-    decode are damage: left out, with a warning on the bag; so is a
-    parameter change the model refuses, as the node refuses it."""
+    decode are damage: left out, with a warning on the bag; so are a
+    parameter change the model refuses and an input it refuses (not finite,
+    beyond the limits), as the node refuses them, holding the last input."""
     params = params or base_params()
     sim = ChainSimulator(ChainModel(params))
     inputs: list[tuple[int, str, float]] = []
@@ -54,6 +55,7 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
         for t, msg in bag.decoded(topic, NUMERIC_TYPES):
             expected.setdefault(t, {})[output] = float(msg.data)
     held = {"/engine/speed": 0.0, "/engine/torque": 0.0}
+    rejected: dict[str, list[str]] = {topic: [] for topic in held}
     i = c = 0
     last = None
     mismatches: list[str] = []
@@ -63,7 +65,13 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
     outside: list[bool] = []
     for tick_ns in sorted(expected):
         while i < len(inputs) and inputs[i][0] <= tick_ns:
-            held[inputs[i][1]] = inputs[i][2]
+            _, topic, value = inputs[i]
+            model = sim.model
+            error = model.speed_error(value) if topic == "/engine/speed" else model.torque_error(value)
+            if error is None:
+                held[topic] = value
+            else:
+                rejected[topic].append(error)
             i += 1
         while c < len(changes) and changes[c][0] <= tick_ns:
             try:
@@ -87,6 +95,11 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
                 if failures <= 20:  # enough to see the pattern
                     mismatches.append(f"{topic} at {tick_ns * 1e-9:.3f} s: expected {value!r}, replay {got!r}")
             worst = max(worst, err / max(abs(value), 1e-300))
+    for topic, errors in rejected.items():
+        if errors:
+            bag.warnings.append(
+                f"{bag.path}: {len(errors)} inputs on {topic} refused, as the node refuses them ({errors[0]})"
+            )
     if failures > len(mismatches):
         mismatches.append(f"... {failures - len(mismatches)} more")
     return ReplayReport(len(expected), compared, mismatches, worst, times, outside)
