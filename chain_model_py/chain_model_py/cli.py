@@ -10,79 +10,38 @@ not at all.
 from __future__ import annotations
 
 import argparse
-import contextlib
-import itertools
 import json
-import math
 import os
-import stat
 import sys
-from collections.abc import Callable, Iterator, Sequence
-from typing import Any, NoReturn
+from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
 from . import design, geometry
+from .cases import CASES
+from .cliargs import (
+    DAMAGED,
+    MAX_GRID_POINTS,
+    MAX_TEETH_EVALUATIONS,
+    OneLineParser,
+    UsageError,
+    finite_float,
+    grid,
+    links_type,
+    pitch_type,
+    ratio_range,
+    teeth_driven,
+    teeth_driving,
+    teeth_range,
+)
 from .model import ChainModel, ChainResult, tabulate_efficiency
+from .outputs import output_file
 from .parameters import ChainParams
 from .paramfile import DEFAULTS_HEADER, ParameterFileError, load_params, parameter_file_text
-from .specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError
+from .specs import DEFAULT_VALUES, ParameterError
 
 DEFAULT_PARAMS = os.path.join("params", "chain_drive.yaml")
-DAMAGED = 3
-# Grids beyond these take more memory or time than a design map is worth:
-# about 200 bytes a point for the efficiency and slack maps, and a model
-# built for every (speed, torque, teeth) combination of the teeth map.
-MAX_GRID_POINTS = 1_000_000
-MAX_TEETH_EVALUATIONS = 20_000
-
-
-class UsageError(Exception):
-    """Bad command-line input: reported on one line, exit status 2."""
-
-
-class OneLineParser(argparse.ArgumentParser):
-    """Reports bad arguments as a UsageError, for one line and exit 2."""
-
-    def error(self, message: str) -> NoReturn:
-        raise UsageError(f"{self.prog}: {message}")
-
-
-def finite_float(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be a finite number (got {text!r})")
-    return value
-
-
-def _ranged(name: str, convert: Callable[[str], Any]) -> Callable[[str], Any]:
-    """An argparse type that applies the parameter spec's range."""
-    spec = PARAMETER_SPECS[name]
-
-    def parse(text: str) -> Any:
-        value = convert(text)
-        try:
-            return spec.check(value)
-        except ParameterError as exc:
-            raise argparse.ArgumentTypeError(exc.message) from None
-
-    return parse
-
-
-def _whole(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-
-
-teeth_driving = _ranged("driving_teeth", _whole)
-teeth_driven = _ranged("driven_teeth", _whole)
-links_type = _ranged("chain_links", _whole)
-pitch_type = _ranged("pitch", finite_float)
 
 
 def params_from_args(args: argparse.Namespace) -> ChainParams:
@@ -102,34 +61,6 @@ def params_from_args(args: argparse.Namespace) -> ChainParams:
         # The node warns about the same names and starts; so does the CLI.
         print(f"chain-model: warning: {path}: ignoring unknown parameter '{name}'", file=sys.stderr)
     return params
-
-
-@contextlib.contextmanager
-def output_file(path: str) -> Iterator[str]:
-    """A name to write ``path`` under: a partial file beside it, moved onto
-    ``path`` when the block ends without error and removed otherwise, so
-    that a full disk or a failed plot leaves no truncated file that looks
-    whole.  A path that is not a regular file (``/dev/stdout``) is written
-    directly.  A write error names ``path``."""
-    try:
-        special = not stat.S_ISREG(os.stat(path).st_mode)
-    except OSError:
-        special = False
-    folder, name = os.path.split(path)
-    stem, ext = os.path.splitext(name)
-    # The extension stays last: matplotlib takes the format from it.
-    partial = path if special else os.path.join(folder, f".{stem}.partial{ext}")
-    try:
-        yield partial
-        if not special:
-            os.replace(partial, path)
-    except BaseException as exc:
-        if not special:
-            with contextlib.suppress(OSError):
-                os.unlink(partial)
-        if isinstance(exc, OSError):
-            raise OSError(exc.errno, exc.strerror, path) from None
-        raise
 
 
 def result_json(model: ChainModel, r: ChainResult) -> dict[str, Any]:
@@ -214,21 +145,6 @@ def cmd_geometry(args: argparse.Namespace) -> int:
     return 0
 
 
-CASES: tuple[tuple[str, str, float, float], ...] = (
-    ("Table 5: 20/20 sprockets", "20-20", 308.0, 121.0),
-    ("reference pair", "16-40", 100.0, 50.0),
-    ("reference pair", "16-40", 300.0, 100.0),
-    ("reference pair", "16-40", 500.0, 100.0),
-    ("reference pair", "16-40", 700.0, 150.0),
-    ("300 km/h run (Table 4)", "15-36", 680.0, 150.0),
-    ("idle, clutch out", "16-40", 100.0, 0.0),
-    ("closed throttle", "16-40", 500.0, 5.0),
-    ("engine braking", "16-40", 500.0, -40.0),
-    ("standstill, torque held", "16-40", 0.0, 100.0),
-    ("rolling back", "16-40", -5.0, 30.0),
-)
-
-
 def cmd_cases(args: argparse.Namespace) -> int:
     """The paper's validation cases and the operating points a simulator
     meets outside the fitted envelope, in one table."""
@@ -249,40 +165,6 @@ def cmd_cases(args: argparse.Namespace) -> int:
     return 0
 
 
-def grid(text: str) -> tuple[float, ...]:
-    """``START:STOP:COUNT`` (inclusive, evenly spaced) or ``A,B,C``."""
-    values: tuple[float, ...]
-    try:
-        if ":" in text:
-            start, stop, count = text.split(":")
-            values, n = (float(start), float(stop)), int(count)
-            if n < 2:
-                raise ValueError
-        else:
-            values = tuple(float(x) for x in text.split(","))
-            n = len(values)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not START:STOP:COUNT (COUNT >= 2) or A,B,C") from None
-    if n > MAX_GRID_POINTS:
-        raise argparse.ArgumentTypeError(f"{text!r}: at most {MAX_GRID_POINTS} values")
-
-    def check(values: tuple[float, ...]) -> None:
-        if (
-            len(values) < 2
-            or not all(math.isfinite(v) for v in values)
-            or any(b <= a for a, b in itertools.pairwise(values))
-        ):
-            raise argparse.ArgumentTypeError(f"{text!r}: need at least two finite, increasing values")
-
-    # The ends are checked before linspace, which would warn about inf on
-    # lines of its own; the spread values after, for steps that underflow.
-    check(values)
-    if len(values) < n:
-        values = tuple(float(x) for x in np.linspace(values[0], values[1], n))
-        check(values)
-    return values
-
-
 def cmd_map(args: argparse.Namespace) -> int:
     """Write a design map: efficiency over speed x torque (Fig. 8), against
     teeth (Fig. 9) or slack tension against speed (Fig. 16, 19)."""
@@ -290,105 +172,93 @@ def cmd_map(args: argparse.Namespace) -> int:
         raise UsageError("chain-model map: give --csv FILE, --png FILE or both")
     driving = range(args.driving_range[0], args.driving_range[1] + 1)
     driven = range(args.driven_range[0], args.driven_range[1] + 1)
-    points = len(args.speeds) * len(args.torques)
-    if args.kind == "efficiency" and points > MAX_GRID_POINTS:
-        raise UsageError(
-            f"chain-model map: {len(args.speeds)} speeds x {len(args.torques)} torques is {points} points; "
-            f"at most {MAX_GRID_POINTS}"
-        )
-    if args.kind == "teeth" and points * (len(driving) + len(driven)) > MAX_TEETH_EVALUATIONS:
-        raise UsageError(
-            f"chain-model map --kind teeth: {points} speed-torque points x {len(driving) + len(driven)} sprockets "
-            f"is more than {MAX_TEETH_EVALUATIONS}"
-        )
-    if args.kind == "slack" and len(args.speeds) * len(driving) > MAX_GRID_POINTS:
-        raise UsageError(
-            f"chain-model map --kind slack: {len(args.speeds)} speeds x {len(driving)} sprockets is more than "
-            f"{MAX_GRID_POINTS} points"
-        )
-    model = ChainModel(params_from_args(args))
-    p = model.params
+    _check_map_size(args, len(driving), len(driven))
+    params = params_from_args(args)
     if args.kind == "efficiency":
-        table = tabulate_efficiency(model, args.speeds, args.torques)
-        if args.csv:
-            comment = (
-                f"efficiency map of the {p.driving_teeth}/{p.driven_teeth} pair (fraction), rows: speed rad/s, "
-                f"columns: torque N*m\nwritten by: chain-model {' '.join(args.argv)}"
-            )
-            with output_file(args.csv) as path:
-                table.to_csv(path, comment)
-        if args.png:
-            from .plots import efficiency_map_png
-
-            with output_file(args.png) as path:
-                efficiency_map_png(
-                    path,
-                    np.array(args.speeds),
-                    np.array(args.torques),
-                    np.array(table.efficiency),
-                    f"efficiency, {p.driving_teeth}/{p.driven_teeth} sprockets (eq. 8)",
-                )
+        _efficiency_map(args, ChainModel(params))
     elif args.kind == "teeth":
-        pairs = [(w, c) for w in args.speeds for c in args.torques]
-        by_n1, by_n2 = design.efficiency_against_teeth(p, pairs, driving, driven)
-        labels = [f"{w:g} rad/s, {c:g} N*m" for w, c in pairs]
-        if args.csv:
-            with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
-                f.write("speed_rad_s,torque_Nm,axis,teeth,efficiency\n")
-                for (w, c), r1, r2 in zip(pairs, by_n1, by_n2, strict=True):
-                    f.writelines(f"{w:g},{c:g},driving,{n},{e:.9f}\n" for n, e in zip(driving, r1, strict=True))
-                    f.writelines(f"{w:g},{c:g},driven,{n},{e:.9f}\n" for n, e in zip(driven, r2, strict=True))
-        if args.png:
-            from .plots import teeth_png
-
-            with output_file(args.png) as path:
-                teeth_png(path, list(driving), list(driven), by_n1, by_n2, labels)
+        _teeth_map(args, params, driving, driven)
     else:
-        torque = args.torques[0]
-        slack = design.slack_against_speed(p, np.array(args.speeds), driving, torque)
-        if args.csv:
-            with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
-                f.write("speed_rad_s," + ",".join(f"N1={n}" for n in driving) + "\n")
-                for i, w in enumerate(args.speeds):
-                    f.write(f"{w:g}," + ",".join(f"{slack[j, i]:.6f}" for j in range(len(driving))) + "\n")
-        if args.png:
-            from .plots import slack_png
-
-            with output_file(args.png) as path:
-                slack_png(path, np.array(args.speeds), list(driving), slack, torque)
+        _slack_map(args, params, driving)
     for path in (args.csv, args.png):
         if path:
             print(f"wrote {path}")
     return 0
 
 
-def teeth_range(parameter: str) -> Callable[[str], tuple[int, int]]:
-    """An argparse type: ``A..B`` whole numbers within the parameter's range."""
-    spec = PARAMETER_SPECS[parameter]
-    low, high = int(spec.low or 3), int(spec.high or 1000)
+def _check_map_size(args: argparse.Namespace, driving: int, driven: int) -> None:
+    """Refuse up front a map that would not fit in memory or time."""
+    points = len(args.speeds) * len(args.torques)
+    if args.kind == "efficiency" and points > MAX_GRID_POINTS:
+        raise UsageError(
+            f"chain-model map: {len(args.speeds)} speeds x {len(args.torques)} torques is {points} points; "
+            f"at most {MAX_GRID_POINTS}"
+        )
+    if args.kind == "teeth" and points * (driving + driven) > MAX_TEETH_EVALUATIONS:
+        raise UsageError(
+            f"chain-model map --kind teeth: {points} speed-torque points x {driving + driven} sprockets "
+            f"is more than {MAX_TEETH_EVALUATIONS}"
+        )
+    if args.kind == "slack" and len(args.speeds) * driving > MAX_GRID_POINTS:
+        raise UsageError(
+            f"chain-model map --kind slack: {len(args.speeds)} speeds x {driving} sprockets is more than "
+            f"{MAX_GRID_POINTS} points"
+        )
 
-    def parse(text: str) -> tuple[int, int]:
-        lo, sep, hi = text.partition("..")
-        try:
-            a, b = int(lo), int(hi)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not A..B") from None
-        if not sep or not low <= a <= b <= high:
-            raise argparse.ArgumentTypeError(f"{text!r}: need {low} <= A <= B <= {high}")
-        return a, b
 
-    return parse
+def _efficiency_map(args: argparse.Namespace, model: ChainModel) -> None:
+    p = model.params
+    table = tabulate_efficiency(model, args.speeds, args.torques)
+    if args.csv:
+        comment = (
+            f"efficiency map of the {p.driving_teeth}/{p.driven_teeth} pair (fraction), rows: speed rad/s, "
+            f"columns: torque N*m\nwritten by: chain-model {' '.join(args.argv)}"
+        )
+        with output_file(args.csv) as path:
+            table.to_csv(path, comment)
+    if args.png:
+        from .plots import efficiency_map_png
+
+        with output_file(args.png) as path:
+            efficiency_map_png(
+                path,
+                np.array(args.speeds),
+                np.array(args.torques),
+                np.array(table.efficiency),
+                f"efficiency, {p.driving_teeth}/{p.driven_teeth} sprockets (eq. 8)",
+            )
 
 
-def ratio_range(text: str) -> tuple[float, float]:
-    lo, sep, hi = text.partition("..")
-    try:
-        a, b = float(lo), float(hi)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not LO..HI") from None
-    if not sep or not (0 < a <= b) or not math.isfinite(b):
-        raise argparse.ArgumentTypeError(f"{text!r}: need 0 < LO <= HI, finite")
-    return a, b
+def _teeth_map(args: argparse.Namespace, params: ChainParams, driving: range, driven: range) -> None:
+    pairs = [(w, c) for w in args.speeds for c in args.torques]
+    by_n1, by_n2 = design.efficiency_against_teeth(params, pairs, driving, driven)
+    if args.csv:
+        with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
+            f.write("speed_rad_s,torque_Nm,axis,teeth,efficiency\n")
+            for (w, c), r1, r2 in zip(pairs, by_n1, by_n2, strict=True):
+                f.writelines(f"{w:g},{c:g},driving,{n},{e:.9f}\n" for n, e in zip(driving, r1, strict=True))
+                f.writelines(f"{w:g},{c:g},driven,{n},{e:.9f}\n" for n, e in zip(driven, r2, strict=True))
+    if args.png:
+        from .plots import teeth_png
+
+        labels = [f"{w:g} rad/s, {c:g} N*m" for w, c in pairs]
+        with output_file(args.png) as path:
+            teeth_png(path, list(driving), list(driven), by_n1, by_n2, labels)
+
+
+def _slack_map(args: argparse.Namespace, params: ChainParams, driving: range) -> None:
+    torque = args.torques[0]
+    slack = design.slack_against_speed(params, np.array(args.speeds), driving, torque)
+    if args.csv:
+        with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
+            f.write("speed_rad_s," + ",".join(f"N1={n}" for n in driving) + "\n")
+            for i, w in enumerate(args.speeds):
+                f.write(f"{w:g}," + ",".join(f"{slack[j, i]:.6f}" for j in range(len(driving))) + "\n")
+    if args.png:
+        from .plots import slack_png
+
+        with output_file(args.png) as path:
+            slack_png(path, np.array(args.speeds), list(driving), slack, torque)
 
 
 def cmd_fit(args: argparse.Namespace) -> int:

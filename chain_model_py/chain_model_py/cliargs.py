@@ -1,0 +1,134 @@
+"""Command-line arguments shared by ``chain-model`` and ``chain-bag``:
+one-line usage errors and argparse types that apply the spec table's
+ranges."""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+from collections.abc import Callable
+from typing import Any, NoReturn
+
+import numpy as np
+
+from .specs import PARAMETER_SPECS, ParameterError
+
+DAMAGED = 3
+"""Exit status of a command that ran on the readable part of a damaged file."""
+# Grids beyond these take more memory or time than a design map is worth:
+# about 200 bytes a point for the efficiency and slack maps, and a model
+# built for every (speed, torque, teeth) combination of the teeth map.
+MAX_GRID_POINTS = 1_000_000
+MAX_TEETH_EVALUATIONS = 20_000
+
+
+class UsageError(Exception):
+    """Bad command-line input: reported on one line, exit status 2."""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """Reports bad arguments as a UsageError, for one line and exit 2."""
+
+    def error(self, message: str) -> NoReturn:
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def finite_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number (got {text!r})")
+    return value
+
+
+def ranged(name: str, convert: Callable[[str], Any]) -> Callable[[str], Any]:
+    """An argparse type that applies the parameter spec's range."""
+    spec = PARAMETER_SPECS[name]
+
+    def parse(text: str) -> Any:
+        value = convert(text)
+        try:
+            return spec.check(value)
+        except ParameterError as exc:
+            raise argparse.ArgumentTypeError(exc.message) from None
+
+    return parse
+
+
+def whole(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+
+
+teeth_driving = ranged("driving_teeth", whole)
+teeth_driven = ranged("driven_teeth", whole)
+links_type = ranged("chain_links", whole)
+pitch_type = ranged("pitch", finite_float)
+
+
+def grid(text: str) -> tuple[float, ...]:
+    """``START:STOP:COUNT`` (inclusive, evenly spaced) or ``A,B,C``."""
+    values: tuple[float, ...]
+    try:
+        if ":" in text:
+            start, stop, count = text.split(":")
+            values, n = (float(start), float(stop)), int(count)
+            if n < 2:
+                raise ValueError
+        else:
+            values = tuple(float(x) for x in text.split(","))
+            n = len(values)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not START:STOP:COUNT (COUNT >= 2) or A,B,C") from None
+    if n > MAX_GRID_POINTS:
+        raise argparse.ArgumentTypeError(f"{text!r}: at most {MAX_GRID_POINTS} values")
+
+    def check(values: tuple[float, ...]) -> None:
+        if (
+            len(values) < 2
+            or not all(math.isfinite(v) for v in values)
+            or any(b <= a for a, b in itertools.pairwise(values))
+        ):
+            raise argparse.ArgumentTypeError(f"{text!r}: need at least two finite, increasing values")
+
+    # The ends are checked before linspace, which would warn about inf on
+    # lines of its own; the spread values after, for steps that underflow.
+    check(values)
+    if len(values) < n:
+        values = tuple(float(x) for x in np.linspace(values[0], values[1], n))
+        check(values)
+    return values
+
+
+def teeth_range(parameter: str) -> Callable[[str], tuple[int, int]]:
+    """An argparse type: ``A..B`` whole numbers within the parameter's range."""
+    spec = PARAMETER_SPECS[parameter]
+    low, high = int(spec.low or 3), int(spec.high or 1000)
+
+    def parse(text: str) -> tuple[int, int]:
+        lo, sep, hi = text.partition("..")
+        try:
+            a, b = int(lo), int(hi)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not A..B") from None
+        if not sep or not low <= a <= b <= high:
+            raise argparse.ArgumentTypeError(f"{text!r}: need {low} <= A <= B <= {high}")
+        return a, b
+
+    return parse
+
+
+def ratio_range(text: str) -> tuple[float, float]:
+    lo, sep, hi = text.partition("..")
+    try:
+        a, b = float(lo), float(hi)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not LO..HI") from None
+    if not sep or not (0 < a <= b) or not math.isfinite(b):
+        raise argparse.ArgumentTypeError(f"{text!r}: need 0 < LO <= HI, finite")
+    return a, b
