@@ -7,24 +7,33 @@ reading of the undamaged file, never chain_drive's reader."""
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import io
+import json
 import math
 import os
 import random
 import signal
+import struct
 import subprocess
+import sys
+import threading
 import time
 from collections import Counter
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
+import lz4.frame  # type: ignore[import-untyped]  # no stubs; a dependency of mcap
 import pytest
 from chain_drive import bag_cli
 from chain_drive.bag import FLUSH_INTERVAL_S, BagError, BagWriter, read_bag
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
 from mcap.reader import make_reader
-from mcap.records import Chunk, Message
+from mcap.records import Chunk, DataEnd, Footer, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
-from mcap.writer import Writer
+from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
@@ -34,7 +43,7 @@ from std_msgs.msg import Float64, String
 from chain_model_py import cli as model_cli
 
 from .conftest import ROOT, installed
-from .ros_graph import Probe, Process, executable, ros_domain, wait_for
+from .ros_graph import Probe, Process, executable, ros_domain, ros_env, wait_for
 
 BAGS = ROOT / "bags"
 
@@ -123,30 +132,74 @@ def test_a_chunk_that_fails_its_crc_is_damage_to_every_command(chunked: Path, tm
 
 def test_random_damage_never_changes_what_is_read(chunked: Path, tmp_path: Path) -> None:
     """Bit flips anywhere and cuts at any length: what is read is a part of
-    the original messages, and all of them when there is no warning."""
+    the original messages, and all of them when there is no warning.  A flip
+    anywhere but in a record's opcode or length loses at most the messages
+    of the chunk it is in: the chunk's own header fields included, and the
+    first chunk, which holds every schema and channel record (the summary
+    repeats them)."""
     original = chunked.read_bytes()
     whole = mcap_messages(chunked)
+    records = _records(original)
+    chunk_records = [(start, end) for opcode, start, end in records if opcode == Opcode.CHUNK]
+    assert len(chunk_records) > 10
     rng = random.Random(7)
     path = tmp_path / "damaged.mcap"
-    cuts = [rng.randrange(len(original)) for _ in range(40)]
-    flips = [rng.randrange(len(original)) for _ in range(200)]
-    for offset in [*cuts, *(-f - 1 for f in flips)]:
-        data = bytearray(original)
-        if offset >= 0:
-            del data[offset:]
-        else:
-            data[-offset - 1] ^= 1 << rng.randrange(8)
+
+    def read(data: bytes) -> tuple[Counter[tuple[int, bytes]], list[str]] | None:
         path.write_bytes(data)
         try:
             bag = read_bag(path)
         except BagError:
-            continue  # the magic itself was hit
-        read = Counter((m.log_time_ns, m.data) for m in bag.messages)
-        assert read <= whole, offset
+            return None  # the magic itself was hit
+        found = Counter((m.log_time_ns, m.data) for m in bag.messages)
+        assert found <= whole
         if not bag.warnings:
-            assert read == whole, offset
-        if offset >= 0:
-            assert bag.warnings, offset
+            assert found == whole
+        return found, bag.warnings
+
+    for cut in [rng.randrange(len(original)) for _ in range(40)]:
+        result = read(original[:cut])
+        assert result is None or result[1], cut
+    # Random bits over the whole file, and every byte of two chunks' header
+    # fields (times, sizes, CRC, compression, data length).
+    first, middle = chunk_records[0][0] + 9, chunk_records[len(chunk_records) // 2][0] + 9
+    flips = [rng.randrange(len(original)) for _ in range(200)] + [
+        *range(first, first + 48),
+        *range(middle, middle + 48),
+    ]
+    for offset in flips:
+        result = read(_flip(original, offset, rng.randrange(8)))
+        hit = next(((opcode, start, end) for opcode, start, end in records if start <= offset < end), None)
+        if result is None or (hit is not None and offset < hit[1] + 9):
+            continue  # framing: what follows cannot be found, and is left out with a warning
+        lost = _chunk_messages(original[hit[1] : hit[2]]) if hit is not None and hit[0] == Opcode.CHUNK else Counter()
+        assert whole - lost <= result[0], offset
+
+
+def _records(data: bytes) -> list[tuple[int, int, int]]:
+    """(opcode, start, end) of every record of an MCAP file, framed by the
+    spec (an opcode byte and a little-endian length), not by our reader."""
+    out = []
+    offset = len(MCAP0_MAGIC)
+    while offset < len(data) - len(MCAP0_MAGIC):
+        opcode, length = struct.unpack_from("<BQ", data, offset)
+        out.append((opcode, offset, offset + 9 + length))
+        offset += 9 + length
+    return out
+
+
+def _chunk_messages(record: bytes) -> Counter[tuple[int, bytes]]:
+    """The messages of one chunk record, as the mcap library reads them."""
+    # The first record only: the reader would go on to look for a second.
+    chunk = next(iter(StreamReader(io.BytesIO(record), skip_magic=True, emit_chunks=True).records))
+    assert isinstance(chunk, Chunk)
+    return Counter((r.log_time, r.data) for r in breakup_chunk(chunk) if isinstance(r, Message))
+
+
+def _flip(data: bytes, offset: int, bit: int) -> bytes:
+    damaged = bytearray(data)
+    damaged[offset] ^= 1 << bit
+    return bytes(damaged)
 
 
 def _unframeable(path: Path) -> Path:
@@ -182,12 +235,22 @@ def _folder(path: Path) -> Path:
     return path
 
 
-@pytest.mark.parametrize("make", [_unframeable, _non_utf8_topic, _fifo, _folder])
-def test_files_that_are_not_whole_bags(tmp_path: Path, make: Callable[[Path], Path]) -> None:
+# What the README promises: 2 and one line for a file that is not a regular
+# one; 3 for the readable part of a damaged bag, 1 for a replay that found
+# nothing to replay in it.
+DAMAGED_CODES = {"info": 3, "replay": 1, "play": 3}
+REFUSED_CODES = {"info": 2, "replay": 2, "play": 2}
+
+
+@pytest.mark.parametrize(
+    ("make", "codes"),
+    [(_unframeable, DAMAGED_CODES), (_non_utf8_topic, DAMAGED_CODES), (_fifo, REFUSED_CODES), (_folder, REFUSED_CODES)],
+)
+def test_files_that_are_not_whole_bags(tmp_path: Path, make: Callable[[Path], Path], codes: dict[str, int]) -> None:
     path = make(tmp_path / "input.mcap")
     for command in (["info", str(path)], ["replay", str(path)], ["play", str(path), "--delay", "0"]):
         out = chain_bag(*command, timeout=30)  # a FIFO must not wait for a writer
-        assert out.returncode in (1, 2, 3), out.stdout
+        assert out.returncode == codes[command[0]], (command, out.stderr)
         assert len(lines(out.stderr)) >= 1
         if out.returncode == 2:
             assert len(lines(out.stderr)) == 1 and str(path) in out.stderr
@@ -421,6 +484,88 @@ def test_chain_model_refuses_grids_that_cannot_fit(
     assert says in line
 
 
+def test_a_damaged_first_chunk_is_not_the_whole_bag(chunked: Path, tmp_path: Path) -> None:
+    original = chunked.read_bytes()
+    whole = mcap_messages(chunked)
+    first = chunks(chunked)[0]
+    lost = Counter((r.log_time, r.data) for r in breakup_chunk(first) if isinstance(r, Message))
+    damaged = tmp_path / "first.mcap"
+    damaged.write_bytes(_flip(original, original.find(first.data) + len(first.data) // 2, 4))
+    kept = whole - lost
+    assert ours(damaged) == kept and sum(kept.values()) > 0.9 * sum(whole.values())
+    info = chain_bag("info", str(damaged), "--json")
+    assert info.returncode == 3 and json.loads(info.stdout)["message_count"] == sum(kept.values())
+
+    # In place, the damaged chunk (which another tool might yet recover)
+    # would be gone: refused, the file untouched.
+    before = damaged.read_bytes()
+    refused = chain_bag("reindex", str(damaged))
+    assert refused.returncode == 2
+    (line,) = lines(refused.stderr)
+    assert str(damaged) in line and "-o" in line
+    assert damaged.read_bytes() == before
+    fixed = tmp_path / "fixed.mcap"
+    out = chain_bag("reindex", str(damaged), "-o", str(fixed))
+    assert out.returncode == 3, out.stderr
+    assert mcap_messages(fixed) == kept
+    assert damaged.read_bytes() == before
+
+
+def test_an_lz4_frame_is_not_decompressed_past_its_chunk(tmp_path: Path) -> None:
+    """A chunk whose lz4 frame stores no size and expands to 256 MiB while
+    the chunk claims a few KiB: damage, found without taking the memory."""
+    source = tmp_path / "lz4.mcap"
+    with BagWriter(source, compression=CompressionType.LZ4, chunk_bytes=4096) as w:
+        for i in range(2000):
+            w.write("/engine/speed", Float64(data=float(i)), 1_000_000_000 + i * 1_000_000)
+    compressor = lz4.frame.LZ4FrameCompressor()
+    zeros = bytes(16 * 2**20)
+    bomb = compressor.begin() + b"".join(compressor.compress(zeros) for _ in range(16)) + compressor.flush()
+    assert lz4.frame.get_frame_info(bomb)["content_size"] == 0  # no size stored
+    with open(source, "rb") as f:
+        records = list(StreamReader(f, emit_chunks=True).records)
+    chunk_list = [r for r in records if isinstance(r, Chunk)]
+    victim = chunk_list[2]
+    builder = RecordBuilder()
+    for record in records:
+        if isinstance(record, DataEnd):
+            break
+        (dataclasses.replace(record, data=bomb) if record is victim else record).write(builder)
+    DataEnd(0).write(builder)
+    Footer(0, 0, 0).write(builder)
+    damaged = tmp_path / "bomb.mcap"
+    damaged.write_bytes(MCAP0_MAGIC + builder.end() + MCAP0_MAGIC)  # type: ignore[no-untyped-call]
+    lost = Counter((r.log_time, r.data) for r in breakup_chunk(victim) if isinstance(r, Message))
+
+    def info(path: Path) -> tuple[subprocess.CompletedProcess[str], int]:
+        """chain-bag info --json, and its peak memory in KiB (measured by a
+        parent of its own, whose children are this one alone)."""
+        out = subprocess.run(
+            [sys.executable, "-c", PEAK_MEMORY, executable("chain_drive", "chain-bag"), "info", str(path), "--json"],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+        *warnings, peak = out.stderr.strip().splitlines()
+        return subprocess.CompletedProcess(out.args, out.returncode, out.stdout, "\n".join(warnings)), int(peak)
+
+    clean, clean_peak = info(source)
+    assert clean.returncode == 0
+    out, peak = info(damaged)
+    assert out.returncode == 3
+    (line,) = lines(out.stderr)
+    assert "damaged chunks" in line
+    assert json.loads(out.stdout)["message_count"] == 2000 - sum(lost.values())
+    assert peak < clean_peak + 64 * 1024, (peak, clean_peak)
+
+
+PEAK_MEMORY = (
+    "import resource, subprocess, sys; code = subprocess.run(sys.argv[1:]).returncode; "
+    "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, file=sys.stderr); sys.exit(code)"
+)
+
+
 def test_replay_refuses_inputs_the_node_refuses(tmp_path: Path) -> None:
     """Inputs that are not finite or beyond the limits, as the node refuses
     them: left out with a count, the last good input held."""
@@ -446,6 +591,34 @@ def test_replay_refuses_inputs_the_node_refuses(tmp_path: Path) -> None:
     assert "mismatch" not in out.stdout
 
 
+def test_reindex_writes_only_a_file_it_can_name(tmp_path: Path) -> None:
+    """-o empty, a folder or a FIFO: one line, exit 2, and nothing written
+    or changed anywhere; a write error names the target, not a partial file."""
+    source = tmp_path / "ride.mcap"
+    source.write_bytes((BAGS / "torque_sweep.mcap").read_bytes())
+    (tmp_path / "folder").mkdir()
+    fifo = _fifo(tmp_path / "pipe.mcap")
+    listing = sorted(tmp_path.rglob("*"))
+    for output in ["", ".", "folder", "folder/", str(tmp_path / "folder") + "/", "missing/", str(fifo)]:
+        out = subprocess.run(
+            [executable("chain_drive", "chain-bag"), "reindex", str(source), "-o", output],
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=30,
+            check=False,
+        )
+        assert out.returncode == 2, (output, out.stderr)
+        assert len(lines(out.stderr)) == 1, output
+        assert sorted(tmp_path.rglob("*")) == listing, output
+        assert source.read_bytes() == (BAGS / "torque_sweep.mcap").read_bytes()
+    target = tmp_path / "no" / "such" / "out.mcap"
+    out = chain_bag("reindex", str(source), "-o", str(target))
+    assert out.returncode == 2
+    (line,) = lines(out.stderr)
+    assert str(target) in line and "partial" not in line
+
+
 def test_compare_counts_a_nan_sample_as_a_mismatch(tmp_path: Path) -> None:
     expected, actual = tmp_path / "expected.mcap", tmp_path / "actual.mcap"
     times = [1_000_000_000 + i * 20_000_000 for i in range(100)]
@@ -459,3 +632,90 @@ def test_compare_counts_a_nan_sample_as_a_mismatch(tmp_path: Path) -> None:
     assert out.returncode == 1, out.stdout
     assert "MISMATCH" in out.stdout and "1 of 100 samples off" in out.stdout
     lines(out.stderr)
+
+
+@contextlib.contextmanager
+def steady_publisher(domain: int, topic: str, period_s: float) -> Iterator[list[float]]:
+    """A publisher that never pauses for long: ``period_s`` between messages
+    until the block ends.  Yields the values sent so far (a growing list)."""
+    probe = Probe(domain)
+    sent: list[float] = []
+    done = threading.Event()
+    pub = probe.publisher(Float64, topic, _deep())
+
+    def run() -> None:
+        while not done.is_set():
+            sent.append(float(len(sent)))
+            pub.publish(Float64(data=sent[-1]))
+            time.sleep(period_s)
+
+    try:
+        wait_for(lambda: pub.get_subscription_count() > 0, 15, "the recorder")
+        thread = threading.Thread(target=run, daemon=True)
+        thread.start()
+        yield sent
+    finally:
+        done.set()
+        probe.close()
+
+
+@pytest.mark.parametrize("signals", [[signal.SIGINT], [signal.SIGTERM], [signal.SIGTERM, signal.SIGINT]])
+def test_record_stops_on_a_signal_while_a_publisher_keeps_sending(tmp_path: Path, signals: list[int]) -> None:
+    """At 50 Hz, never quiet for long: the signal still ends the recording,
+    with everything sent before it; a second signal ends it at once, and the
+    file is still finished."""
+    path = tmp_path / "steady.mcap"
+    with ros_domain() as domain:
+        recorder = Process(
+            [executable("chain_drive", "chain-bag"), "record", "-o", str(path), "/probe/value"],
+            domain,
+            tmp_path / "rec.log",
+        )
+        try:
+            with steady_publisher(domain, "/probe/value", 0.02) as sent:
+                time.sleep(1.5)
+                before = len(sent)
+                for sig in signals:
+                    recorder.popen.send_signal(sig)
+                code = recorder.popen.wait(10)
+        finally:
+            recorder.stop()
+    assert code == 0, recorder.output()
+    values = [m.data for _, m in read_bag(path).decoded("/probe/value")]
+    assert values == sent[: len(values)]  # a clean prefix of what was sent
+    if len(signals) == 1:
+        assert len(values) >= before  # what DDS had before the signal is in the file
+    with open(path, "rb") as f:
+        assert make_reader(f, validate_crcs=True).get_summary() is not None  # finished, not cut
+
+
+@pytest.mark.parametrize("kind", ["fifo", "folder", "device", "existing", "empty", "slash"])
+def test_record_writes_only_a_new_regular_file(tmp_path: Path, kind: str) -> None:
+    """A FIFO, a folder or a device as the output is refused at once, and
+    an existing file is not overwritten (rosbag2 refuses an existing output
+    too): one line, exit 2, nothing touched."""
+    existing = tmp_path / "kept.mcap"
+    existing.write_bytes((BAGS / "torque_sweep.mcap").read_bytes())
+    output = {
+        "fifo": str(_fifo(tmp_path / "pipe.mcap")),
+        "folder": str(_folder(tmp_path / "folder.mcap")),
+        "device": "/dev/null",
+        "existing": str(existing),
+        "empty": "",
+        "slash": str(tmp_path / "new") + "/",
+    }[kind]
+    listing = sorted(tmp_path.rglob("*"))
+    with ros_domain() as domain:
+        out = subprocess.run(
+            [executable("chain_drive", "chain-bag"), "record", "-o", output, "/probe/value"],
+            env=ros_env(domain),
+            capture_output=True,
+            text=True,
+            timeout=30,  # a FIFO must not wait for a reader, nor the recorder run on
+            check=False,
+        )
+    assert out.returncode == 2, out.stderr
+    (line,) = lines(out.stderr)
+    assert output in line
+    assert sorted(tmp_path.rglob("*")) == listing
+    assert existing.read_bytes() == (BAGS / "torque_sweep.mcap").read_bytes()

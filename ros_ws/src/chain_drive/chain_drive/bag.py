@@ -10,19 +10,25 @@ send time; a ``rosbag2`` metadata record with the bag's YAML metadata.
 
 Reading takes any MCAP file, types installed or not (decoding needs the
 type), zstd or lz4 chunks included.  Damage leaves out what it affects, with
-a warning: a chunk that fails its CRC, everything after a record that cannot
-be framed (a truncation), a message that does not decode as its type.
+a warning: a chunk or record that fails its CRC or does not parse, everything
+after a record that cannot be framed (a truncation), a message that does not
+decode as its type.  Messages resolve against the channels of the summary
+too, so that a damaged chunk takes only its own messages with it.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import errno
 import functools
 import importlib
+import io
 import json
 import os
 import re
 import stat
+import struct
 import time
 import zlib
 from collections.abc import Callable, Collection, Iterable, Iterator
@@ -34,10 +40,11 @@ import lz4.frame  # type: ignore[import-untyped]  # no stubs; a dependency of mc
 import yaml
 import zstandard
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
-from mcap.data_stream import RecordBuilder
-from mcap.exceptions import McapError
+from mcap.data_stream import ReadDataStream, RecordBuilder
+from mcap.exceptions import McapError, UnsupportedCompressionError
+from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, DataEnd, Footer, McapRecord, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader, breakup_chunk
+from mcap.stream_reader import breakup_chunk
 from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 from rclpy.serialization import deserialize_message, serialize_message
 
@@ -153,7 +160,40 @@ def qos_yaml(reliability: str = "reliable", durability: str = "volatile", depth:
 
 
 class BagWriteError(BagError):
-    """The bag could not be written (a missing folder, a full disk)."""
+    """The bag could not be written (a missing folder, a full disk, a path
+    that is not a regular file)."""
+
+    def __init__(self, path: str | os.PathLike[str], reason: str) -> None:
+        super().__init__(f"{path}: {reason}")
+        self.reason = reason
+
+
+def _open_output(path: Path, exclusive: bool) -> BinaryIO:
+    """``path`` opened for writing, if it is a regular file (created, or
+    with ``exclusive`` refused if it exists).  Opened without blocking, since
+    a FIFO would wait for a reader; a FIFO, a device or a folder is refused,
+    and a file is emptied only once it is known to be a regular one."""
+    flags = os.O_WRONLY | os.O_CREAT | os.O_NONBLOCK | os.O_CLOEXEC | (os.O_EXCL if exclusive else 0)
+    try:
+        fd = os.open(path, flags, 0o666)
+    except OSError as exc:
+        if exc.errno == errno.EEXIST:
+            raise BagWriteError(path, "already exists; not overwriting it (remove it or give another name)") from None
+        if exc.errno in (errno.ENXIO, errno.EISDIR):  # a FIFO without a reader, a folder
+            raise BagWriteError(path, "cannot write: not a regular file") from None
+        raise BagWriteError(path, f"cannot write: {exc.strerror}") from None
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            raise BagWriteError(path, "cannot write: not a regular file")
+        os.set_blocking(fd, True)
+        os.ftruncate(fd, 0)
+        return os.fdopen(fd, "wb")
+    except OSError as exc:
+        os.close(fd)
+        raise BagWriteError(path, f"cannot write: {exc.strerror}") from None
+    except BaseException:
+        os.close(fd)
+        raise
 
 
 FLUSH_INTERVAL_S = 1.0
@@ -174,6 +214,7 @@ class BagWriter:
     :func:`reindex_bag` completes.  On a write error the file is cut back to
     the last chunk that was written whole and closed as a valid MCAP file if
     the space allows, and BagWriteError says how many messages it keeps.
+    Only a regular file is written; with ``exclusive`` it must not exist.
     """
 
     def __init__(
@@ -183,12 +224,10 @@ class BagWriter:
         flush_interval_s: float | None = None,
         fsync: bool = False,
         chunk_bytes: int = CHUNK_BYTES,
+        exclusive: bool = False,
     ) -> None:
         self.path = Path(path)
-        try:
-            self._file: BinaryIO = open(self.path, "wb")  # noqa: SIM115 - closed in close()
-        except OSError as exc:
-            raise BagWriteError(f"{self.path}: cannot write: {exc.strerror}") from None
+        self._file = _open_output(self.path, exclusive)
         self._flush_interval_ns = None if flush_interval_s is None else int(flush_interval_s * 1e9)
         self._fsync = fsync
         self._chunk_bytes = chunk_bytes
@@ -252,7 +291,7 @@ class BagWriter:
     ) -> None:
         """Add a message (an instance, or CDR bytes of a topic added before)."""
         if self._closed:
-            raise BagWriteError(f"{self.path}: written after close")
+            raise BagWriteError(self.path, "written after close")
         if topic not in self._channels:
             self.add_topic(topic, type_name_of(type(msg)))
         data = msg if isinstance(msg, bytes) else serialize_message(msg)
@@ -319,7 +358,7 @@ class BagWriter:
             self._closed = True
             self._salvage()
             kept = f"; the file keeps the first {self.kept} of {self.count} messages" if self.count else ""
-            raise BagWriteError(f"{self.path}: cannot write: {exc.strerror or exc}{kept}") from None
+            raise BagWriteError(self.path, f"cannot write: {exc.strerror or exc}{kept}") from None
 
     def _salvage(self) -> None:
         """Cut the file back to its last whole chunk and end it there."""
@@ -436,6 +475,10 @@ class Bag:
     messages: list[BagMessage] = field(default_factory=list)
     warnings: list[str] = field(default_factory=list)
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+    # Records whole in the file but left out as damaged (chunks, records,
+    # messages of no known channel): a tool may yet recover them from the
+    # file, so it must not be replaced by what was read.
+    left_out: int = 0
 
     @property
     def start_ns(self) -> int:
@@ -511,58 +554,119 @@ def _open_bag(path: str | os.PathLike[str]) -> tuple[BinaryIO, int]:
 
 
 def _chunk_records(chunk: Chunk) -> list[McapRecord]:
-    """The records of a chunk, checked against its CRC (McapError or
-    ValueError if it is damaged)."""
-    claimed = [chunk.uncompressed_size]
+    """The records of a chunk, checked against its CRC (an exception if it
+    is damaged).  Decompression stops at the size the chunk claims, itself
+    at most MAX_CHUNK_BYTES: an lz4 frame need not store its size, and the
+    mcap library decompresses a frame whole, whatever it expands to."""
+    claimed = chunk.uncompressed_size
+    if claimed > MAX_CHUNK_BYTES:
+        raise McapError(f"a chunk claims {claimed} bytes")
     if chunk.compression == "zstd":
-        claimed.append(zstandard.frame_content_size(chunk.data))
+        # A frame with its size decompresses into that size, one without
+        # into at most max_output_size.
+        if zstandard.frame_content_size(chunk.data) > claimed:
+            raise McapError(f"a zstd frame holds more than the {claimed} bytes its chunk claims")
+        data = zstandard.decompress(chunk.data, max_output_size=claimed)
     elif chunk.compression == "lz4":
-        claimed.append(lz4.frame.get_frame_info(chunk.data)["content_size"])
-    if max(claimed) > MAX_CHUNK_BYTES:
-        raise McapError(f"a chunk claims {max(claimed)} bytes")
-    return breakup_chunk(chunk, validate_crc=True)
+        decompressor = lz4.frame.LZ4FrameDecompressor()
+        data = decompressor.decompress(chunk.data, max_length=claimed + 1)
+        if len(data) > claimed or not decompressor.eof:
+            raise McapError(f"an lz4 frame does not decompress to the {claimed} bytes its chunk claims")
+    elif chunk.compression == "":
+        data = chunk.data
+    else:
+        raise UnsupportedCompressionError(chunk.compression)
+    return breakup_chunk(dataclasses.replace(chunk, compression="", data=data), validate_crc=True)
 
 
-def _records(f: BinaryIO, size: int, path: str | os.PathLike[str], warnings: list[str]) -> Iterator[McapRecord]:
-    """The records of an MCAP file in order, chunks broken up and summary
-    repeats left out.  A chunk that fails its CRC or does not decompress is
-    skipped; the first record that cannot be framed ends the file; a summary
-    that fails its CRC is ignored.  Each is noted in ``warnings``."""
-    skipped: list[str] = []
+_PREFIX = struct.Struct("<BQ")  # a record's opcode and length
+# The records a bag is read from; the others (indexes, statistics,
+# attachments) are skipped unparsed, so their damage costs nothing.
+_PARSERS: dict[int, Callable[[ReadDataStream], McapRecord]] = {
+    Opcode.SCHEMA: Schema.read,
+    Opcode.CHANNEL: Channel.read,
+    Opcode.CHUNK: Chunk.read,
+    Opcode.METADATA: Metadata.read,
+    Opcode.DATA_END: DataEnd.read,
+    Opcode.FOOTER: Footer.read,
+}
+
+
+def _parse(opcode: int, body: bytes) -> McapRecord | None:
+    """A record parsed by the mcap library from its body alone: a damaged
+    length field inside it cannot reach into the records that follow, as it
+    does through the library's StreamReader."""
+    stream = ReadDataStream(io.BytesIO(body))
+    if opcode == Opcode.MESSAGE:
+        message: Message = Message.read(stream, len(body))
+        return message
+    parse = _PARSERS.get(opcode)
+    if parse is None:
+        return None
+    record = parse(stream)
+    if isinstance(record, Chunk) and stream.count != len(body):
+        # A length grown by damage would otherwise swallow the records
+        # after the chunk without a word.
+        raise McapError(f"a chunk record of {len(body)} bytes holds {stream.count}")
+    return record
+
+
+def _records(f: BinaryIO, size: int, bag: Bag, summary: list[Schema | Channel]) -> Iterator[McapRecord]:
+    """The data records of an MCAP file in order, chunks broken up; the
+    summary's schemas and channels go to ``summary``.  A record that does
+    not parse or a chunk that fails its CRC or does not decompress is
+    skipped (``bag.left_out``); the first record that cannot be framed ends
+    the file; a summary that fails its CRC is left out.  Each is noted in
+    ``bag.warnings``."""
+    damaged: dict[str, list[str]] = {"chunks": [], "records": []}
     footer: Footer | None = None
     in_summary = False
     count = 0
-    reader = StreamReader(f, skip_magic=False, emit_chunks=True, record_size_limit=min(size, MAX_CHUNK_BYTES))
-    try:
-        for record in reader.records:
-            if isinstance(record, Chunk):
-                try:
-                    chunk_records = _chunk_records(record)
-                except Exception as exc:  # zstd, lz4, struct and unicode errors surface as their own types
-                    skipped.append(f"{type(exc).__name__}: {exc}")
-                    continue
-                for inner in chunk_records:
-                    count += isinstance(inner, Message)
-                    yield inner
-            elif isinstance(record, DataEnd):
-                in_summary = True
-            elif isinstance(record, Footer):
-                footer = record
-            elif not (in_summary and isinstance(record, (Schema, Channel))):
-                count += isinstance(record, Message)
-                yield record
-    except Exception as exc:  # as above: any error means the rest cannot be framed
-        warnings.append(
-            f"{path}: damaged or truncated after {count} messages ({type(exc).__name__}: {exc}); "
-            "kept the messages before the damage"
+    stop = ""
+    f.seek(len(MCAP0_MAGIC))
+    while footer is None:
+        prefix = f.read(_PREFIX.size)
+        if len(prefix) < _PREFIX.size:
+            stop = "the file ends inside a record" if prefix else "the file ends without a footer"
+            break
+        opcode, length = _PREFIX.unpack(prefix)
+        left = size - f.tell()
+        if length > min(left, MAX_CHUNK_BYTES):
+            stop = f"a record claims {length} bytes, {'more than the file holds' if length > left else 'over 1 GiB'}"
+            break
+        try:
+            record = _parse(opcode, f.read(length))
+            inner = _chunk_records(record) if isinstance(record, Chunk) else [record]
+        except Exception as exc:  # struct, unicode, zstd, lz4 and mcap errors surface as their own types
+            if not in_summary:  # the summary's CRC speaks for its records
+                damaged["chunks" if opcode == Opcode.CHUNK else "records"].append(f"{type(exc).__name__}: {exc}")
+                bag.left_out += 1
+            continue
+        if isinstance(record, DataEnd):
+            in_summary = True
+        elif isinstance(record, Footer):
+            footer = record
+        elif isinstance(record, (Schema, Channel)) and in_summary:
+            summary.append(record)
+        else:
+            for r in inner:
+                count += isinstance(r, Message)
+                if r is not None:
+                    yield r
+    if stop:
+        bag.warnings.append(
+            f"{bag.path}: damaged or truncated after {count} messages ({stop}); kept the messages before the damage"
         )
-    if skipped:
-        warnings.append(f"{path}: skipped {len(skipped)} damaged chunks ({skipped[0]})")
+    for kind, reasons in damaged.items():
+        if reasons:
+            bag.warnings.append(f"{bag.path}: skipped {len(reasons)} damaged {kind} ({reasons[0]})")
     if footer is not None and footer.summary_start and footer.summary_crc:
         # The footer's CRC covers the summary up to its own CRC field.
+        covered = size - 12 - footer.summary_start
         f.seek(footer.summary_start)
-        if zlib.crc32(f.read(size - 12 - footer.summary_start)) != footer.summary_crc:
-            warnings.append(f"{path}: the summary fails its CRC; read the data section alone")
+        if covered < 0 or zlib.crc32(f.read(covered)) != footer.summary_crc:
+            bag.warnings.append(f"{bag.path}: the summary fails its CRC; read the data section alone")
+            summary.clear()
 
 
 def read_bag(path: str | os.PathLike[str], topics: Iterable[str] | None = None) -> Bag:
@@ -573,70 +677,68 @@ def read_bag(path: str | os.PathLike[str], topics: Iterable[str] | None = None) 
     bag = Bag(str(path))
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    orphans = 0
+    summary: list[Schema | Channel] = []
+    messages: list[Message] = []
     f, size = _open_bag(path)
     with f:
-        for record in _records(f, size, path, bag.warnings):
+        for record in _records(f, size, bag, summary):
             if isinstance(record, Message):
-                channel = channels.get(record.channel_id)
-                if channel is None:
-                    orphans += 1
-                    continue
-                if wanted is not None and channel.topic not in wanted:
-                    continue
-                schema = schemas.get(channel.schema_id)
-                type_name = schema.name if schema else ""
-                bag.messages.append(
-                    BagMessage(
-                        channel.topic, type_name, record.log_time, record.publish_time, record.data, record.sequence
-                    )
-                )
-                bag.topics[channel.topic].count += 1
+                messages.append(record)
             elif isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel):
                 channels[record.id] = record
-                if (wanted is None or record.topic in wanted) and record.topic not in bag.topics:
-                    schema = schemas.get(record.schema_id)
-                    bag.topics[record.topic] = BagTopic(
-                        record.topic,
-                        schema.name if schema else "",
-                        0,
-                        record.metadata.get("offered_qos_profiles", ""),
-                        schema.encoding if schema else "",
-                        schema.data if schema else b"",
-                        dict(record.metadata),
-                    )
             elif isinstance(record, Metadata):
                 bag.metadata[record.name] = dict(record.metadata)
+    # The summary repeats every schema and channel: it stands in for those
+    # a damaged chunk took with it, which would otherwise orphan every later
+    # message of their topics.
+    for record in summary:
+        if isinstance(record, Schema):
+            schemas.setdefault(record.id, record)
+        else:
+            channels.setdefault(record.id, record)
+    for channel in channels.values():
+        if (wanted is None or channel.topic in wanted) and channel.topic not in bag.topics:
+            schema = schemas.get(channel.schema_id)
+            bag.topics[channel.topic] = BagTopic(
+                channel.topic,
+                schema.name if schema else "",
+                0,
+                channel.metadata.get("offered_qos_profiles", ""),
+                schema.encoding if schema else "",
+                schema.data if schema else b"",
+                dict(channel.metadata),
+            )
+    orphans = 0
+    for m in messages:
+        on = channels.get(m.channel_id)
+        if on is None:
+            orphans += 1
+            continue
+        if wanted is not None and on.topic not in wanted:
+            continue
+        topic = bag.topics[on.topic]
+        bag.messages.append(BagMessage(on.topic, topic.type_name, m.log_time, m.publish_time, m.data, m.sequence))
+        topic.count += 1
     if orphans:
+        bag.left_out += orphans
         bag.warnings.append(f"{path}: skipped {orphans} messages of channels the file does not define")
     bag.messages.sort(key=lambda m: m.log_time_ns)
     return bag
 
 
-def reindex_bag(source: str | os.PathLike[str], target: str | os.PathLike[str]) -> Bag:
-    """Write what can be read of ``source`` as a complete MCAP file with its
-    summary and indexes, and rosbag2 metadata that count what it holds, as
-    ``ros2 bag reindex`` completes a recording that was never closed.
-    Returns the bag as read, with its warnings.  ``target`` appears whole or
-    not at all."""
-    bag = read_bag(source)
-    target = Path(target)
-    partial = target.with_name(f".{target.name}.partial")
-    try:
-        with BagWriter(partial, fsync=True) as out:
-            for topic in bag.topics.values():
-                definition = (topic.schema_encoding, topic.schema_data) if topic.type_name else None
-                out.add_topic(topic.name, topic.type_name, definition=definition, metadata=topic.metadata)
-            for m in bag.messages:
-                out.write(m.topic, m.data, m.log_time_ns, m.publish_time_ns, m.sequence)
-            for name, values in bag.metadata.items():
-                if name != "rosbag2":  # rewritten by close() from what the file now holds
-                    out.add_metadata(name, values)
-        os.replace(partial, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            partial.unlink()
-        raise
-    return bag
+def reindex_bag(bag: Bag, target: str | os.PathLike[str]) -> None:
+    """Write ``bag`` (what could be read of a file) to ``target`` as a
+    complete MCAP file with its summary and indexes, and rosbag2 metadata
+    that count what it holds, as ``ros2 bag reindex`` completes a recording
+    that was never closed."""
+    with BagWriter(target, fsync=True) as out:
+        for topic in bag.topics.values():
+            definition = (topic.schema_encoding, topic.schema_data) if topic.type_name else None
+            out.add_topic(topic.name, topic.type_name, definition=definition, metadata=topic.metadata)
+        for m in bag.messages:
+            out.write(m.topic, m.data, m.log_time_ns, m.publish_time_ns, m.sequence)
+        for name, values in bag.metadata.items():
+            if name != "rosbag2":  # rewritten by close() from what the file now holds
+                out.add_metadata(name, values)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import functools
 import json
+import os
 import signal
 import sys
 import threading
@@ -22,7 +23,8 @@ from pathlib import Path
 from typing import Any
 
 import rclpy
-from chain_model_py.cli import OneLineParser, UsageError, finite_float
+from chain_model_py.cliargs import OneLineParser, UsageError, finite_float
+from chain_model_py.outputs import output_file
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
@@ -81,6 +83,22 @@ def _count(text: str) -> int:
 
 def _time_offset(text: str) -> float | None:
     return None if text == "auto" else finite_float(text)
+
+
+def _output(text: str) -> str:
+    """An argparse type: the name of a file to write (not empty, not a folder)."""
+    if not text:
+        raise argparse.ArgumentTypeError("the file name is empty")
+    if text.endswith(os.sep) or os.path.isdir(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is a folder, not a file")
+    return text
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist
+        return False
 
 
 def _topic(text: str) -> str:
@@ -188,10 +206,23 @@ def cmd_replay(args: argparse.Namespace, damage: Damage) -> int:
 
 
 def cmd_reindex(args: argparse.Namespace, damage: Damage) -> int:
-    target = args.output or args.bag
-    bag = reindex_bag(args.bag, target)
+    bag = read_bag(args.bag)
+    target = args.bag if args.output is None else args.output
+    if bag.left_out and _same_file(target, args.bag):
+        # What was left out is still in the file, for a better tool to
+        # recover: replacing it would destroy it.
+        raise UsageError(
+            f"chain-bag reindex: {args.bag}: {bag.left_out} damaged chunks, records or messages cannot be read; "
+            "not replacing it with the rest (give -o OUT.mcap to write what can be read)"
+        )
     damage.bags.append(bag)
     damage.report()
+    # The target appears whole or not at all, and a write error names it.
+    with output_file(target) as partial:
+        try:
+            reindex_bag(bag, partial)
+        except BagWriteError as exc:
+            raise BagWriteError(target, exc.reason) from None
     print(f"wrote {len(bag.messages)} messages on {len(bag.topics)} topics to {target}", file=sys.stderr)
     return 0
 
@@ -218,6 +249,10 @@ def cmd_generate(args: argparse.Namespace, damage: Damage) -> int:
 
 
 RECORD_DEPTH = 100_000
+# How long after Ctrl-C or SIGTERM the recorder goes on taking what DDS has
+# received: a fixed end, since a publisher that never pauses would keep a
+# wait for quiet going for ever.
+DRAIN_S = 0.5
 
 
 class Recorder(Node):
@@ -305,11 +340,18 @@ def cmd_record(args: argparse.Namespace, damage: Damage) -> int:
     # Own signal handling: the context must outlive the signal so that what
     # DDS has already received can still be taken and written.
     stop = threading.Event()
+    hurry = threading.Event()  # a second signal: finish the file at once
+
+    def on_signal(*_: object) -> None:
+        (hurry if stop.is_set() else stop).set()
+
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+        signal.signal(sig, on_signal)
     # Each chunk on the disk within the flush interval: a recorder killed
-    # (SIGKILL, power cut) loses about the last interval's messages.
-    writer = BagWriter(args.output, flush_interval_s=FLUSH_INTERVAL_S, fsync=True)
+    # (SIGKILL, power cut) loses about the last interval's messages.  An
+    # existing file is refused, as rosbag2 refuses an existing output,
+    # rather than a bag lost to a typing error.
+    writer = BagWriter(args.output, flush_interval_s=FLUSH_INTERVAL_S, fsync=True, exclusive=True)
     try:
         rclpy.init(args=["chain-bag", "--ros-args", *args.ros_args], signal_handler_options=SignalHandlerOptions.NO)
     except Exception as exc:  # rclpy's RCLError names the bad argument on its first line
@@ -325,13 +367,10 @@ def cmd_record(args: argparse.Namespace, damage: Damage) -> int:
     try:
         while not stop.is_set():
             executor.spin_once(timeout_sec=0.1)
-        # Drain: take whatever arrived before the signal.
-        quiet_since = time.monotonic()
-        while node.error is None and time.monotonic() - quiet_since < 0.3:
-            before = node.count
-            executor.spin_once(timeout_sec=0.05)
-            if node.count != before:
-                quiet_since = time.monotonic()
+        # Drain: take what DDS delivers until the deadline.
+        deadline = time.monotonic() + DRAIN_S
+        while node.error is None and not hurry.is_set() and (left := deadline - time.monotonic()) > 0:
+            executor.spin_once(timeout_sec=min(left, 0.05))
     finally:
         node._guarded(writer.close)
         node.destroy_node()
@@ -510,7 +549,7 @@ def build_parser() -> argparse.ArgumentParser:
         "record",
         help=f"record topics to an MCAP file until Ctrl-C or SIGTERM; on the disk every {FLUSH_INTERVAL_S:g} s",
     )
-    rec.add_argument("-o", "--output", required=True, metavar="FILE.mcap")
+    rec.add_argument("-o", "--output", required=True, type=_output, metavar="FILE.mcap", help="a new file")
     rec.add_argument(
         "topics",
         nargs="*",
@@ -595,7 +634,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="rewrite what can be read of a bag (one never closed, or damaged) as a complete, indexed bag",
     )
     rei.add_argument("bag", metavar="FILE.mcap")
-    rei.add_argument("-o", "--output", metavar="OUT.mcap", help="write here (default: replace FILE.mcap)")
+    rei.add_argument(
+        "-o",
+        "--output",
+        type=_output,
+        metavar="OUT.mcap",
+        help="write here (default: replace FILE.mcap, which a damaged bag refuses)",
+    )
     rei.set_defaults(func=cmd_reindex)
 
     gen = sub.add_parser("generate", help="write the regression bags from their scenario definitions")
