@@ -81,7 +81,7 @@ def record_messages_per_s(folder: Path, count: int = 20000) -> float:
     return (count - 1) / ((decoded[-1][0] - decoded[0][0]) * 1e-9)
 
 
-def record_loss_on_sigkill_s(folder: Path, trials: int = 4, rate_hz: float = 1000.0) -> float:
+def record_loss_on_sigkill_s(folder: Path, trials: int = 8, rate_hz: float = 1000.0) -> float:
     """The longest span of messages (in seconds at ``rate_hz``) missing from
     the file of a recorder killed with SIGKILL at a random moment, over
     ``trials`` kills; what is kept must be a clean prefix."""
