@@ -137,27 +137,7 @@ class ChainDriveNode(Node):
     def __init__(self, params_files: Sequence[str] = (), **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
         self._params_files = tuple(params_files)
-        overridden = self._overridden_names()
-        for name in sorted(overridden - set(ALL_SPECS) - RCLPY_PARAMETERS):
-            self.get_logger().warning(f"ignoring unknown parameter '{name}'")
-        for name, spec in ALL_SPECS.items():
-            try:
-                self.declare_parameter(name, to_ros_value(spec, DEFAULTS[name]), descriptor(spec))
-            except (InvalidParameterTypeException, InvalidParameterValueException, ParameterException) as exc:
-                raise StartupError(f"{self._origin(name)}: parameter '{name}': {exc}") from None
-        declared = {name: _plain(self.get_parameter(name).value) for name in ALL_SPECS}
-        try:
-            values = resolved_values(DEFAULTS, {k: declared[k] for k in overridden if k in ALL_SPECS})
-            params, config = self._validate(values)
-            model = ChainModel(params)
-        except ParameterError as exc:
-            raise StartupError(f"{self._origin(exc.key)}: {exc.key}: {exc.message}") from None
-        except ValueError as exc:
-            raise StartupError(str(exc)) from None
-        # The parameters show what the model runs: the teeth a set resolved to.
-        resolved = [Parameter(k, value=values[k]) for k in ("sprocket_set", *SET_KEYS) if values[k] != declared[k]]
-        if resolved:
-            self.set_parameters(resolved)
+        values, model, config = self._declare_parameters()
         self._values = values
         self._config = config
         self._sim = ChainSimulator(model)
@@ -200,6 +180,32 @@ class ChainDriveNode(Node):
             f"{p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)}), {config.rate_hz:g} Hz, "
             f"qos {config.qos_profile}"
         )
+
+    def _declare_parameters(self) -> tuple[dict[str, Any], ChainModel, NodeConfig]:
+        """Declare every parameter with its descriptor and default, resolve
+        the start-up values (resolved_values' rule) and show the teeth a set
+        resolved to.  Raises StartupError naming where a bad value came from."""
+        overridden = self._overridden_names()
+        for name in sorted(overridden - set(ALL_SPECS) - RCLPY_PARAMETERS):
+            self.get_logger().warning(f"ignoring unknown parameter '{name}'")
+        for name, spec in ALL_SPECS.items():
+            try:
+                self.declare_parameter(name, to_ros_value(spec, DEFAULTS[name]), descriptor(spec))
+            except (InvalidParameterTypeException, InvalidParameterValueException, ParameterException) as exc:
+                raise StartupError(f"{self._origin(name)}: parameter '{name}': {exc}") from None
+        declared = {name: _plain(self.get_parameter(name).value) for name in ALL_SPECS}
+        try:
+            values = resolved_values(DEFAULTS, {k: declared[k] for k in overridden if k in ALL_SPECS})
+            params, config = self._validate(values)
+            model = ChainModel(params)
+        except ParameterError as exc:
+            raise StartupError(f"{self._origin(exc.key)}: {exc.key}: {exc.message}") from None
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
+        resolved = [Parameter(k, value=values[k]) for k in ("sprocket_set", *SET_KEYS) if values[k] != declared[k]]
+        if resolved:
+            self.set_parameters(resolved)
+        return values, model, config
 
     def _overridden_names(self) -> set[str]:
         """Names given by --params-file or -p.  rclpy keeps them only in a
