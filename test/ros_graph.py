@@ -73,6 +73,11 @@ class Process:
         return self.popen.poll() is None
 
 
+def chain_bag_process(domain: int, log: Path, *args: str) -> Process:
+    """``ros2 run chain_drive chain-bag ARGS`` as a child process on ``domain``."""
+    return Process([executable("chain_drive", "chain-bag"), *args], domain, log)
+
+
 class Inbox(Generic[M]):
     """Messages received on one topic, safe to read from the test thread."""
 

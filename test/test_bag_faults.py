@@ -43,7 +43,7 @@ from std_msgs.msg import Float64, String
 from chain_model_py import cli as model_cli
 
 from .conftest import ROOT, installed
-from .ros_graph import Probe, Process, executable, ros_domain, ros_env, wait_for
+from .ros_graph import Probe, chain_bag_process, executable, ros_domain, ros_env, wait_for
 
 BAGS = ROOT / "bags"
 
@@ -116,8 +116,8 @@ def test_a_chunk_that_fails_its_crc_is_damage_to_every_command(chunked: Path, tm
     play = chain_bag("play", str(damaged), "--rate", "50", "--delay", "0", "--topics", "/engine/speed")
     assert play.returncode == 3 and "damaged chunks" in play.stderr
     lines(play.stderr)
-    select = chain_model("select", "--ratio", "2.3..2.6", "--duty", str(damaged))
-    assert select.returncode == 3 and "damaged chunks" in select.stderr and len(lines(select.stderr)) == 1
+    duty = chain_bag("duty", str(damaged), "-o", str(tmp_path / "duty.csv"))
+    assert duty.returncode == 3 and "damaged chunks" in duty.stderr and len(lines(duty.stderr)) == 2  # + "wrote"
 
     fixed = tmp_path / "fixed.mcap"
     out = chain_bag("reindex", str(damaged), "-o", str(fixed))
@@ -309,11 +309,7 @@ def test_play_goes_on_when_the_node_it_sets_parameters_on_is_absent(tmp_path: Pa
         events = sum(1 for _ in make_reader(f).iter_messages(topics=["/parameter_events"]))
     assert events > 1
     with ros_domain() as domain:
-        player = Process(
-            [executable("chain_drive", "chain-bag"), "play", str(bag), "--rate", "20", "--delay", "0"],
-            domain,
-            tmp_path / "play.log",
-        )
+        player = chain_bag_process(domain, tmp_path / "play.log", "play", str(bag), "--rate", "20", "--delay", "0")
         try:
             assert player.popen.wait(120) == 0, player.output()
         finally:
@@ -339,11 +335,7 @@ def _deep() -> QoSProfile:
 def test_a_recorder_killed_with_sigkill_keeps_all_but_the_last_moments(tmp_path: Path) -> None:
     path = tmp_path / "killed.mcap"
     with ros_domain() as domain:
-        recorder = Process(
-            [executable("chain_drive", "chain-bag"), "record", "-o", str(path), "/probe/value"],
-            domain,
-            tmp_path / "rec.log",
-        )
+        recorder = chain_bag_process(domain, tmp_path / "rec.log", "record", "-o", str(path), "/probe/value")
         probe = Probe(domain)
         try:
             pub = probe.publisher(Float64, "/probe/value", _deep())
@@ -390,11 +382,7 @@ def test_recording_into_a_full_disk_keeps_what_was_written(tmp_path: Path) -> No
     rng = random.Random(3)
     with small_tmpfs(tmp_path / "small", "64k") as disk, ros_domain() as domain:
         path = disk / "full.mcap"
-        recorder = Process(
-            [executable("chain_drive", "chain-bag"), "record", "-o", str(path), "/probe/value"],
-            domain,
-            tmp_path / "rec.log",
-        )
+        recorder = chain_bag_process(domain, tmp_path / "rec.log", "record", "-o", str(path), "/probe/value")
         probe = Probe(domain)
         sent: list[float] = []
         try:
@@ -666,11 +654,7 @@ def test_record_stops_on_a_signal_while_a_publisher_keeps_sending(tmp_path: Path
     file is still finished."""
     path = tmp_path / "steady.mcap"
     with ros_domain() as domain:
-        recorder = Process(
-            [executable("chain_drive", "chain-bag"), "record", "-o", str(path), "/probe/value"],
-            domain,
-            tmp_path / "rec.log",
-        )
+        recorder = chain_bag_process(domain, tmp_path / "rec.log", "record", "-o", str(path), "/probe/value")
         try:
             with steady_publisher(domain, "/probe/value", 0.02) as sent:
                 time.sleep(1.5)

@@ -33,7 +33,7 @@ from std_msgs.msg import Float64
 from chain_model_py import ChainParams
 
 from .conftest import ROOT
-from .ros_graph import Probe, Process, executable, ros_domain, wait_for
+from .ros_graph import Probe, Process, chain_bag_process, executable, ros_domain, wait_for
 
 BAGS = ROOT / "bags"
 
@@ -204,10 +204,8 @@ def test_play_names_the_missing_subscribers_when_the_wait_runs_out(small_bag: Pa
         probe = Probe(domain)
         clock = probe.inbox(Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
         args = ["play", str(small_bag), "--clock", "--rate", "10", "--delay", "0"]
-        player = Process(
-            [executable("chain_drive", "chain-bag"), *args, "--wait-for-subscribers", "2", "--clock-subscribers", "2"],
-            domain,
-            tmp_path / "play.log",
+        player = chain_bag_process(
+            domain, tmp_path / "play.log", *args, "--wait-for-subscribers", "2", "--clock-subscribers", "2"
         )
         try:
             assert player.popen.wait(60) == 0, player.output()
@@ -232,11 +230,7 @@ def test_play_refuses_a_bad_clock_subscriber_count(small_bag: Path, value: str) 
 def test_record_finishes_the_file_on_sigterm(tmp_path: Path) -> None:
     with ros_domain() as domain:
         path = tmp_path / "rec.mcap"
-        recorder = Process(
-            [executable("chain_drive", "chain-bag"), "record", "-o", str(path), "/probe/value"],
-            domain,
-            tmp_path / "rec.log",
-        )
+        recorder = chain_bag_process(domain, tmp_path / "rec.log", "record", "-o", str(path), "/probe/value")
         probe = Probe(domain)
         try:
             pub = probe.publisher(Float64, "/probe/value", 1000)
@@ -266,11 +260,7 @@ def test_through_the_graph(tmp_path: Path, name: str) -> None:
         # Every process is ended and waited for, whatever fails.
         node = Process([executable("chain_drive", "chain_drive_node"), *sim], domain, tmp_path / "node.log")
         stack.callback(node.stop)
-        recorder = Process(
-            [executable("chain_drive", "chain-bag"), "record", "-o", str(record), *OUTPUT_TOPICS, *sim],
-            domain,
-            tmp_path / "rec.log",
-        )
+        recorder = chain_bag_process(domain, tmp_path / "rec.log", "record", "-o", str(record), *OUTPUT_TOPICS, *sim)
         stack.callback(recorder.stop)
         probe = Probe(domain)
         stack.callback(probe.close)

@@ -236,3 +236,14 @@ def test_params_select_continuation() -> None:
     # At 40 W the 100 W blend has lowered the loss; the 1 mW one has not.
     assert soft.evaluate(2.0, 20.0).efficiency > hard.evaluate(2.0, 20.0).efficiency
     assert hard.evaluate(2.0, 20.0).efficiency == pytest.approx(paper(16, 40, 2.0, 20.0)[0], rel=1e-12)
+
+
+@pytest.mark.parametrize("torque", [0.0, 100.0, -100.0])
+def test_the_smallest_speed_is_finite_and_equal_in_both_paths(default_model: ChainModel, torque: float) -> None:
+    """5e-324 rad/s at the driving sprocket is 0 at the wheel once scaled."""
+    r = default_model.evaluate(5e-324, torque)
+    arrays = default_model.evaluate_array(np.array([5e-324]), np.array([torque]))
+    for name in r._fields[:16]:
+        value = getattr(r, name)
+        assert math.isfinite(value), name
+        assert getattr(arrays, name)[0] == pytest.approx(value, rel=1e-12, abs=1e-300), name

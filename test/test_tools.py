@@ -16,6 +16,7 @@ from chain_model_py import ChainModel, ChainParams, load_params
 
 from .conftest import PARAMS_FILE, ROOT, installed
 from .oracle import PAPER, equations
+from .ros_graph import executable
 
 # Known constants that are not the paper's (Tables 1-3 are the starting point).
 TRUE = {
@@ -243,13 +244,26 @@ def test_select_ranks_by_energy_lost(tmp_path: Path) -> None:
     assert "16/40" in text.stdout
 
 
-def test_select_reads_a_bags_engine_topics() -> None:
+def test_select_ranks_a_bags_engine_topics(tmp_path: Path) -> None:
+    """A bag's duty cycle goes through chain-bag duty (the ROS package reads
+    bags, the core does not)."""
+    bag = ROOT / "bags" / "ride_cycle.mcap"
+    refused = cli("select", "--ratio", "2.3..2.6", "--duty", str(bag))
+    assert refused.returncode == 2 and "chain-bag duty" in refused.stderr
+    written = subprocess.run(
+        [executable("chain_drive", "chain-bag"), "duty", str(bag), "-o", str(tmp_path / "ride.csv")],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert written.returncode == 0, written.stderr
     out = cli(
         "select",
         "--ratio",
         "2.3..2.6",
         "--duty",
-        str(ROOT / "bags" / "ride_cycle.mcap"),
+        str(tmp_path / "ride.csv"),
         "--json",
         "--driving",
         "15..17",

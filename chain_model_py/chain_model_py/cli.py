@@ -2,8 +2,7 @@
 
 Exit status: 0 on success, 2 for bad arguments or parameters or a file that
 cannot be read or written (one line on standard error saying what is
-wrong), 3 when ``select`` ranked the readable part of a damaged bag (with a
-warning line), 1 for other failures.  Every file written appears whole or
+wrong), 1 for other failures.  Every file written appears whole or
 not at all.
 """
 
@@ -21,11 +20,11 @@ import numpy as np
 from . import design, geometry
 from .cases import CASES
 from .cliargs import (
-    DAMAGED,
     MAX_GRID_POINTS,
     MAX_TEETH_EVALUATIONS,
     OneLineParser,
     UsageError,
+    exit_status,
     finite_float,
     grid,
     links_type,
@@ -309,15 +308,17 @@ def cmd_params(args: argparse.Namespace) -> int:
 def cmd_select(args: argparse.Namespace) -> int:
     """Rank sprocket pairs by the energy they lose over a duty cycle."""
     base = params_from_args(args)
-    warnings: list[str] = []
-    duty = _duty_from_bag(args.duty, warnings) if args.duty.endswith(".mcap") else design.read_duty_csv(args.duty)
-    for warning in warnings:
-        print(f"chain-model select: warning: {warning}", file=sys.stderr)
-    code = DAMAGED if warnings else 0
+    if args.duty.endswith(".mcap"):
+        # Bags are the ROS package's: the core reads none (the dependency runs one way).
+        raise UsageError(
+            f"chain-model select: {args.duty} is a bag; write its duty cycle first with "
+            f"`chain-bag duty {args.duty} -o duty.csv`"
+        )
+    duty = design.read_duty_csv(args.duty)
     results = design.select_pairs(base, duty, args.ratio, args.driving, args.driven)
     if args.json:
         print(json.dumps([r.__dict__ for r in results], indent=2))
-        return code
+        return 0
     print(f"duty: {args.duty}, {duty.time_s[-1] - duty.time_s[0]:.1f} s; ratio = N2/N1")
     print(
         f"{'pair':>7} {'ratio':>7} {'mean eff %':>10} {'lost kJ':>9} {'peak T_t N':>10} {'fitted range':>12} "
@@ -329,34 +330,7 @@ def cmd_select(args: argparse.Namespace) -> int:
             f"{r.energy_lost_J / 1e3:9.3f} {r.peak_tight_tension_N:10.1f} {'yes' if r.in_envelope else 'no':>12} "
             f"{r.outside_time_s:9.2f}"
         )
-    return code
-
-
-def _duty_from_bag(path: str, warnings: list[str]) -> design.Duty:
-    """engine/speed and engine/torque of a bag, through chain_drive's bag
-    module (installed with the ROS package); the damage it finds (as
-    ``chain-bag info`` reports it) goes to ``warnings``."""
-    try:
-        from chain_drive.bag import BagError, read_bag
-        from chain_drive.compare import NUMERIC_TYPES
-    except ImportError:
-        raise UsageError(
-            "chain-model select: reading a bag needs the chain_drive package (source the workspace)"
-        ) from None
-    try:
-        bag = read_bag(path)
-    except BagError as exc:
-        raise UsageError(f"chain-model select: {exc}") from None
-    speed = [(t, m.data) for t, m in bag.decoded("/engine/speed", NUMERIC_TYPES)]
-    torque = [(t, m.data) for t, m in bag.decoded("/engine/torque", NUMERIC_TYPES)]
-    warnings.extend(bag.warnings)
-    if len(speed) < 2 or len(torque) < 2:
-        raise UsageError(f"chain-model select: {path} has no /engine/speed and /engine/torque samples")
-    times = np.array(sorted({t for t, _ in speed} | {t for t, _ in torque}), dtype=np.float64)
-    s_t, s_v = (np.array(x, dtype=np.float64) for x in zip(*speed, strict=True))
-    c_t, c_v = (np.array(x, dtype=np.float64) for x in zip(*torque, strict=True))
-
-    return design.Duty.from_arrays(times * 1e-9, design.held(s_t, s_v, times), design.held(c_t, c_v, times), path)
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -472,7 +446,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--duty",
         required=True,
         metavar="FILE",
-        help="CSV with time_s, speed_rad_s, torque_Nm, or a bag (.mcap) with /engine/speed and /engine/torque",
+        help="CSV with time_s, speed_rad_s, torque_Nm (`chain-bag duty BAG -o FILE` writes one from a bag)",
     )
     sel.add_argument(
         "--driving",
@@ -498,28 +472,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    try:
-        args = parser.parse_args(argv)
+    def run() -> int:
+        args = build_parser().parse_args(argv)
         args.argv = list(sys.argv[1:] if argv is None else argv)
         return int(args.func(args))
-    except UsageError as exc:
-        print(exc, file=sys.stderr)
-        return 2
-    except (ParameterError, ParameterFileError, design.DesignError) as exc:
-        print(f"chain-model: {exc}", file=sys.stderr)
-        return 2
-    except ValueError as exc:  # calibration.CalibrationError: data that cannot be fitted
-        print(f"chain-model: {exc}", file=sys.stderr)
-        return 2
-    except BrokenPipeError:
-        return 1
-    except OSError as exc:  # an output folder that is missing, a full disk
-        print(f"chain-model: {exc.filename or ''}: cannot write: {exc.strerror or exc}", file=sys.stderr)
-        return 2
-    except MemoryError:
-        print("chain-model: out of memory (a smaller grid or file would fit)", file=sys.stderr)
-        return 2
+
+    # ValueError: calibration.CalibrationError, data that cannot be fitted.
+    return exit_status("chain-model", run, (ParameterError, ParameterFileError, design.DesignError, ValueError))
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import sys
 from collections.abc import Callable
 from typing import Any, NoReturn
 
@@ -132,3 +133,23 @@ def ratio_range(text: str) -> tuple[float, float]:
     if not sep or not (0 < a <= b) or not math.isfinite(b):
         raise argparse.ArgumentTypeError(f"{text!r}: need 0 < LO <= HI, finite")
     return a, b
+
+
+def exit_status(prog: str, run: Callable[[], int], refused: tuple[type[Exception], ...]) -> int:
+    """``run()``'s exit status, with every error a user can cause said in one
+    line on standard error instead of a traceback: bad arguments and
+    ``refused`` errors 2, a file that cannot be read or written 2, memory 2,
+    a closed pipe (``| head``) 1."""
+    try:
+        return run()
+    except UsageError as exc:
+        print(exc, file=sys.stderr)
+    except refused as exc:
+        print(f"{prog}: {exc}", file=sys.stderr)
+    except BrokenPipeError:
+        return 1
+    except OSError as exc:  # what reaches here is a write: reads raise their own errors
+        print(f"{prog}: {exc.filename or ''}: cannot write: {exc.strerror or exc}", file=sys.stderr)
+    except MemoryError:
+        print(f"{prog}: out of memory (a smaller grid or file would fit)", file=sys.stderr)
+    return 2

@@ -59,6 +59,14 @@ def read_duty_csv(path: str) -> Duty:
     return Duty.from_arrays(cols["time_s"], cols["speed_rad_s"], cols["torque_Nm"], path)
 
 
+def write_duty_csv(duty: Duty, path: str) -> None:
+    """The duty cycle in the CSV format :func:`read_duty_csv` reads."""
+    with open(path, "w", encoding="utf-8") as f:
+        f.write("time_s,speed_rad_s,torque_Nm\n")
+        for t, w, c in zip(duty.time_s, duty.speed_rad_s, duty.torque_Nm, strict=True):
+            f.write(f"{float(t)!r},{float(w)!r},{float(c)!r}\n")
+
+
 @dataclass(frozen=True)
 class PairResult:
     driving_teeth: int

@@ -198,6 +198,14 @@ def friction_torque_Nm_array(loss_power_W: FloatArray, speed_rad_s: FloatArray) 
     return np.divide(loss_power_W, speed_rad_s, out=np.zeros_like(loss_power_W), where=speed_rad_s > 0.0)
 
 
+def _input_error(quantity: str, value: float, unit: str, limit_name: str, limit: float) -> str | None:
+    if not math.isfinite(value):
+        return f"{quantity} {value} is not finite"
+    if abs(value) > limit:
+        return f"{quantity} {value:g} {unit} exceeds {limit_name} ({limit:g})"
+    return None
+
+
 def note_table(n1: int, n2: int, envelope: Envelope, continuation: Continuation) -> NoteTable:
     """The sentence that goes with each flag, for one parameter set."""
     e, c = envelope, continuation
@@ -304,19 +312,11 @@ class ChainModel:
 
     def speed_error(self, speed_rad_s: float) -> str | None:
         """Why a driving-sprocket speed cannot be used (non-finite or absurd), or None."""
-        if not math.isfinite(speed_rad_s):
-            return f"speed {speed_rad_s} is not finite"
-        if abs(speed_rad_s) > self.max_speed_rad_s:
-            return f"speed {speed_rad_s:g} rad/s exceeds limits.max_speed ({self.max_speed_rad_s:g})"
-        return None
+        return _input_error("speed", speed_rad_s, "rad/s", "limits.max_speed", self.max_speed_rad_s)
 
     def torque_error(self, torque_Nm: float) -> str | None:
         """Why a driving-sprocket torque cannot be used (non-finite or absurd), or None."""
-        if not math.isfinite(torque_Nm):
-            return f"torque {torque_Nm} is not finite"
-        if abs(torque_Nm) > self.max_torque_Nm:
-            return f"torque {torque_Nm:g} N*m exceeds limits.max_torque ({self.max_torque_Nm:g})"
-        return None
+        return _input_error("torque", torque_Nm, "N*m", "limits.max_torque", self.max_torque_Nm)
 
     def input_error(self, speed_rad_s: float, torque_Nm: float) -> str | None:
         """Why an input pair cannot be used, or None."""
@@ -430,9 +430,11 @@ class ChainModel:
             lost,
             driving_lost,
             lost - driving_lost,
-            # Eq. 5, 6: each sprocket's loss over its speed, as friction_torque_Nm_array.
+            # Eq. 5, 6: each sprocket's loss over its own speed, zero where that
+            # is zero (a speed of 5e-324 rad/s makes a wheel speed of 0), as
+            # friction_torque_Nm_array.
             driving_lost / speed if speed > 0.0 else 0.0,
-            (lost - driving_lost) / (speed * self.ratio) if speed > 0.0 else 0.0,
+            (lost - driving_lost) / wheel_speed if (wheel_speed := speed * self.ratio) > 0.0 else 0.0,
             flags,
             self.note_table,
         )

@@ -1,0 +1,167 @@
+"""The ``chain-bag`` commands that work on files alone: info, compare,
+replay, reindex, generate and duty."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from chain_model_py.cliargs import UsageError
+from chain_model_py.outputs import output_file
+
+from chain_model_py import design
+
+from .bag import (
+    BagWriteError,
+    message_class,
+    read_bag,
+    reindex_bag,
+)
+from .bag_damage import Damage
+from .compare import NUMERIC_TYPES, compare_bags
+from .replay import replay
+from .scenarios import SCENARIOS, write_bag
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:  # one of them does not exist
+        return False
+
+
+# -- info -----------------------------------------------------------------------
+
+
+def cmd_info(args: argparse.Namespace, damage: Damage) -> int:
+    bag = damage.read(args.bag)
+    # A payload that is not a message of its type is damage too.
+    bag.decodable(m for m in bag.messages if message_class(m.type_name) is not None)
+    damage.report()
+    data = {
+        "topics": [{"name": t.name, "type": t.type_name, "count": t.count} for t in bag.topics.values()],
+        "duration_s": bag.duration_s,
+        "message_count": len(bag.messages),
+    }
+    if args.json:
+        print(json.dumps(data, indent=2))
+        return 0
+    print(f"file:      {args.bag}")
+    print(f"duration:  {bag.duration_s:.3f} s")
+    print(f"messages:  {len(bag.messages)}")
+    if bag.messages:
+        print(f"start:     {bag.start_ns * 1e-9:.9f} s")
+    width = max((len(t.name) for t in bag.topics.values()), default=5)
+    for t in bag.topics.values():
+        print(f"  {t.name:<{width}}  {t.type_name:<36} {t.count:>8}")
+    return 0
+
+
+# -- compare --------------------------------------------------------------------
+
+
+def cmd_compare(args: argparse.Namespace, damage: Damage) -> int:
+    expected, actual = damage.read(args.expected), damage.read(args.actual)
+    reports = compare_bags(expected, actual, args.atol, args.rtol, args.window, args.min_coverage, args.time_offset)
+    damage.report()
+    if not reports:
+        raise UsageError(f"chain-bag compare: {args.expected} has no numeric topics to compare")
+    width = max(len(r.topic) for r in reports)
+    for r in reports:
+        verdict = "ok" if r.ok else "MISMATCH"
+        detail = f"{r.mismatches} of {r.compared} samples off"
+        if r.mismatches:
+            detail += f", worst by {r.worst_error:.3g} at {r.worst_time_s:.3f} s"
+        if r.note:
+            detail += f"; {r.note}"
+        print(f"{r.topic:<{width}}  {verdict:<8}  {detail}")
+    bad = [r for r in reports if not r.ok]
+    print(f"{len(reports) - len(bad)} passed, {len(bad)} failed")
+    return 1 if bad else 0
+
+
+# -- replay and generate --------------------------------------------------------
+
+
+def cmd_replay(args: argparse.Namespace, damage: Damage) -> int:
+    bag = damage.read(args.bag)
+    t0 = time.perf_counter()
+    report = replay(bag)
+    elapsed = max(time.perf_counter() - t0, 1e-9)
+    damage.report()
+    for line in report.mismatches:
+        print(f"mismatch: {line}")
+    print(
+        f"{report.ticks} ticks, {report.compared} values, largest relative error {report.max_relative_error:.3g}, "
+        f"{bag.duration_s / elapsed:.0f}x real time"
+    )
+    return 0 if report.ok else 1
+
+
+def cmd_reindex(args: argparse.Namespace, damage: Damage) -> int:
+    bag = read_bag(args.bag)
+    target = args.bag if args.output is None else args.output
+    if bag.left_out and _same_file(target, args.bag):
+        # What was left out is still in the file, for a better tool to
+        # recover: replacing it would destroy it.
+        raise UsageError(
+            f"chain-bag reindex: {args.bag}: {bag.left_out} damaged chunks, records or messages cannot be read; "
+            "not replacing it with the rest (give -o OUT.mcap to write what can be read)"
+        )
+    damage.bags.append(bag)
+    damage.report()
+    # The target appears whole or not at all, and a write error names it.
+    with output_file(target) as partial:
+        try:
+            reindex_bag(bag, partial)
+        except BagWriteError as exc:
+            raise BagWriteError(target, exc.reason) from None
+    print(f"wrote {len(bag.messages)} messages on {len(bag.topics)} topics to {target}", file=sys.stderr)
+    return 0
+
+
+def cmd_generate(args: argparse.Namespace, damage: Damage) -> int:
+    names = {s.name for s in SCENARIOS}
+    unknown = [n for n in args.only or () if n not in names]
+    if unknown:
+        raise UsageError(f"chain-bag generate: no scenario {', '.join(unknown)} (there are {', '.join(sorted(names))})")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    summaries = []
+    for scenario in SCENARIOS:
+        if args.only and scenario.name not in args.only:
+            continue
+        summaries.append(write_bag(scenario, out / f"{scenario.name}.mcap"))
+    text = json.dumps(summaries, indent=2) + "\n"
+    (out / "summary.json").write_text(text)
+    print(text, end="")
+    return 0
+
+
+def cmd_duty(args: argparse.Namespace, damage: Damage) -> int:
+    """The engine's speed and torque in a bag, each held at every sample time
+    of either, as the duty cycle ``chain-model select --duty`` reads."""
+    bag = damage.read(args.bag)
+    speed = [(t, m.data) for t, m in bag.decoded("/engine/speed", NUMERIC_TYPES)]
+    torque = [(t, m.data) for t, m in bag.decoded("/engine/torque", NUMERIC_TYPES)]
+    damage.report()
+    if len(speed) < 2 or len(torque) < 2:
+        raise UsageError(f"chain-bag duty: {args.bag} has no /engine/speed and /engine/torque samples")
+    times = np.array(sorted({t for t, _ in speed} | {t for t, _ in torque}), dtype=np.float64)
+    s_t, s_v = (np.array(x, dtype=np.float64) for x in zip(*speed, strict=True))
+    c_t, c_v = (np.array(x, dtype=np.float64) for x in zip(*torque, strict=True))
+    try:
+        duty = design.Duty.from_arrays(
+            times * 1e-9, design.held(s_t, s_v, times), design.held(c_t, c_v, times), args.bag
+        )
+    except design.DesignError as exc:
+        raise UsageError(f"chain-bag duty: {exc}") from None
+    with output_file(args.output) as path:
+        design.write_duty_csv(duty, path)
+    print(f"wrote {len(times)} samples to {args.output}", file=sys.stderr)
+    return 0
