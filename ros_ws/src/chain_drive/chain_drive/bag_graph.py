@@ -266,44 +266,9 @@ def cmd_play(args: argparse.Namespace, damage: Damage) -> int:
             node.parameter_client(event.node)
     try:
         if args.wait_for_subscribers:
-            deadline = time.monotonic() + args.wait_for_subscribers
-            needs = {t: (p, 1) for t, p in node.publishers_by_topic.items() if p is not None}
-            if args.clock:
-                needs["/clock"] = (node.clock_pub, args.clock_subscribers)
-            clients = node.parameter_clients
-
-            def missing() -> list[str]:
-                return [
-                    f"{topic} has {k} of {n} subscribers"
-                    for topic, (p, n) in needs.items()
-                    if (k := p.get_subscription_count()) < n
-                ] + [f"no {name}/set_parameters_atomically" for name, c in clients.items() if not c.service_is_ready()]
-
-            while (waiting := missing()) and time.monotonic() < deadline:
-                time.sleep(0.05)
-            if waiting:
-                node.get_logger().warning(f"playing anyway after {args.wait_for_subscribers:g} s: {'; '.join(waiting)}")
+            _wait_for_subscribers(node, args)
         time.sleep(args.delay)
-        start_wall = time.perf_counter()
-        start_bag = messages[0][0].log_time_ns if messages else 0
-        for i, (m, event) in enumerate(messages):
-            target = start_wall + (m.log_time_ns - start_bag) * 1e-9 / args.rate
-            while (delay := target - time.perf_counter()) > 0:
-                time.sleep(min(delay, 0.05))
-                if not rclpy.ok():
-                    raise ExternalShutdownException
-            if event is not None:
-                # Applied to the node they name rather than re-published.
-                node.apply_parameters(event)
-            elif (pub := node.publishers_by_topic.get(m.topic)) is not None:
-                pub.publish(m.data)
-            last_of_instant = i + 1 == len(messages) or messages[i + 1][0].log_time_ns != m.log_time_ns
-            if args.clock and last_of_instant:
-                # After the instant's messages, so that a node ticking on the
-                # clock sees all of them.
-                clock = Clock()
-                clock.clock.sec, clock.clock.nanosec = divmod(m.log_time_ns, 1_000_000_000)
-                node.clock_pub.publish(clock)
+        _play(node, messages, args.rate, args.clock)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
@@ -313,6 +278,56 @@ def cmd_play(args: argparse.Namespace, damage: Damage) -> int:
     for name, skipped in node.absent.items():
         print(f"chain-bag: warning: skipped {skipped} parameter changes for {name}, which was absent", file=sys.stderr)
     return 0
+
+
+def _wait_for_subscribers(node: Player, args: argparse.Namespace) -> None:
+    """Wait up to --wait-for-subscribers seconds for a subscriber of every
+    played topic (and --clock-subscribers of /clock) and for the parameter
+    services of the nodes the bag changes; then play, with a warning naming
+    what is missing."""
+    deadline = time.monotonic() + args.wait_for_subscribers
+    needs = {t: (p, 1) for t, p in node.publishers_by_topic.items() if p is not None}
+    if args.clock:
+        needs["/clock"] = (node.clock_pub, args.clock_subscribers)
+    clients = node.parameter_clients
+
+    def missing() -> list[str]:
+        return [
+            f"{topic} has {k} of {n} subscribers"
+            for topic, (p, n) in needs.items()
+            if (k := p.get_subscription_count()) < n
+        ] + [f"no {name}/set_parameters_atomically" for name, c in clients.items() if not c.service_is_ready()]
+
+    while (waiting := missing()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    if waiting:
+        node.get_logger().warning(f"playing anyway after {args.wait_for_subscribers:g} s: {'; '.join(waiting)}")
+
+
+def _play(node: Player, messages: list[tuple[BagMessage, Any]], rate: float, clock: bool) -> None:
+    """Publish ``messages`` at their recorded pace times ``rate`` (a
+    parameter event is applied to the node it names); with ``clock``,
+    /clock after each instant."""
+    start_wall = time.perf_counter()
+    start_bag = messages[0][0].log_time_ns if messages else 0
+    for i, (m, event) in enumerate(messages):
+        target = start_wall + (m.log_time_ns - start_bag) * 1e-9 / rate
+        while (delay := target - time.perf_counter()) > 0:
+            time.sleep(min(delay, 0.05))
+            if not rclpy.ok():
+                raise ExternalShutdownException
+        if event is not None:
+            # Applied to the node they name rather than re-published.
+            node.apply_parameters(event)
+        elif (pub := node.publishers_by_topic.get(m.topic)) is not None:
+            pub.publish(m.data)
+        last_of_instant = i + 1 == len(messages) or messages[i + 1][0].log_time_ns != m.log_time_ns
+        if clock and last_of_instant:
+            # After the instant's messages, so that a node ticking on the
+            # clock sees all of them.
+            tick = Clock()
+            tick.clock.sec, tick.clock.nanosec = divmod(m.log_time_ns, 1_000_000_000)
+            node.clock_pub.publish(tick)
 
 
 def _spin(executor: SingleThreadedExecutor) -> None:

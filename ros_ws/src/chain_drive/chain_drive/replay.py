@@ -30,13 +30,11 @@ class ReplayReport:
         return not self.mismatches and self.ticks > 0
 
 
-def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol: float = 1e-9) -> ReplayReport:
-    """A topic of another type than the node's and a message that does not
-    decode are damage: left out, with a warning on the bag; so are a
-    parameter change the model refuses and an input it refuses (not finite,
-    beyond the limits), as the node refuses them, holding the last input."""
-    params = params or base_params()
-    sim = ChainSimulator(ChainModel(params))
+def _streams(
+    bag: Bag,
+) -> tuple[list[tuple[int, str, float]], list[tuple[int, dict[str, object]]], dict[int, dict[str, float]]]:
+    """The bag's engine inputs in time order, its parameter changes, and its
+    expected outputs by tick time (ns)."""
     inputs: list[tuple[int, str, float]] = []
     changes: list[tuple[int, dict[str, object]]] = []
     expected: dict[int, dict[str, float]] = {}
@@ -46,7 +44,7 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
     for t, event in bag.decoded("/parameter_events", {PARAMETER_EVENT}):
         try:
             values = {p.name: parameter_value_to_python(p.value) for p in event.changed_parameters}
-        except Exception as exc:  # rclpy raises a bare RuntimeError for an unset value type
+        except RuntimeError as exc:  # rclpy's error for an unset value type
             bag.warnings.append(f"{bag.path}: parameter change at {t * 1e-9:.3f} s unreadable ({exc}); skipped")
             continue
         changes.append((t, values))
@@ -54,6 +52,17 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
         topic = f"{EXPECTED_PREFIX}{output}"
         for t, msg in bag.decoded(topic, NUMERIC_TYPES):
             expected.setdefault(t, {})[output] = float(msg.data)
+    return inputs, changes, expected
+
+
+def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol: float = 1e-9) -> ReplayReport:
+    """A topic of another type than the node's and a message that does not
+    decode are damage: left out, with a warning on the bag; so are a
+    parameter change the model refuses and an input it refuses (not finite,
+    beyond the limits), as the node refuses them, holding the last input."""
+    params = params or base_params()
+    sim = ChainSimulator(ChainModel(params))
+    inputs, changes, expected = _streams(bag)
     held = {"/engine/speed": 0.0, "/engine/torque": 0.0}
     rejected: dict[str, list[str]] = {topic: [] for topic in held}
     i = c = 0
