@@ -285,7 +285,8 @@ class ChainModel:
 
         ts = params.slack_tension
         self._ts_n = ts.n
-        self._ts_a = slack_speed_coefficient(ts.a, n1)
+        # A Python float: numpy's scalar arithmetic would double the step's cost.
+        self._ts_a = float(slack_speed_coefficient(ts.a, n1))
         self._ts_b = ts.b
         self._ts_c = ts.c
         self._ts_teeth = n1 - ts.d
@@ -320,6 +321,10 @@ class ChainModel:
 
     def input_error(self, speed_rad_s: float, torque_Nm: float) -> str | None:
         """Why an input pair cannot be used, or None."""
+        # The usual answer first, without the calls that word a refusal: this
+        # runs at every step.  NaN fails every comparison, inf the limits.
+        if abs(speed_rad_s) <= self.max_speed_rad_s and abs(torque_Nm) <= self.max_torque_Nm:
+            return None
         return self.speed_error(speed_rad_s) or self.torque_error(torque_Nm)
 
     def _bare_efficiency(self, speed: float, torque: float) -> float:
