@@ -1,0 +1,174 @@
+"""The coupled drive in closed loop with an engine inertia and a vehicle
+inertia integrated here, as an engine model and a vehicle model would
+(explicit Euler on the torques the drive returns).  Oracles: Newton's law
+at steady state, the kinematic mode at the same operating point, energy
+conservation, the linearised two-inertia frequency, the lash's width."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from chain_model_py.coupled import SLACK, CoupledDrive, CoupledParams, CoupledState, kinematic_radius_m
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from chain_model_py import ChainModel, ChainParams
+
+MODEL = ChainModel(ChainParams.defaults())
+R_P = kinematic_radius_m(16, 0.015875)
+R_C = kinematic_radius_m(40, 0.015875)
+
+
+def closed_loop(
+    params: CoupledParams,
+    engine_torque: float,
+    load_per_speed: float,
+    seconds: float,
+    j_engine: float = 0.3,
+    j_vehicle: float = 20.0,
+    speed: float = 300.0,
+    dt: float = 1e-3,
+    road_torque: float = 0.0,
+) -> tuple[CoupledDrive, CoupledState, float, float]:
+    drive = CoupledDrive(MODEL, params)
+    w_p, w_w = speed, speed * R_P / R_C
+    state = drive.step(0.0, w_p, w_w)
+    for _ in range(round(seconds / dt)):
+        state = drive.step(dt, w_p, w_w)
+        w_p += (engine_torque - state.load_torque_Nm) / j_engine * dt
+        w_w += (state.hub_torque_Nm + road_torque - load_per_speed * w_w) / j_vehicle * dt
+    return drive, state, w_p, w_w
+
+
+@pytest.mark.parametrize(
+    ("engine_torque", "road_torque"),
+    [(100.0, 0.0), (-30.0, 315.0)],  # drive; engine braking down a hill that pushes with 315 N*m
+    ids=["drive", "engine braking"],
+)
+def test_steady_state_is_the_kinematic_mode(engine_torque: float, road_torque: float) -> None:
+    params = CoupledParams()
+    # Drag 2 N*m s/rad and 4 kg m^2: a vehicle time constant of 2 s, 60 s is 30 of them.
+    _, state, w_p, w_w = closed_loop(params, engine_torque, 2.0, 60.0, j_vehicle=4.0, road_torque=road_torque)
+    # Newton at steady state: the engine's torque is the chain's load, the
+    # hub torque is the road load, and the sprockets turn at the ratio.
+    assert state.load_torque_Nm == pytest.approx(engine_torque, rel=1e-6)
+    assert state.hub_torque_Nm == pytest.approx(2.0 * w_w - road_torque, rel=1e-6)
+    assert w_w == pytest.approx(w_p * R_P / R_C, rel=1e-6)
+    kinematic = MODEL.evaluate(w_p, engine_torque)
+    assert state.hub_torque_Nm == pytest.approx(kinematic.wheel_torque_Nm, rel=1e-6)
+    for field in ("tight_tension_N", "slack_tension_N", "driving_loss_power_W", "driven_loss_power_W"):
+        assert getattr(state.result, field) == pytest.approx(getattr(kinematic, field), rel=1e-5), field
+
+
+def books(state: CoupledState, stored_at_start: float) -> float:
+    """What the energy books leave unexplained, J."""
+    return (
+        state.energy_in_J
+        - state.energy_out_J
+        - state.energy_lost_driving_J
+        - state.energy_lost_driven_J
+        - state.energy_lost_damping_J
+        - (state.stored_energy_J - stored_at_start)
+    )
+
+
+speed_history = st.lists(
+    st.tuples(st.floats(-50.0, 600.0), st.floats(-0.2, 0.2)), min_size=5, max_size=40
+)  # engine speed, relative slip of the hub against the ratio
+
+
+@settings(max_examples=40)
+@given(speed_history, st.sampled_from([1e7, 1e9]))
+def test_energy_books_close(history: list[tuple[float, float]], stiffness: float) -> None:
+    """Any speeds an engine and a vehicle model give, for a typical and a
+    very stiff chain: work in = work out + losses + stored energy, to a
+    small fraction of what went through."""
+    drive = CoupledDrive(MODEL, CoupledParams(chain_stiffness_N_m=stiffness))
+    stored = drive.stored_energy_J()
+    throughput = 0.0
+    state = drive.step(0.0, 0.0, 0.0)
+    # Speeds as an engine and a vehicle model give them: continuous, here
+    # ramps of 50 ms between the history's points.
+    last = (0.0, 0.0)
+    for w_p1, slip in history:
+        for i in range(1, 51):
+            w_p = last[0] + (w_p1 - last[0]) * i / 50
+            w_w = w_p * R_P / R_C * (1.0 + (last[1] + (slip - last[1]) * i / 50) * 0.01)
+            state = drive.step(1e-3, w_p, w_w)
+            throughput += (abs(state.load_torque_Nm * w_p) + abs(state.hub_torque_Nm * w_w)) * 1e-3
+        last = (w_p1, slip)
+    assert all(math.isfinite(x) for x in state[:-1] if isinstance(x, float))
+    assert abs(books(state, stored)) <= 1e-3 * throughput + 1e-6
+
+
+def ring_frequency(params: CoupledParams, j_engine: float, j_vehicle: float) -> float:
+    """The frequency of the stretch's ringing after a small torque step, rad/s."""
+    dt = 1e-4
+    drive, state, w_p, w_w = closed_loop(params, 100.0, 0.0, 0.0, j_engine, j_vehicle)
+    # Start taut at the steady force for 100 N*m, then step to 110 N*m.
+    drive.stretch_m = 0.5 * params.lash_m + 100.0 / R_P / params.chain_stiffness_N_m
+    trace = []
+    for _ in range(round(0.3 / dt)):
+        state = drive.step(dt, w_p, w_w)
+        w_p += (110.0 - state.load_torque_Nm) / j_engine * dt
+        w_w += state.hub_torque_Nm / j_vehicle * dt
+        trace.append(state.stretch_m)
+    x = np.array(trace) - np.mean(trace)
+    # The strongest line of the spectrum, refined by a parabola through its
+    # neighbours (the ringing is lightly damped, one line dominates).
+    window = np.hanning(len(x))
+    spectrum = np.abs(np.fft.rfft(x * window, n=16 * len(x)))
+    spectrum[:16] = 0.0  # the mean and the slow drift
+    k = int(np.argmax(spectrum))
+    a, b, c = np.log(spectrum[k - 1 : k + 2])
+    peak = k + 0.5 * (a - c) / (a - 2 * b + c)
+    return float(2.0 * math.pi * peak / (16 * len(x) * dt))
+
+
+def test_a_torque_step_rings_at_the_two_inertia_frequency() -> None:
+    params = CoupledParams(chain_damping_N_s_m=0.0, lash_m=0.0)
+    j_e, j_v = 0.3, 20.0
+    # Both inertias reflected to the chain's travel: m = J / r^2.
+    m_e, m_v = j_e / R_P**2, j_v / R_C**2
+    expected = math.sqrt(params.chain_stiffness_N_m * (1.0 / m_e + 1.0 / m_v))
+    assert ring_frequency(params, j_e, j_v) == pytest.approx(expected, rel=0.03)
+
+
+def test_a_torque_reversal_crosses_a_dead_band_of_the_lash_width() -> None:
+    params = CoupledParams(lash_m=0.004)
+    drive = CoupledDrive(MODEL, params)
+    w_w = 300.0 * R_P / R_C
+    drive.step(0.0, 300.0, w_w)
+    drive.stretch_m = 0.5 * params.lash_m + 2e-4  # taut, driving
+    # The engine slows through the chain's slack: stretch falls linearly.
+    stretches, forces = [], []
+    for _ in range(400):
+        state = drive.step(1e-4, 300.0 - 10.0, w_w)
+        stretches.append(state.stretch_m)
+        forces.append(state.chain_force_N)
+        if state.lash_state == SLACK:
+            assert state.chain_force_N == 0.0
+    x, f = np.array(stretches), np.array(forces)
+    inside = x[f == 0.0]
+    assert inside.max() - inside.min() == pytest.approx(params.lash_m, rel=0.02)
+    assert f[0] > 0.0 and f[-1] < 0.0  # from taut driving through the slack to taut in reverse
+
+
+@pytest.mark.parametrize("dt", [1e-3, 1.0])
+def test_a_stiff_chain_at_any_step_stays_finite_and_bounded(dt: float) -> None:
+    """The step is exact for prescribed speeds: a very stiff chain at 1 kHz
+    and at the node's lowest rate (1 Hz) gives the force of the stretch."""
+    params = CoupledParams(chain_stiffness_N_m=1e9, chain_damping_N_s_m=1e4, lash_m=0.0)
+    drive = CoupledDrive(MODEL, params)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        w_p = 300.0 + rng.normal(0.0, 1.0)
+        w_w = w_p * R_P / R_C + rng.normal(0.0, 1e-4)
+        before = drive.stretch_m
+        state = drive.step(dt, w_p, w_w)
+        v = R_P * w_p - R_C * w_w
+        assert state.stretch_m == pytest.approx(before + v * dt, rel=1e-12, abs=1e-18)
+        assert state.chain_force_N == pytest.approx(1e9 * state.stretch_m + 1e4 * v, rel=1e-9, abs=1e-6)
+        assert math.isfinite(state.load_torque_Nm) and math.isfinite(state.hub_torque_Nm)
