@@ -108,6 +108,23 @@ chain_drive:
       max_speed: 3000.0
       # Inputs of larger magnitude are rejected as absurd. Unit: N*m. Range: 1 to 100000.
       max_torque: 5000.0
+    drive:
+      # 'kinematic': engine speed and torque in, wheel side out; 'coupled': engine speed and hub speed in, the
+      # chain's torque on each side out (a compliant chain between an engine and a vehicle model). Fixed at
+      # start-up. One of: 'kinematic', 'coupled'.
+      mode: "kinematic"
+      # Stiffness k of the loaded span, EA over the span length (typical: 1e7 for a 5/8 in chain over 0.7 m).
+      # Unit: N/m. Range: 10000 to 1e+10.
+      chain_stiffness: 10000000.0
+      # Damping c of the loaded span while it is taut (typical: 2-5 % of critical). Unit: N*s/m. Range: 0 to
+      # 1e+07.
+      chain_damping: 2000.0
+      # Chain travel between taut driving and taut braking, s (typical: 3 mm, the extra length of a chain with
+      # 30 mm of free play at mid span). Unit: m. Range: 0 to 0.1.
+      lash: 0.003
+      # The chain's rated tensile load: a tight span above it is an error in diagnostics (typical 5/8 in
+      # motorcycle chain: 38 kN). Unit: N. Range: 1000 to 1e+06.
+      rated_tensile_load: 38000.0
     sprocket_sets:
       # Names of the sprocket sets that sprocket_set can pick. The defaults: the 16/40 validation rig (120
       # links, 727.6 mm centres), the 300 km/h run (15/36), the 20/20 extrapolation case and the corners of the

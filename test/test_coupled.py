@@ -10,19 +10,26 @@ import math
 
 import numpy as np
 import pytest
-from chain_model_py.coupled import SLACK, CoupledDrive, CoupledParams, CoupledState, kinematic_radius_m
+from chain_model_py.coupled import SLACK, CoupledDrive, CoupledState, kinematic_radius_m
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from chain_model_py import ChainModel, ChainParams
 
 MODEL = ChainModel(ChainParams.defaults())
+
+
+def drive_model(**drive: float) -> ChainModel:
+    """The default model with these ``drive.*`` parameters."""
+    return ChainModel(ChainParams.from_values({f"drive.{k}": v for k, v in drive.items()}))
+
+
 R_P = kinematic_radius_m(16, 0.015875)
 R_C = kinematic_radius_m(40, 0.015875)
 
 
 def closed_loop(
-    params: CoupledParams,
+    model: ChainModel,
     engine_torque: float,
     load_per_speed: float,
     seconds: float,
@@ -32,7 +39,7 @@ def closed_loop(
     dt: float = 1e-3,
     road_torque: float = 0.0,
 ) -> tuple[CoupledDrive, CoupledState, float, float]:
-    drive = CoupledDrive(MODEL, params)
+    drive = CoupledDrive(model)
     w_p, w_w = speed, speed * R_P / R_C
     state = drive.step(0.0, w_p, w_w)
     for _ in range(round(seconds / dt)):
@@ -48,9 +55,8 @@ def closed_loop(
     ids=["drive", "engine braking"],
 )
 def test_steady_state_is_the_kinematic_mode(engine_torque: float, road_torque: float) -> None:
-    params = CoupledParams()
     # Drag 2 N*m s/rad and 4 kg m^2: a vehicle time constant of 2 s, 60 s is 30 of them.
-    _, state, w_p, w_w = closed_loop(params, engine_torque, 2.0, 60.0, j_vehicle=4.0, road_torque=road_torque)
+    _, state, w_p, w_w = closed_loop(MODEL, engine_torque, 2.0, 60.0, j_vehicle=4.0, road_torque=road_torque)
     # Newton at steady state: the engine's torque is the chain's load, the
     # hub torque is the road load, and the sprockets turn at the ratio.
     assert state.load_torque_Nm == pytest.approx(engine_torque, rel=1e-6)
@@ -85,7 +91,7 @@ def test_energy_books_close(history: list[tuple[float, float]], stiffness: float
     """Any speeds an engine and a vehicle model give, for a typical and a
     very stiff chain: work in = work out + losses + stored energy, to a
     small fraction of what went through."""
-    drive = CoupledDrive(MODEL, CoupledParams(chain_stiffness_N_m=stiffness))
+    drive = CoupledDrive(drive_model(chain_stiffness=stiffness))
     stored = drive.stored_energy_J()
     throughput = 0.0
     state = drive.step(0.0, 0.0, 0.0)
@@ -103,12 +109,13 @@ def test_energy_books_close(history: list[tuple[float, float]], stiffness: float
     assert abs(books(state, stored)) <= 1e-3 * throughput + 1e-6
 
 
-def ring_frequency(params: CoupledParams, j_engine: float, j_vehicle: float) -> float:
+def ring_frequency(model: ChainModel, j_engine: float, j_vehicle: float) -> float:
     """The frequency of the stretch's ringing after a small torque step, rad/s."""
     dt = 1e-4
-    drive, state, w_p, w_w = closed_loop(params, 100.0, 0.0, 0.0, j_engine, j_vehicle)
+    drive, state, w_p, w_w = closed_loop(model, 100.0, 0.0, 0.0, j_engine, j_vehicle)
+    params = model.params.drive
     # Start taut at the steady force for 100 N*m, then step to 110 N*m.
-    drive.stretch_m = 0.5 * params.lash_m + 100.0 / R_P / params.chain_stiffness_N_m
+    drive.stretch_m = 0.5 * params.lash + 100.0 / R_P / params.chain_stiffness
     trace = []
     for _ in range(round(0.3 / dt)):
         state = drive.step(dt, w_p, w_w)
@@ -128,20 +135,20 @@ def ring_frequency(params: CoupledParams, j_engine: float, j_vehicle: float) -> 
 
 
 def test_a_torque_step_rings_at_the_two_inertia_frequency() -> None:
-    params = CoupledParams(chain_damping_N_s_m=0.0, lash_m=0.0)
+    model = drive_model(chain_damping=0.0, lash=0.0)
     j_e, j_v = 0.3, 20.0
     # Both inertias reflected to the chain's travel: m = J / r^2.
     m_e, m_v = j_e / R_P**2, j_v / R_C**2
-    expected = math.sqrt(params.chain_stiffness_N_m * (1.0 / m_e + 1.0 / m_v))
-    assert ring_frequency(params, j_e, j_v) == pytest.approx(expected, rel=0.03)
+    expected = math.sqrt(model.params.drive.chain_stiffness * (1.0 / m_e + 1.0 / m_v))
+    assert ring_frequency(model, j_e, j_v) == pytest.approx(expected, rel=0.03)
 
 
 def test_a_torque_reversal_crosses_a_dead_band_of_the_lash_width() -> None:
-    params = CoupledParams(lash_m=0.004)
-    drive = CoupledDrive(MODEL, params)
+    lash = 0.004
+    drive = CoupledDrive(drive_model(lash=lash))
     w_w = 300.0 * R_P / R_C
     drive.step(0.0, 300.0, w_w)
-    drive.stretch_m = 0.5 * params.lash_m + 2e-4  # taut, driving
+    drive.stretch_m = 0.5 * lash + 2e-4  # taut, driving
     # The engine slows through the chain's slack: stretch falls linearly.
     stretches, forces = [], []
     for _ in range(400):
@@ -152,7 +159,7 @@ def test_a_torque_reversal_crosses_a_dead_band_of_the_lash_width() -> None:
             assert state.chain_force_N == 0.0
     x, f = np.array(stretches), np.array(forces)
     inside = x[f == 0.0]
-    assert inside.max() - inside.min() == pytest.approx(params.lash_m, rel=0.02)
+    assert inside.max() - inside.min() == pytest.approx(lash, rel=0.02)
     assert f[0] > 0.0 and f[-1] < 0.0  # from taut driving through the slack to taut in reverse
 
 
@@ -160,8 +167,7 @@ def test_a_torque_reversal_crosses_a_dead_band_of_the_lash_width() -> None:
 def test_a_stiff_chain_at_any_step_stays_finite_and_bounded(dt: float) -> None:
     """The step is exact for prescribed speeds: a very stiff chain at 1 kHz
     and at the node's lowest rate (1 Hz) gives the force of the stretch."""
-    params = CoupledParams(chain_stiffness_N_m=1e9, chain_damping_N_s_m=1e4, lash_m=0.0)
-    drive = CoupledDrive(MODEL, params)
+    drive = CoupledDrive(drive_model(chain_stiffness=1e9, chain_damping=1e4, lash=0.0))
     rng = np.random.default_rng(3)
     for _ in range(200):
         w_p = 300.0 + rng.normal(0.0, 1.0)

@@ -30,36 +30,12 @@ engine and vehicle integrators is stable.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from typing import NamedTuple
 
 from .model import ChainModel, ChainResult
 
 SLACK, TAUT_FORWARD, TAUT_REVERSE = 0, 1, -1
 LASH_STATES = {SLACK: "slack", TAUT_FORWARD: "taut forward", TAUT_REVERSE: "taut reverse"}
-
-
-@dataclass(frozen=True)
-class CoupledParams:
-    """The chain as a dynamic element (typical values for a 5/8 in
-    motorcycle chain; measure and replace them)."""
-
-    chain_stiffness_N_m: float = 1.0e7
-    """k of the loaded span, N/m (EA of the chain over the span length)."""
-    chain_damping_N_s_m: float = 2000.0
-    """c of the loaded span while taut, N*s/m."""
-    lash_m: float = 0.003
-    """s, chain travel between the two taut states, m."""
-    rated_tensile_load_N: float = 38000.0
-    """The chain's rated tensile load, N: beyond it diagnostics report an error."""
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.chain_stiffness_N_m) and self.chain_stiffness_N_m > 0.0):
-            raise ValueError("chain_stiffness_N_m must be finite and positive")
-        for name in ("chain_damping_N_s_m", "lash_m", "rated_tensile_load_N"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"{name} must be finite and not negative")
 
 
 def kinematic_radius_m(teeth: int, pitch_m: float) -> float:
@@ -113,15 +89,17 @@ class CoupledDrive:
     """Steps the coupled drive for one model and one set of dynamic
     parameters; deterministic for a given input sequence."""
 
-    def __init__(self, model: ChainModel, params: CoupledParams) -> None:
-        self.params = params
+    def __init__(self, model: ChainModel) -> None:
         self.reset()
         self.set_model(model)
 
     def set_model(self, model: ChainModel) -> None:
-        """A new model (a parameter change) between steps; the state stays."""
+        """A new model (a parameter change) between steps; the state stays.
+        Its ``params.drive`` holds the chain's stiffness, damping, lash and
+        rated load."""
         self.model = model
         p = model.params
+        self.params = p.drive
         self.r_p = kinematic_radius_m(p.driving_teeth, p.pitch_m)
         self.r_c = kinematic_radius_m(p.driven_teeth, p.pitch_m)
 
@@ -136,7 +114,7 @@ class CoupledDrive:
 
     def stored_energy_J(self) -> float:
         q = self.params
-        return dead_band_energy_J(q.chain_stiffness_N_m, q.lash_m, self.stretch_m)
+        return dead_band_energy_J(q.chain_stiffness, q.lash, self.stretch_m)
 
     def step(self, dt_s: float, speed_rad_s: float, hub_speed_rad_s: float) -> CoupledState:
         """Advance by ``dt_s`` with w_p and w_w held over the step.  Raises
@@ -152,14 +130,14 @@ class CoupledDrive:
         self.stretch_m += v * dt_s
         force = self._chain_force(self.stretch_m, v)
         if force != 0.0:
-            self.energy_lost_damping_J += q.chain_damping_N_s_m * v * v * dt_s
+            self.energy_lost_damping_J += q.chain_damping * v * v * dt_s
         result = self._load(speed_rad_s, force)
         c_p, hub = self.load_torque_Nm, result.wheel_torque_Nm
         self.energy_in_J += c_p * speed_rad_s * dt_s
         self.energy_out_J += hub * hub_speed_rad_s * dt_s
         self.energy_lost_driving_J += (c_p - force * self.r_p) * speed_rad_s * dt_s
         self.energy_lost_driven_J += (force * self.r_c - hub) * hub_speed_rad_s * dt_s
-        x, half = self.stretch_m, 0.5 * q.lash_m
+        x, half = self.stretch_m, 0.5 * q.lash
         lash = TAUT_FORWARD if x > half else TAUT_REVERSE if x < -half else SLACK
         return CoupledState(
             c_p,
@@ -173,7 +151,7 @@ class CoupledDrive:
             self.energy_lost_driving_J,
             self.energy_lost_driven_J,
             self.energy_lost_damping_J,
-            result.tight_tension_N > q.rated_tensile_load_N,
+            result.tight_tension_N > q.rated_tensile_load,
             result,
         )
 
@@ -187,8 +165,8 @@ class CoupledDrive:
         (The step's mean force would close the energy books to rounding but
         make the same loop gain energy at every step.)"""
         q = self.params
-        elastic = dead_band_force(q.chain_stiffness_N_m, q.lash_m, x)
-        return elastic + (q.chain_damping_N_s_m * v if elastic != 0.0 else 0.0)
+        elastic = dead_band_force(q.chain_stiffness, q.lash, x)
+        return elastic + (q.chain_damping * v if elastic != 0.0 else 0.0)
 
     def _load(self, w_p: float, force: float) -> ChainResult:
         """C_p from F r_p = eta_T(w_p, C_p) C_p (eq. 3-4 with kinematic

@@ -98,6 +98,21 @@ class Limits:
     """N*m"""
 
 
+@dataclass(frozen=True)
+class Drive:
+    """The drive as a dynamic element (coupled mode, chain_model_py.coupled)."""
+
+    mode: str
+    chain_stiffness: float
+    """N/m"""
+    chain_damping: float
+    """N*s/m"""
+    lash: float
+    """m"""
+    rated_tensile_load: float
+    """N"""
+
+
 GROUP_TYPES: Mapping[str, type] = {
     "efficiency": EfficiencyConstants,
     "tension_efficiency": TensionEfficiencyConstants,
@@ -106,6 +121,7 @@ GROUP_TYPES: Mapping[str, type] = {
     "continuation": Continuation,
     "model": ModelOptions,
     "limits": Limits,
+    "drive": Drive,
 }
 """The typed group of each dotted prefix; a spec without a field here, or a
 field without a spec, fails the tests (test_parameters)."""
@@ -152,6 +168,7 @@ class ChainParams:
     continuation: Continuation
     model: ModelOptions
     limits: Limits
+    drive: Drive
     sprocket_sets: tuple[SprocketSet, ...]
     base_dir: str | None = None
     ignored: tuple[str, ...] = ()

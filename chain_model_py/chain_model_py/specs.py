@@ -402,6 +402,56 @@ PARAMETER_SPECS: dict[str, ParamSpec] = dict(
             1.0,
             100000.0,
         ),
+        # The drive as a dynamic element (coupled mode): typical values for a
+        # 5/8 in motorcycle chain, to be replaced by measured ones.
+        _spec(
+            "drive.mode",
+            "str",
+            "kinematic",
+            "'kinematic': engine speed and torque in, wheel side out; 'coupled': engine speed and hub speed in, "
+            "the chain's torque on each side out (a compliant chain between an engine and a vehicle model). "
+            "Fixed at start-up.",
+            choices=("kinematic", "coupled"),
+            read_only=True,
+        ),
+        _spec(
+            "drive.chain_stiffness",
+            "float",
+            1.0e7,
+            "Stiffness k of the loaded span, EA over the span length (typical: 1e7 for a 5/8 in chain over 0.7 m).",
+            "N/m",
+            1.0e4,
+            1.0e10,
+        ),
+        _spec(
+            "drive.chain_damping",
+            "float",
+            2000.0,
+            "Damping c of the loaded span while it is taut (typical: 2-5 % of critical).",
+            "N*s/m",
+            0.0,
+            1.0e7,
+        ),
+        _spec(
+            "drive.lash",
+            "float",
+            0.003,
+            "Chain travel between taut driving and taut braking, s (typical: 3 mm, the extra length of a chain "
+            "with 30 mm of free play at mid span).",
+            "m",
+            0.0,
+            0.1,
+        ),
+        _spec(
+            "drive.rated_tensile_load",
+            "float",
+            38000.0,
+            "The chain's rated tensile load: a tight span above it is an error in diagnostics (typical 5/8 in "
+            "motorcycle chain: 38 kN).",
+            "N",
+            1000.0,
+            1.0e6,
+        ),
         _spec(
             "sprocket_sets.names",
             "str[]",
@@ -448,6 +498,7 @@ GROUPS = (
     "continuation",
     "model",
     "limits",
+    "drive",
     "sprocket_sets",
 )
 """Prefixes owned by the model: an unknown name under one of them is a typo."""
