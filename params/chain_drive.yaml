@@ -125,6 +125,16 @@ chain_drive:
       # The chain's rated tensile load: a tight span above it is an error in diagnostics (typical 5/8 in
       # motorcycle chain: 38 kN). Unit: N. Range: 1000 to 1e+06.
       rated_tensile_load: 38000.0
+      # Torsional stiffness k_h of the cush drive between rear sprocket and hub; 0: no cush drive, the rear
+      # sprocket turns with the hub (typical rubber cush drive: 2000-10000). Unit: N*m/rad. Range: 0 to 1e+07.
+      cush_stiffness: 0.0
+      # Damping c_h of the cush drive. Unit: N*m*s/rad. Range: 0 to 100000.
+      cush_damping: 20.0
+      # Free play of the cush drive: twist between contact in drive and in braking. Unit: rad. Range: 0 to 0.5.
+      cush_free_play: 0.0
+      # Inertia J_c of the rear sprocket and its carrier, between chain and cush drive. Unit: kg*m^2. Range:
+      # 1e-05 to 10.
+      sprocket_inertia: 0.02
     sprocket_sets:
       # Names of the sprocket sets that sprocket_set can pick. The defaults: the 16/40 validation rig (120
       # links, 727.6 mm centres), the 300 km/h run (15/36), the 20/20 extrapolation case and the corners of the

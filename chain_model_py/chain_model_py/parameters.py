@@ -111,6 +111,14 @@ class Drive:
     """m"""
     rated_tensile_load: float
     """N"""
+    cush_stiffness: float
+    """N*m/rad; 0: no cush drive"""
+    cush_damping: float
+    """N*m*s/rad"""
+    cush_free_play: float
+    """rad"""
+    sprocket_inertia: float
+    """kg*m^2"""
 
 
 GROUP_TYPES: Mapping[str, type] = {
