@@ -1,0 +1,172 @@
+"""The drive's linearised dynamics (chain_model_py.dynamics) and `chain-model
+dynamics`.  Oracles: a hand-computed two-inertia example, the limits of
+the formulas, the exact complex stiffness of spring-dampers in series, the
+exact eigenfrequencies of the three-inertia chain, and the coupled drive's
+own closed loop on either side of the predicted step limit."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from chain_model_py.coupled import CoupledDrive
+
+from chain_model_py import ChainModel, ChainParams, dynamics
+
+
+def params(**drive: float) -> ChainParams:
+    """The defaults (16/40, 5/8 in pitch) with these ``drive.*`` parameters."""
+    return ChainParams.from_values({f"drive.{k}": v for k, v in drive.items()})
+
+
+def test_hand_computed_two_inertia_example() -> None:
+    # 16/40, p = 0.015875 m, k = 1e7 N/m, c = 2000 N*s/m, s = 3 mm, J_E = 0.3, J_V = 20:
+    # r_p = 16 * 0.015875 / (2 pi) = 0.254 / 6.2831853 = 0.04042536 m
+    # r_c = 40 * 0.015875 / (2 pi) = 0.635 / 6.2831853 = 0.10106339 m
+    # k r_c^2 = 1e7 * 0.01021381 = 102138 N*m/rad;  c r_c^2 = 2000 * 0.01021381 = 20.4276 N*m*s/rad
+    # J_E' = 0.3 * (40/16)^2 = 1.875;  1/J_E' + 1/J_V = 0.533333 + 0.05 = 0.583333;  J_eq = 1.714286
+    # omega_n^2 = 102138 * 0.583333 = 59580.5:  omega_n = 244.09 rad/s, 38.849 Hz
+    # zeta = 20.4276 / (2 sqrt(102138 * 1.714286)) = 20.4276 / (2 * 418.44) = 0.024409
+    # lash: 0.003 / 0.04042536 = 0.074211 rad (4.2520 deg);  0.003 / 0.10106339 = 0.0296843 rad
+    # step: 2 (sqrt(1 + 0.024409^2) - 0.024409) / 244.09 = 1.951778 / 244.09 = 7.9961 ms;
+    # at 1 kHz 2 pi / (244.09 * 0.001) = 25.741 steps a period
+    d = dynamics.drive_dynamics(params(), 0.3, 20.0, 1000.0)
+    assert d.driving_kinematic_radius_m == pytest.approx(0.04042536, rel=1e-6)
+    assert d.driven_kinematic_radius_m == pytest.approx(0.10106339, rel=1e-6)
+    assert d.chain_stiffness_at_hub_Nm_per_rad == pytest.approx(102138, rel=1e-5)
+    assert d.chain_damping_at_hub_Nms_per_rad == pytest.approx(20.4276, rel=1e-5)
+    assert d.engine_inertia_at_hub_kg_m2 == pytest.approx(1.875, rel=1e-12)
+    assert d.equivalent_inertia_kg_m2 == pytest.approx(1.714286, rel=1e-6)
+    assert d.natural_frequency_rad_s == pytest.approx(244.09, rel=2e-5)
+    assert d.natural_frequency_Hz == pytest.approx(38.849, rel=2e-5)
+    assert d.damping_ratio == pytest.approx(0.024409, rel=2e-5)
+    assert d.driving_lash_angle_rad == pytest.approx(0.074211, rel=1e-5)
+    assert math.degrees(d.driving_lash_angle_rad) == pytest.approx(4.2520, rel=1e-4)
+    assert d.driven_lash_angle_rad == pytest.approx(0.0296843, rel=1e-5)
+    assert d.max_stable_step_s == pytest.approx(7.9961e-3, rel=1e-4)
+    assert d.tick_is_stable and d.step_limit_mode == "chain"
+    assert d.steps_per_period == pytest.approx(25.741, rel=1e-4)
+    assert d.cush is None  # drive.cush_stiffness is 0 by default
+
+
+def test_a_fixed_vehicle_leaves_the_engine_on_the_spring() -> None:
+    k, j = 1.0e5, 2.0
+    assert dynamics.two_inertia_frequency_rad_s(k, j, 1e15) == pytest.approx(math.sqrt(k / j), rel=1e-12)
+    # Through drive_dynamics: J_V -> infinity gives sqrt(k r_c^2 / J_E').
+    d = dynamics.drive_dynamics(params(), 0.3, 1e15, 1000.0)
+    expected = math.sqrt(d.chain_stiffness_at_hub_Nm_per_rad / d.engine_inertia_at_hub_kg_m2)
+    assert d.natural_frequency_rad_s == pytest.approx(expected, rel=1e-12)
+
+
+def test_equal_inertias_ring_at_sqrt_2k_over_j() -> None:
+    k, j = 1.0e5, 2.0
+    assert dynamics.two_inertia_frequency_rad_s(k, j, j) == pytest.approx(math.sqrt(2.0 * k / j), rel=1e-12)
+    assert dynamics.equivalent_inertia_kg_m2(j, j) == pytest.approx(j / 2.0, rel=1e-12)
+    # 20/20 sprockets: no reflection, J_E' = J_E.
+    same = ChainParams.from_values({"sprocket_set": "20-20"})
+    d = dynamics.drive_dynamics(same, j, j, 1000.0)
+    assert d.engine_inertia_at_hub_kg_m2 == pytest.approx(j, rel=1e-12)
+    assert d.natural_frequency_rad_s == pytest.approx(
+        math.sqrt(2.0 * d.chain_stiffness_at_hub_Nm_per_rad / j), rel=1e-12
+    )
+
+
+def test_series_springs() -> None:
+    assert dynamics.series_stiffness_Nm_per_rad(4000.0, 4000.0) == pytest.approx(2000.0, rel=1e-12)
+    # A rigid second spring leaves the first; a soft one dominates.
+    assert dynamics.series_stiffness_Nm_per_rad(4000.0, 1e15) == pytest.approx(4000.0, rel=1e-9)
+    assert dynamics.series_stiffness_Nm_per_rad(1e15, 4000.0) == pytest.approx(4000.0, rel=1e-9)
+
+
+def test_two_equal_spring_dampers_in_series_are_half_of_one() -> None:
+    # Two identical Kelvin-Voigt elements in series are one with k/2 and c/2.
+    assert dynamics.series_damping_Nms_per_rad(4000.0, 30.0, 4000.0, 30.0) == pytest.approx(15.0, rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("k1", "c1", "k2", "c2"),
+    [(1.0e5, 20.0, 5000.0, 20.0), (1.0e5, 200.0, 5000.0, 10.0), (3000.0, 0.0, 7000.0, 50.0)],
+)
+def test_series_damping_is_the_complex_stiffness_at_low_frequency(k1: float, c1: float, k2: float, c2: float) -> None:
+    # Exact: K(omega) = 1 / (1/(k1 + i omega c1) + 1/(k2 + i omega c2)); its damping Im K / omega as omega -> 0.
+    omega = 1e-4
+    exact = 1.0 / (1.0 / complex(k1, omega * c1) + 1.0 / complex(k2, omega * c2))
+    assert dynamics.series_damping_Nms_per_rad(k1, c1, k2, c2) == pytest.approx(exact.imag / omega, rel=1e-6)
+    assert dynamics.series_stiffness_Nm_per_rad(k1, k2) == pytest.approx(exact.real, rel=1e-6)
+
+
+def test_equal_time_constants_make_an_exact_series_damper() -> None:
+    # c_i = tau k_i: the series is a spring-damper of the same tau at every frequency.
+    tau, k1, k2 = 2e-3, 1.0e5, 5000.0
+    k_eq = dynamics.series_stiffness_Nm_per_rad(k1, k2)
+    assert dynamics.series_damping_Nms_per_rad(k1, tau * k1, k2, tau * k2) == pytest.approx(tau * k_eq, rel=1e-12)
+
+
+def test_damping_ratio_is_one_at_critical_damping() -> None:
+    k, j = 1.0e5, 2.0
+    assert dynamics.damping_ratio(2.0 * math.sqrt(k * j), k, j) == pytest.approx(1.0, rel=1e-12)
+
+
+def test_the_cush_drive_modes_match_the_three_inertia_eigenfrequencies() -> None:
+    k_h, c_h, j_c = 5000.0, 20.0, 0.02
+    d = dynamics.drive_dynamics(params(cush_stiffness=k_h, cush_damping=c_h, sprocket_inertia=j_c), 0.3, 20.0, 1e3)
+    assert d.cush is not None
+    j_e, j_v, k = d.engine_inertia_at_hub_kg_m2, d.vehicle_inertia_kg_m2, d.chain_stiffness_at_hub_Nm_per_rad
+    # Engine - chain - rear sprocket - cush drive - vehicle, undamped: M theta'' + K theta = 0.
+    mass = np.diag([j_e, j_c, j_v])
+    stiffness = np.array([[k, -k, 0.0], [-k, k + k_h, -k_h], [0.0, -k_h, k_h]])
+    rigid, slow, fast = np.sqrt(np.abs(np.sort(np.linalg.eigvals(np.linalg.solve(mass, stiffness)).real)))
+    assert rigid < 1e-3 * slow
+    # J_c is 1 % of J_eq: both approximations hold to about that.
+    assert d.cush.natural_frequency_rad_s == pytest.approx(slow, rel=0.01)
+    assert d.cush.sprocket_frequency_rad_s == pytest.approx(fast, rel=0.01)
+    assert d.cush.series_stiffness_at_hub_Nm_per_rad == pytest.approx(1.0 / (1.0 / k + 1.0 / k_h), rel=1e-12)
+    # The slow mode is softer than the chain alone's.
+    assert d.cush.natural_frequency_rad_s < d.natural_frequency_rad_s
+
+
+def test_a_stiff_cush_drive_on_a_light_vehicle_sets_the_step_limit() -> None:
+    # sqrt(k_h / J_V) = sqrt(1e6 / 1) = 1000 rad/s against the chain's sqrt(102138 (1/1.875 + 1)) = 396 rad/s.
+    d = dynamics.drive_dynamics(params(cush_stiffness=1.0e6, cush_damping=0.0), 0.3, 1.0, 1000.0)
+    assert d.step_limit_mode == "vehicle on cush drive"
+    assert d.max_stable_step_s == pytest.approx(2.0 / 1000.0, rel=1e-12)
+
+
+def amplitude_growth(model: ChainModel, dt: float, steps: int = 600) -> float:
+    """The coupled drive between J_E = 0.3 and J_V = 20 kg*m^2, explicit Euler
+    on the torques it returns (as test_coupled's loop), ringing from a small
+    stretch at standstill, where the paper's losses vanish (power under
+    continuation.power_threshold): the peak stretch over the last 100 steps
+    over that of the first 100; inf once it runs away."""
+    drive = CoupledDrive(model)
+    drive.stretch_m = 1e-6
+    w_p = w_w = 0.0
+    peaks = []
+    for _ in range(steps):
+        state = drive.step(dt, w_p, w_w)
+        w_p -= state.load_torque_Nm / 0.3 * dt
+        w_w += state.hub_torque_Nm / 20.0 * dt
+        if abs(w_p) > 100.0:
+            return math.inf
+        peaks.append(abs(state.stretch_m))
+    return max(peaks[-100:]) / max(peaks[:100])
+
+
+@pytest.mark.parametrize("chain_damping", [0.0, 2000.0, 20000.0])
+def test_the_closed_loop_is_stable_just_below_the_step_limit_and_not_above(chain_damping: float) -> None:
+    p = params(chain_damping=chain_damping, lash=0.0)
+    d = dynamics.drive_dynamics(p, 0.3, 20.0, 1000.0)
+    model = ChainModel(p)
+    assert amplitude_growth(model, 0.98 * d.max_stable_step_s) <= 1.0 + 1e-3
+    assert amplitude_growth(model, 1.02 * d.max_stable_step_s) == math.inf
+    if chain_damping > 0.0:
+        # Damping lowers the limit below the undamped 2 / omega_n (by 21 % at zeta = 0.24).
+        assert amplitude_growth(model, 0.98 * 2.0 / d.natural_frequency_rad_s) == math.inf
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf])
+def test_the_core_refuses_inertias_and_rates_that_are_not_positive(bad: float) -> None:
+    for args in ((bad, 20.0, 1000.0), (0.3, bad, 1000.0), (0.3, 20.0, bad)):
+        with pytest.raises(ValueError, match="finite and positive"):
+            dynamics.drive_dynamics(params(), *args)
