@@ -6,13 +6,17 @@ own closed loop on either side of the predicted step limit."""
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from chain_model_py.coupled import CoupledDrive
 
 from chain_model_py import ChainModel, ChainParams, dynamics
+
+from .test_cli import run
 
 
 def params(**drive: float) -> ChainParams:
@@ -170,3 +174,105 @@ def test_the_core_refuses_inertias_and_rates_that_are_not_positive(bad: float) -
     for args in ((bad, 20.0, 1000.0), (0.3, bad, 1000.0), (0.3, 20.0, bad)):
         with pytest.raises(ValueError, match="finite and positive"):
             dynamics.drive_dynamics(params(), *args)
+
+
+DYNAMICS_KEYS = {
+    "driving_teeth",
+    "driven_teeth",
+    "driving_kinematic_radius_m",
+    "driven_kinematic_radius_m",
+    "engine_inertia_kg_m2",
+    "engine_inertia_at_hub_kg_m2",
+    "vehicle_inertia_kg_m2",
+    "equivalent_inertia_kg_m2",
+    "chain_stiffness_at_hub_Nm_per_rad",
+    "chain_damping_at_hub_Nms_per_rad",
+    "natural_frequency_rad_s",
+    "natural_frequency_Hz",
+    "damping_ratio",
+    "cush",
+    "driving_lash_angle_rad",
+    "driven_lash_angle_rad",
+    "tick_s",
+    "max_stable_step_s",
+    "step_limit_mode",
+    "tick_is_stable",
+    "steps_per_period",
+}
+CUSH_KEYS = {
+    "cush_stiffness_Nm_per_rad",
+    "cush_damping_Nms_per_rad",
+    "series_stiffness_at_hub_Nm_per_rad",
+    "series_damping_at_hub_Nms_per_rad",
+    "natural_frequency_rad_s",
+    "natural_frequency_Hz",
+    "damping_ratio",
+    "sprocket_inertia_kg_m2",
+    "sprocket_frequency_rad_s",
+    "sprocket_frequency_Hz",
+    "sprocket_damping_ratio",
+}
+INERTIAS = ("--engine-inertia", "0.3", "--vehicle-inertia", "20")
+
+
+def test_cli_json_is_the_hand_computed_example() -> None:
+    out = run("dynamics", *INERTIAS, "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert set(data) == DYNAMICS_KEYS
+    assert data["cush"] is None
+    assert data["natural_frequency_rad_s"] == pytest.approx(244.09, rel=2e-5)  # as worked out above
+    assert data["max_stable_step_s"] == pytest.approx(7.9961e-3, rel=1e-4)
+    assert data["tick_s"] == 1e-3 and data["tick_is_stable"] is True
+
+
+def test_cli_with_a_cush_drive_and_other_sprockets(tmp_path: Path) -> None:
+    path = tmp_path / "cush.yaml"
+    path.write_text("chain_drive:\n  ros__parameters:\n    drive:\n      cush_stiffness: 5000.0\n")
+    out = run("dynamics", *INERTIAS, "--params", str(path), "--driving-teeth", "20", "--driven-teeth", "20", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert set(data["cush"]) == CUSH_KEYS
+    assert data["engine_inertia_at_hub_kg_m2"] == pytest.approx(0.3, rel=1e-12)  # 20/20: nothing to reflect
+    assert data["cush"]["series_stiffness_at_hub_Nm_per_rad"] == pytest.approx(
+        1.0 / (1.0 / data["chain_stiffness_at_hub_Nm_per_rad"] + 1.0 / 5000.0), rel=1e-12
+    )
+
+
+def test_cli_text_table_and_a_tick_beyond_the_limit() -> None:
+    out = run("dynamics", *INERTIAS, "--rate-hz", "100")
+    assert out.returncode == 0, out.stderr
+    lines = dict(line.split("  ", 1) for line in out.stdout.splitlines())
+    assert "244.09 rad/s, 38.85 Hz" in lines["two-inertia mode"]
+    assert "(4.252 deg) at the driving sprocket" in lines["lash"]
+    assert lines["largest stable step"].strip().startswith("7.996 ms")
+    assert "10 ms at 100 Hz: UNSTABLE" in lines["node tick"]
+    assert lines["cush drive"].strip().startswith("none")
+    assert "dynamics" in run("--help").stdout
+
+
+@pytest.mark.parametrize("option", ["--engine-inertia", "--vehicle-inertia", "--rate-hz"])
+@pytest.mark.parametrize(
+    ("value", "fragment"),
+    [
+        ("-1", "must be between"),
+        ("0", "must be between"),
+        ("1e9", "must be between"),
+        ("nan", "must be a finite number"),
+        ("inf", "must be a finite number"),
+        ("heavy", "'heavy' is not a number"),
+    ],
+)
+def test_cli_bad_option_values_exit_2_with_one_line(option: str, value: str, fragment: str) -> None:
+    args = {"--engine-inertia": "0.3", "--vehicle-inertia": "20", "--rate-hz": "1000", option: value}
+    out = run("dynamics", *(x for item in args.items() for x in item))
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1, out.stderr
+    assert f"{option}: {fragment}" in lines[0]
+    assert out.stdout == ""
+
+
+def test_cli_needs_both_inertias() -> None:
+    out = run("dynamics", "--engine-inertia", "0.3")
+    assert out.returncode == 2 and out.stderr.count("\n") == 1 and "--vehicle-inertia" in out.stderr

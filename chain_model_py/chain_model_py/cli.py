@@ -9,15 +9,17 @@ not at all.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import math
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 
-from . import design, geometry
+from . import design, dynamics, geometry
 from .cases import CASES
 from .cliargs import (
     MAX_GRID_POINTS,
@@ -41,6 +43,11 @@ from .paramfile import DEFAULTS_HEADER, ParameterFileError, load_params, paramet
 from .specs import DEFAULT_VALUES, ParameterError
 
 DEFAULT_PARAMS = os.path.join("params", "chain_drive.yaml")
+# Sane bounds for `dynamics`, to catch a slipped exponent: from a bare shaft
+# (1e-6 kg*m^2) to a truck on a roller dyno; the rate is the node's rate_hz
+# (default and range as in chain_drive's ros_params, which the core cannot import).
+INERTIA_RANGE_KG_M2 = (1.0e-6, 1.0e5)
+NODE_RATE_HZ, RATE_RANGE_HZ = 1000.0, (1.0, 10000.0)
 
 
 def params_from_args(args: argparse.Namespace) -> ChainParams:
@@ -333,6 +340,102 @@ def cmd_select(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_dynamics(args: argparse.Namespace) -> int:
+    """The drive's linearised dynamics between two inertias, for sizing a
+    coupling (chain_model_py.dynamics)."""
+    params = params_from_args(args)
+    d = dynamics.drive_dynamics(params, args.engine_inertia, args.vehicle_inertia, args.rate_hz)
+    if args.json:
+        print(json.dumps(dataclasses.asdict(d), indent=2))
+        return 0
+    lash_mm = 1e3 * params.drive.lash
+    rows = [
+        (
+            "sprockets",
+            f"{d.driving_teeth}/{d.driven_teeth}"
+            + (f" (set {params['sprocket_set']})" if params["sprocket_set"] else ""),
+        ),
+        (
+            "kinematic radii",
+            f"r_p {1e3 * d.driving_kinematic_radius_m:.3f} mm, r_c {1e3 * d.driven_kinematic_radius_m:.3f} mm",
+        ),
+        (
+            "engine inertia",
+            f"{d.engine_inertia_kg_m2:.4g} kg*m^2 at the driving sprocket, "
+            f"{d.engine_inertia_at_hub_kg_m2:.4g} kg*m^2 at the hub",
+        ),
+        (
+            "vehicle inertia",
+            f"{d.vehicle_inertia_kg_m2:.4g} kg*m^2 at the hub (J_eq {d.equivalent_inertia_kg_m2:.4g} kg*m^2)",
+        ),
+        (
+            "chain at the hub",
+            f"k r_c^2 {d.chain_stiffness_at_hub_Nm_per_rad:.4g} N*m/rad, "
+            f"c r_c^2 {d.chain_damping_at_hub_Nms_per_rad:.4g} N*m*s/rad",
+        ),
+        ("two-inertia mode", _mode(d.natural_frequency_rad_s, d.natural_frequency_Hz, d.damping_ratio)),
+    ]
+    if d.cush is None:
+        rows.append(("cush drive", "none (drive.cush_stiffness 0: the rear sprocket turns with the hub)"))
+    else:
+        c = d.cush
+        rows += [
+            (
+                "cush drive",
+                f"k_h {c.cush_stiffness_Nm_per_rad:.4g} N*m/rad, c_h {c.cush_damping_Nms_per_rad:.4g} N*m*s/rad",
+            ),
+            (
+                "chain + cush in series",
+                f"{c.series_stiffness_at_hub_Nm_per_rad:.4g} N*m/rad, "
+                f"{c.series_damping_at_hub_Nms_per_rad:.4g} N*m*s/rad",
+            ),
+            ("two-inertia mode, cush", _mode(c.natural_frequency_rad_s, c.natural_frequency_Hz, c.damping_ratio)),
+            (
+                "rear sprocket mode",
+                _mode(c.sprocket_frequency_rad_s, c.sprocket_frequency_Hz, c.sprocket_damping_ratio)
+                + f" (J_c {c.sprocket_inertia_kg_m2:.4g} kg*m^2)",
+            ),
+        ]
+    rows += [
+        (
+            "lash",
+            f"{lash_mm:.4g} mm: {d.driving_lash_angle_rad:.4g} rad ({math.degrees(d.driving_lash_angle_rad):.4g} deg) "
+            f"at the driving sprocket, {d.driven_lash_angle_rad:.4g} rad "
+            f"({math.degrees(d.driven_lash_angle_rad):.4g} deg) at the driven",
+        ),
+        (
+            "largest stable step",
+            f"{1e3 * d.max_stable_step_s:.4g} ms for an explicit loop (set by: {d.step_limit_mode})",
+        ),
+        (
+            "node tick",
+            f"{1e3 * d.tick_s:.4g} ms at {args.rate_hz:g} Hz: "
+            + ("stable" if d.tick_is_stable else "UNSTABLE, beyond the largest stable step")
+            + f", {d.steps_per_period:.3g} steps a period of the two-inertia mode",
+        ),
+    ]
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        print(f"{key:<{width}}  {value}")
+    return 0
+
+
+def _mode(rad_s: float, hz: float, ratio: float) -> str:
+    return f"{rad_s:.5g} rad/s, {hz:.4g} Hz, damping ratio {ratio:.3g}"
+
+
+def bounded_float(low: float, high: float) -> Callable[[str], float]:
+    """An argparse type: a finite number in [low, high]."""
+
+    def parse(text: str) -> float:
+        value = finite_float(text)
+        if not low <= value <= high:
+            raise argparse.ArgumentTypeError(f"must be between {low:g} and {high:g} (got {text})")
+        return value
+
+    return parse
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="chain-model",
@@ -464,6 +567,39 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sel.add_argument("--json", action="store_true")
     sel.set_defaults(func=cmd_select)
+
+    dyn = sub.add_parser(
+        "dynamics",
+        help="natural frequencies, damping ratios, lash angles and the explicit loop's step limit of the coupled "
+        "drive between an engine and a vehicle inertia",
+    )
+    params_option(dyn)
+    sprocket_options(dyn)
+    inertia = bounded_float(*INERTIA_RANGE_KG_M2)
+    low, high = INERTIA_RANGE_KG_M2
+    dyn.add_argument(
+        "--engine-inertia",
+        type=inertia,
+        required=True,
+        metavar="J_E",
+        help=f"engine-side inertia at the driving sprocket (countershaft), kg*m^2, {low:g} to {high:g}",
+    )
+    dyn.add_argument(
+        "--vehicle-inertia",
+        type=inertia,
+        required=True,
+        metavar="J_V",
+        help=f"vehicle-side inertia at the rear hub (wheel + mass * rolling radius^2), kg*m^2, {low:g} to {high:g}",
+    )
+    dyn.add_argument(
+        "--rate-hz",
+        type=bounded_float(*RATE_RANGE_HZ),
+        default=NODE_RATE_HZ,
+        metavar="R",
+        help=f"the loop's rate, for the step check (default {NODE_RATE_HZ:g}, the node's rate_hz)",
+    )
+    dyn.add_argument("--json", action="store_true", help="print one JSON object")
+    dyn.set_defaults(func=cmd_dynamics)
 
     prm = sub.add_parser("params", help="write the parameter file of the built-in defaults, with every description")
     prm.add_argument("-o", "--output", metavar="FILE.yaml", help="file to write (default: standard output)")
