@@ -17,6 +17,7 @@ from typing import Any
 
 import rclpy
 from builtin_interfaces.msg import Time
+from chain_model_py.coupled import LASH_STATES, CoupledDrive, CoupledState
 from chain_model_py.messages import brief
 from chain_model_py.model import ChainResult
 from chain_model_py.paramfile import load_yaml, read_parameter_file
@@ -37,6 +38,7 @@ from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
@@ -63,9 +65,10 @@ MAX_INPUT_SAMPLES_PER_TICK = 10
 a tick takes: a deeper history would only hold older samples of a
 sample-and-hold input and let a flood cost more per tick."""
 MAX_JOINT_STATE_BYTES = 16 * 1024
-"""Largest engine/joint_state message decoded, bytes (some 300 joints with
-20-character names); a larger one is rejected from its size alone, so that
-a tick's decoding stays under a millisecond at any input rate."""
+"""Largest engine/joint_state or hub/joint_state message decoded, bytes
+(some 300 joints with 20-character names); a larger one is rejected from its
+size alone, so that a tick's decoding stays under a millisecond at any input
+rate."""
 
 
 class StartupError(Exception):
@@ -132,7 +135,14 @@ def _never_called(_msg: Any) -> None:
 
 class ChainDriveNode(Node):
     """Engine speed and torque in; wheel torque, speed, tensions, losses and
-    diagnostics out, stepped on a timer of the node's clock."""
+    diagnostics out, stepped on a timer of the node's clock.  In coupled
+    mode (drive.mode, fixed at start-up) engine and hub speed in, the
+    chain's torque on each side out."""
+
+    _sim: ChainSimulator
+    """The kinematic mode's stepper (that mode only)."""
+    _drive: CoupledDrive
+    """The coupled mode's (that mode only)."""
 
     def __init__(self, params_files: Sequence[str] = (), **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -140,12 +150,21 @@ class ChainDriveNode(Node):
         values, model, config = self._declare_parameters()
         self._values = values
         self._config = config
-        self._sim = ChainSimulator(model)
+        self._model = model
+        # drive.mode is read-only: the mode, its topics and its stepper stay
+        # what they are at start-up.
+        self._coupled = model.params.drive.mode == "coupled"
+        if self._coupled:
+            self._drive = CoupledDrive(model)
+        else:
+            self._sim = ChainSimulator(model)
+        self._step = self._step_coupled if self._coupled else self._step_kinematic
         self._pending: tuple[dict[str, Any], NodeConfig, ChainModel] | None = None
         self._unlogged_changes: set[str] = set()
 
         self._speed = HeldSignal()
         self._torque = HeldSignal()
+        self._hub = HeldSignal()
         self._rejected: dict[str, int] = {}
         self._rejected_since_report = 0
         self._last_rejection = ""
@@ -156,6 +175,10 @@ class ChainDriveNode(Node):
         self._jumps_since_report: list[str] = []
         self._last_tick_ns: int | None = None
         self._state: ChainState | None = None
+        self._coupled_state: CoupledState | None = None
+        self._over_rated_s = 0.0
+        self._over_rated_peak_N = 0.0
+        """The highest tight-span tension over the rated load since the last report (0: none)."""
         self._time: Clock = self.get_clock()
         self._report_start_s = time.monotonic()
         self._received_at_report: dict[str, int] = {}
@@ -178,7 +201,7 @@ class ChainDriveNode(Node):
         p = model.params
         self.get_logger().info(
             f"{p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)}), {config.rate_hz:g} Hz, "
-            f"qos {config.qos_profile}"
+            f"qos {config.qos_profile}" + (", coupled drive" if self._coupled else "")
         )
 
     def _declare_parameters(self) -> tuple[dict[str, Any], ChainModel, NodeConfig]:
@@ -228,7 +251,7 @@ class ChainDriveNode(Node):
 
     @property
     def subscriptions(self) -> Iterator[Subscription]:
-        """The subscriptions executors serve: all but the engine inputs,
+        """The subscriptions executors serve: all but the engine and hub inputs,
         which the tick takes itself (:meth:`_take_inputs`).  A sample-and-hold
         input needs only its newest samples, so under any input rate DDS
         drops the excess in its keep-last history at no cost to the node,
@@ -245,17 +268,30 @@ class ChainDriveNode(Node):
             subscription = self.create_subscription(msg_type, topic, _never_called, depth, raw=raw)
             return PolledInput(topic, subscription, handler)
 
-        self._inputs = (
-            polled(Float64, "engine/speed", lambda m, t: self._on_speed("engine/speed", m.data, t), qos),
-            polled(Float64, "engine/torque", lambda m, t: self._on_torque("engine/torque", m.data, t), qos),
-            polled(TwistStamped, "engine/twist", self._on_twist, qos),
-            polled(WrenchStamped, "engine/wrench", self._on_wrench, qos),
-            # A JointState can be of any size: taken raw, it costs only its
-            # copy until its size is checked (_on_joint_state_bytes), and
-            # DDS holds only the newest one, so that a flood of huge ones
-            # holds a single message in memory.
-            polled(JointState, "engine/joint_state", self._on_joint_state_bytes, _with_depth(qos, 1), raw=True),
-        )
+        # A JointState can be of any size: taken raw, it costs only its copy
+        # until its size is checked (_joint_index), and DDS holds only the
+        # newest one, so that a flood of huge ones holds a single message in
+        # memory.
+        newest = _with_depth(qos, 1)
+        speed = polled(Float64, "engine/speed", lambda m, t: self._on_speed("engine/speed", m.data, t), qos)
+        twist = polled(TwistStamped, "engine/twist", self._on_twist, qos)
+        if self._coupled:
+            # The engine model gives the speed only: the chain gives it its torque back.
+            self._inputs = (
+                speed,
+                twist,
+                polled(JointState, "engine/joint_state", self._on_engine_velocity_bytes, newest, raw=True),
+                polled(Float64, "hub/speed", lambda m, t: self._on_hub_speed("hub/speed", m.data, t), qos),
+                polled(JointState, "hub/joint_state", self._on_hub_velocity_bytes, newest, raw=True),
+            )
+        else:
+            self._inputs = (
+                speed,
+                polled(Float64, "engine/torque", lambda m, t: self._on_torque("engine/torque", m.data, t), qos),
+                twist,
+                polled(WrenchStamped, "engine/wrench", self._on_wrench, qos),
+                polled(JointState, "engine/joint_state", self._on_joint_state_bytes, newest, raw=True),
+            )
         self._polled = frozenset(i.subscription for i in self._inputs)
 
     def _take_inputs(self, now_ns: int) -> None:
@@ -286,29 +322,57 @@ class ChainDriveNode(Node):
         signal.hold(value, now_ns)
 
     def _on_speed(self, topic: str, value: float, now_ns: int) -> None:
-        self._accept(topic, value, now_ns, self._speed, self._sim.model.speed_error)
+        self._accept(topic, value, now_ns, self._speed, self._model.speed_error)
 
     def _on_torque(self, topic: str, value: float, now_ns: int) -> None:
-        self._accept(topic, value, now_ns, self._torque, self._sim.model.torque_error)
+        self._accept(topic, value, now_ns, self._torque, self._model.torque_error)
 
-    def _on_joint_state_bytes(self, data: bytes, now_ns: int) -> None:
-        topic = "engine/joint_state"
+    def _on_hub_speed(self, topic: str, value: float, now_ns: int) -> None:
+        self._accept(topic, value, now_ns, self._hub, self._model.speed_error)
+
+    def _joint_index(self, topic: str, data: bytes, name: str) -> tuple[JointState, int] | None:
+        """The JointState in ``data`` and the index of joint ``name`` (the
+        first joint if empty), or None with the message rejected."""
         if len(data) > MAX_JOINT_STATE_BYTES:
             self._reject(topic, f"message of {len(data)} bytes is over the limit of {MAX_JOINT_STATE_BYTES}")
-            return
+            return None
         try:
             msg = deserialize_message(data, JointState)
         except RuntimeError as exc:  # rclpy's RMWError: bytes that are not a JointState
             self._reject(topic, f"undecodable message: {brief(str(exc))}")
+            return None
+        if not name:
+            return msg, 0
+        if name not in msg.name:
+            self._reject(topic, f"no joint {brief(name)} in the message")
+            return None
+        return msg, list(msg.name).index(name)
+
+    def _on_velocity_bytes(
+        self, topic: str, data: bytes, name: str, on_speed: Callable[[str, float, int], None], now_ns: int
+    ) -> None:
+        """A JointState of which only the joint's velocity is an input (coupled mode)."""
+        found = self._joint_index(topic, data, name)
+        if found is None:
             return
-        name = self._config.engine_joint
-        if name:
-            if name not in msg.name:
-                self._reject(topic, f"no joint {brief(name)} in the message")
-                return
-            i = list(msg.name).index(name)
+        msg, i = found
+        if i < len(msg.velocity):
+            on_speed(topic, msg.velocity[i], now_ns)
         else:
-            i = 0
+            self._reject(topic, "message has no velocity for the joint")
+
+    def _on_engine_velocity_bytes(self, data: bytes, now_ns: int) -> None:
+        self._on_velocity_bytes("engine/joint_state", data, self._config.engine_joint, self._on_speed, now_ns)
+
+    def _on_hub_velocity_bytes(self, data: bytes, now_ns: int) -> None:
+        self._on_velocity_bytes("hub/joint_state", data, self._config.hub_joint, self._on_hub_speed, now_ns)
+
+    def _on_joint_state_bytes(self, data: bytes, now_ns: int) -> None:
+        topic = "engine/joint_state"
+        found = self._joint_index(topic, data, self._config.engine_joint)
+        if found is None:
+            return
+        msg, i = found
         if i < len(msg.velocity):
             self._on_speed(topic, msg.velocity[i], now_ns)
         if i < len(msg.effort):
@@ -355,6 +419,14 @@ class ChainDriveNode(Node):
             return
         dt = self._step_length_s(now_ns)
         self._take_inputs(now_ns)
+        try:
+            self._step(dt, now_ns)
+        except RCLError:  # from publishing: the steps raise nothing else
+            if self.context.ok():
+                raise
+            # Shut down by a signal between the tick's start and its publishing.
+
+    def _step_kinematic(self, dt: float, now_ns: int) -> None:
         if not (self._speed.received and self._torque.received):
             return
         torque = self._torque.value
@@ -371,12 +443,24 @@ class ChainDriveNode(Node):
             return
         self._state = state
         self._ticks += 1
+        self._publish(state, now_ns)
+
+    def _step_coupled(self, dt: float, now_ns: int) -> None:
+        """Both speeds are held when stale: there is no input torque to fade."""
+        if not (self._speed.received and self._hub.received):
+            return
         try:
-            self._publish(state, now_ns)
-        except RCLError:
-            if self.context.ok():
-                raise
-            # Shut down by a signal between the tick's start and its publishing.
+            state = self._drive.step(dt, self._speed.value, self._hub.value)
+        except ValueError as exc:
+            self._reject("held input", str(exc))
+            return
+        self._coupled_state = state
+        self._ticks += 1
+        if state.over_rated:
+            # Counted on the node's clock, like the energy: a jump adds nothing.
+            self._over_rated_s += dt
+            self._over_rated_peak_N = max(self._over_rated_peak_N, state.result.tight_tension_N)
+        self._publish_coupled(state, now_ns)
 
     def _make_outputs(self, qos: QoSProfile | int) -> None:
         pub = self.create_publisher
@@ -384,25 +468,26 @@ class ChainDriveNode(Node):
         self._p_speed = pub(Float64, "wheel/speed", qos)
         self._p_wrench = pub(WrenchStamped, "wheel/wrench", qos)
         self._p_twist = pub(TwistStamped, "wheel/twist", qos)
-        self._p_joint = pub(JointState, "wheel/joint_state", qos)
+        if not self._coupled:
+            # In coupled mode the wheel's angle is the vehicle model's own state.
+            self._p_joint = pub(JointState, "wheel/joint_state", qos)
         self._p_eff = pub(Float64, "chain/efficiency", qos)
         self._p_eff_t = pub(Float64, "chain/tension_efficiency", qos)
         self._p_tight = pub(Float64, "chain/tight_span_tension", qos)
         self._p_slack = pub(Float64, "chain/slack_span_tension", qos)
         self._p_loss = pub(Float64, "chain/loss_power", qos)
         self._p_diag = pub(DiagnosticArray, "/diagnostics", 10)
-        self._outputs = (
-            self._p_torque,
-            self._p_speed,
-            self._p_wrench,
-            self._p_twist,
-            self._p_joint,
-            self._p_eff,
-            self._p_eff_t,
-            self._p_tight,
-            self._p_slack,
-            self._p_loss,
-        )
+        self._outputs: tuple[Publisher, ...]
+        chain = (self._p_eff, self._p_eff_t, self._p_tight, self._p_slack, self._p_loss)
+        wheel = (self._p_torque, self._p_speed, self._p_wrench, self._p_twist)
+        if self._coupled:
+            self._p_load = pub(Float64, "engine/load_torque", qos)
+            self._p_load_wrench = pub(WrenchStamped, "engine/load_wrench", qos)
+            self._p_stretch = pub(Float64, "chain/stretch", qos)
+            self._p_force = pub(Float64, "chain/force", qos)
+            self._outputs = (*wheel, self._p_load, self._p_load_wrench, self._p_stretch, self._p_force, *chain)
+        else:
+            self._outputs = (*wheel, self._p_joint, *chain)
         self._active: frozenset[Any] = frozenset()
         # Messages are filled in place each tick; publish() serialises at once.
         self._m = Float64()
@@ -415,7 +500,11 @@ class ChainDriveNode(Node):
         self._m_wrench.header.frame_id = config.wheel_frame_id
         self._m_twist = TwistStamped()
         self._m_twist.header.frame_id = config.wheel_frame_id
-        self._m_joint = JointState(name=[config.wheel_joint])
+        if self._coupled:
+            self._m_load_wrench = WrenchStamped()
+            self._m_load_wrench.header.frame_id = config.engine_frame_id
+        else:
+            self._m_joint = JointState(name=[config.wheel_joint])
 
     def _refresh(self) -> None:
         """At 10 Hz: note which outputs have subscribers (a write to a topic
@@ -428,7 +517,7 @@ class ChainDriveNode(Node):
             names = sorted(self._unlogged_changes)
             self._unlogged_changes.clear()
             shown = ", ".join(names[:8]) + (f" and {len(names) - 8} more" if len(names) > 8 else "")
-            p = self._sim.model.params
+            p = self._model.params
             self.get_logger().info(
                 f"parameters changed: {shown}; now {p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)})"
             )
@@ -452,17 +541,7 @@ class ChainDriveNode(Node):
                 m.data = value
                 publisher.publish(m)
         stamp = _stamp(now_ns)
-        axis = self._config.axis
-        if self._p_wrench in active:
-            w = self._m_wrench
-            w.header.stamp = stamp
-            setattr(w.wrench.torque, axis, state.wheel_torque_Nm)
-            self._p_wrench.publish(w)
-        if self._p_twist in active:
-            t = self._m_twist
-            t.header.stamp = stamp
-            setattr(t.twist.angular, axis, state.wheel_speed_rad_s)
-            self._p_twist.publish(t)
+        self._publish_wheel_stamped(active, stamp, state.wheel_torque_Nm, state.wheel_speed_rad_s)
         if self._p_joint in active:
             j = self._m_joint
             j.header.stamp = stamp
@@ -470,6 +549,49 @@ class ChainDriveNode(Node):
             j.velocity = [state.wheel_speed_rad_s]
             j.effort = [state.wheel_torque_Nm]
             self._p_joint.publish(j)
+
+    def _publish_wheel_stamped(self, active: frozenset[Any], stamp: Time, torque: float, speed: float) -> None:
+        axis = self._config.axis
+        if self._p_wrench in active:
+            w = self._m_wrench
+            w.header.stamp = stamp
+            setattr(w.wrench.torque, axis, torque)
+            self._p_wrench.publish(w)
+        if self._p_twist in active:
+            t = self._m_twist
+            t.header.stamp = stamp
+            setattr(t.twist.angular, axis, speed)
+            self._p_twist.publish(t)
+
+    def _publish_coupled(self, state: CoupledState, now_ns: int) -> None:
+        active = self._active
+        if not active:
+            return
+        r = state.result
+        hub_speed = self._hub.value
+        m = self._m
+        for publisher, value in (
+            (self._p_load, state.load_torque_Nm),
+            (self._p_torque, state.hub_torque_Nm),
+            (self._p_speed, hub_speed),
+            (self._p_stretch, state.stretch_m),
+            (self._p_force, state.chain_force_N),
+            (self._p_eff, r.efficiency),
+            (self._p_eff_t, r.tension_efficiency),
+            (self._p_tight, r.tight_tension_N),
+            (self._p_slack, r.slack_tension_N),
+            (self._p_loss, r.loss_power_W),
+        ):
+            if publisher in active:
+                m.data = value
+                publisher.publish(m)
+        stamp = _stamp(now_ns)
+        self._publish_wheel_stamped(active, stamp, state.hub_torque_Nm, hub_speed)
+        if self._p_load_wrench in active:
+            w = self._m_load_wrench
+            w.header.stamp = stamp
+            setattr(w.wrench.torque, self._config.axis, state.load_torque_Nm)
+            self._p_load_wrench.publish(w)
 
     # -- parameters ------------------------------------------------------------
 
@@ -522,7 +644,11 @@ class ChainDriveNode(Node):
         self._values = values
         self._config = config
         self._make_stamped(config)
-        self._sim.set_model(model)
+        self._model = model
+        if self._coupled:
+            self._drive.set_model(model)
+        else:
+            self._sim.set_model(model)
 
     def _restart_timer(self) -> None:
         """A new tick timer for the clock's new time source.  A timer made
@@ -554,6 +680,7 @@ class ChainDriveNode(Node):
             if self.context.ok():
                 raise
         self._rejected_since_report = 0
+        self._over_rated_peak_N = 0.0
         self._jumps_since_report.clear()
         self._report_start_s = time.monotonic()
         for source in self._inputs:
@@ -568,7 +695,7 @@ class ChainDriveNode(Node):
         ]
 
     def diagnostic_status(self, now_ns: int) -> DiagnosticStatus:
-        p = self._sim.model.params
+        p = self._model.params
         cfg = self._config
         hardware = str(p["sprocket_set"]) or f"custom {p.driving_teeth}/{p.driven_teeth}"
         kv: list[tuple[str, str]] = [
@@ -584,29 +711,49 @@ class ChainDriveNode(Node):
             ("clock_jumps_forward", str(self._clock_jumps_forward)),
             ("stale_input_action", cfg.stale_input_action),
         ]
-        waiting = [
-            name for name, s in (("engine speed", self._speed), ("engine torque", self._torque)) if not s.received
-        ]
+        second = ("hub speed", self._hub) if self._coupled else ("engine torque", self._torque)
+        waiting = [name for name, s in (("engine speed", self._speed), second) if not s.received]
         age = 0.0
         if not waiting:
-            age = (now_ns - min(self._speed.stamp_ns, self._torque.stamp_ns)) * 1e-9
+            age = (now_ns - min(self._speed.stamp_ns, second[1].stamp_ns)) * 1e-9
             kv.append(("input_age_s", f"{age:.3f}"))
-        state = self._state
-        if state is not None:
-            kv.extend(_state_values(state))
-        jumps = self._jumps_since_report
+        result: ChainResult | None = None
+        errors = []
         if self._rejected_since_report:
-            level, message = ERROR, f"rejected {self._rejected_since_report} inputs: {self._last_rejection}"
+            errors.append(f"rejected {self._rejected_since_report} inputs: {self._last_rejection}")
+        if self._coupled:
+            rated = p.drive.rated_tensile_load
+            kv += [
+                ("mode", "coupled"),
+                ("rated_tensile_load_N", f"{rated:g}"),
+                ("over_rated_s", f"{self._over_rated_s:.6g}"),
+            ]
+            coupled = self._coupled_state
+            if coupled is not None:
+                kv.extend(_coupled_values(coupled, self._hub.value))
+                result = coupled.result
+                # Over the rating at any tick since the last report, or now
+                # (a sim clock that stands still steps nothing).
+                peak = max(self._over_rated_peak_N, result.tight_tension_N if coupled.over_rated else 0.0)
+                if peak > 0.0:
+                    errors.append(f"tight span {peak:.6g} N over the rated tensile load of {rated:g} N")
+        elif self._state is not None:
+            kv.extend(_state_values(self._state))
+            result = self._state.result
+        jumps = self._jumps_since_report
+        if errors:
+            level, message = ERROR, "; ".join(errors)
         elif waiting:
             level, message = STALE, "waiting for " + " and ".join(waiting)
         elif jumps:
             level = WARN
             message = f"clock jumped {jumps[-1]}: not integrated ({len(jumps)} jump(s) in the last report)"
         elif age > cfg.input_timeout:
-            action = "holding them" if cfg.stale_input_action == "hold" else "fading the torque to zero"
+            fading = cfg.stale_input_action == "fade" and not self._coupled  # no input torque to fade
+            action = "fading the torque to zero" if fading else "holding them"
             level, message = WARN, f"inputs stale ({age:.2f} s > {cfg.input_timeout:g} s): {action}"
-        elif state is not None and state.result.extrapolated:
-            level, message = WARN, "outside the fitted envelope: " + "; ".join(state.result.notes)
+        elif result is not None and result.extrapolated:
+            level, message = WARN, "outside the fitted envelope: " + "; ".join(result.notes)
         else:
             level, message = OK, "running"
         return DiagnosticStatus(
@@ -640,30 +787,67 @@ def _state_values(state: ChainState) -> list[tuple[str, str]]:
     ]
 
 
+def _coupled_values(state: CoupledState, hub_speed: float) -> list[tuple[str, str]]:
+    r: ChainResult = state.result
+    return [
+        ("speed_rad_s", f"{r.speed_rad_s:.6g}"),
+        ("hub_speed_rad_s", f"{hub_speed:.6g}"),
+        ("load_torque_Nm", f"{state.load_torque_Nm:.6g}"),
+        ("hub_torque_Nm", f"{state.hub_torque_Nm:.6g}"),
+        ("lash_state", LASH_STATES[state.lash_state]),
+        ("stretch_m", f"{state.stretch_m:.6g}"),
+        ("chain_force_N", f"{state.chain_force_N:.6g}"),
+        ("efficiency", f"{r.efficiency:.6g}"),
+        ("tension_efficiency", f"{r.tension_efficiency:.6g}"),
+        ("tight_span_tension_N", f"{r.tight_tension_N:.6g}"),
+        ("slack_span_tension_N", f"{r.slack_tension_N:.6g}"),
+        ("loss_power_W", f"{r.loss_power_W:.6g}"),
+        ("stored_energy_J", f"{state.stored_energy_J:.6g}"),
+        ("energy_in_J", f"{state.energy_in_J:.6g}"),
+        ("energy_out_J", f"{state.energy_out_J:.6g}"),
+        ("energy_lost_driving_J", f"{state.energy_lost_driving_J:.6g}"),
+        ("energy_lost_driven_J", f"{state.energy_lost_driven_J:.6g}"),
+        ("energy_lost_damping_J", f"{state.energy_lost_damping_J:.6g}"),
+        ("extrapolated", str(r.extrapolated).lower()),
+        ("limited", str(r.limited).lower()),
+        ("notes", "; ".join(r.notes)),
+    ]
+
+
 def _share_params_dir() -> str:
     return os.path.dirname(default_params_file())
 
 
 HELP = """usage: ros2 run chain_drive chain_drive_node [--ros-args ...]
 
-Simulates a roller-chain final drive: subscribes to the engine (driving
-sprocket) speed and torque, steps the chain model at rate_hz on the node's
-clock (use_sim_time follows /clock) and publishes the wheel side.
+Simulates a roller-chain final drive, stepped at rate_hz on the node's clock
+(use_sim_time follows /clock).  drive.mode (read-only: fixed at start-up)
+picks the causality:
+  kinematic (default)  engine speed and torque in, the wheel side out
+  coupled              engine speed and hub speed in, the compliant chain's
+                       torque on each side out (engine load, hub torque)
 
-Inputs (relative names; remap or namespace as usual):
-  engine/speed        std_msgs/Float64            rad/s
-  engine/torque       std_msgs/Float64            N*m
-  engine/twist        geometry_msgs/TwistStamped  angular.<axis>, rad/s
-  engine/wrench       geometry_msgs/WrenchStamped torque.<axis>, N*m
-  engine/joint_state  sensor_msgs/JointState      velocity and effort of engine_joint
+Inputs (relative names; remap or namespace as usual):      mode
+  engine/speed        std_msgs/Float64            rad/s                 both
+  engine/twist        geometry_msgs/TwistStamped  angular.<axis>, rad/s both
+  engine/joint_state  sensor_msgs/JointState      engine_joint's        both
+                      velocity (and effort in kinematic mode)
+  engine/torque       std_msgs/Float64            N*m                   kinematic
+  engine/wrench       geometry_msgs/WrenchStamped torque.<axis>, N*m    kinematic
+  hub/speed           std_msgs/Float64            rad/s                 coupled
+  hub/joint_state     sensor_msgs/JointState      hub_joint's velocity  coupled
 Outputs:
-  wheel/torque, wheel/speed                       std_msgs/Float64, N*m and rad/s
-  wheel/wrench, wheel/twist                       stamped, frame wheel_frame_id
-  wheel/joint_state                               position, velocity, effort of wheel_joint
-  chain/efficiency, chain/tension_efficiency      fractions
-  chain/tight_span_tension, chain/slack_span_tension   N
-  chain/loss_power                                W
-  /diagnostics                                    1 Hz, status '<node>: model'
+  wheel/torque, wheel/speed                       Float64, N*m and rad/s  both
+                                                  (coupled: hub torque, the hub speed input)
+  wheel/wrench, wheel/twist                       stamped, frame wheel_frame_id  both
+  chain/efficiency, chain/tension_efficiency      fractions               both
+  chain/tight_span_tension, chain/slack_span_tension   N                  both
+  chain/loss_power                                W                       both
+  /diagnostics                                    1 Hz, '<node>: model'   both
+  wheel/joint_state                               wheel_joint's position, velocity, effort  kinematic
+  engine/load_torque                              Float64, N*m: the chain's load on the engine  coupled
+  engine/load_wrench                              stamped, frame engine_frame_id  coupled
+  chain/stretch, chain/force                      Float64, m and N        coupled
 
 Defaults come from the installed params/chain_drive.yaml; --params-file and
 -p override them.  Parameters (ros2 param describe shows units and ranges):

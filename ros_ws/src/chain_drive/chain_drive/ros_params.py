@@ -60,8 +60,15 @@ NODE_SPECS: dict[str, ParamSpec] = {
             choices=("x", "y", "z"),
         ),
         ParamSpec("engine_joint", "str", "", "Joint read from engine/joint_state; empty takes the first joint."),
+        ParamSpec(
+            "hub_joint",
+            "str",
+            "",
+            "Joint whose velocity is read from hub/joint_state (coupled mode); empty takes the first joint.",
+        ),
         ParamSpec("wheel_joint", "str", "wheel_sprocket", "Joint name published on wheel/joint_state."),
         ParamSpec("wheel_frame_id", "str", "wheel_sprocket", "frame_id of wheel/wrench and wheel/twist."),
+        ParamSpec("engine_frame_id", "str", "engine_sprocket", "frame_id of engine/load_wrench (coupled mode)."),
         ParamSpec(
             "qos_profile",
             "str",
@@ -99,8 +106,10 @@ class NodeConfig:
     max_step: float
     axis: str
     engine_joint: str
+    hub_joint: str
     wheel_joint: str
     wheel_frame_id: str
+    engine_frame_id: str
     qos_profile: str
     qos_depth: int
 
