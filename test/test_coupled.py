@@ -14,7 +14,7 @@ from chain_model_py.coupled import SLACK, CoupledDrive, CoupledState, kinematic_
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from chain_model_py import ChainModel, ChainParams
+from chain_model_py import ChainModel, ChainParams, ParameterError
 
 MODEL = ChainModel(ChainParams.defaults())
 
@@ -178,3 +178,12 @@ def test_a_stiff_chain_at_any_step_stays_finite_and_bounded(dt: float) -> None:
         assert state.stretch_m == pytest.approx(before + v * dt, rel=1e-12, abs=1e-18)
         assert state.chain_force_N == pytest.approx(1e9 * state.stretch_m + 1e4 * v, rel=1e-9, abs=1e-6)
         assert math.isfinite(state.load_torque_Nm) and math.isfinite(state.hub_torque_Nm)
+
+
+def test_a_cush_drive_is_refused_until_it_is_modelled() -> None:
+    with pytest.raises(ValueError, match="cush drive"):
+        CoupledDrive(drive_model(cush_stiffness=5000.0))
+    with pytest.raises(ParameterError, match=r"drive\.cush_stiffness: .*not model a cush drive"):
+        ChainParams.from_values({"drive.mode": "coupled", "drive.cush_stiffness": 5000.0})
+    # The kinematic mode keeps it, for chain-model dynamics to size.
+    assert ChainParams.from_values({"drive.cush_stiffness": 5000.0}).drive.cush_stiffness == 5000.0

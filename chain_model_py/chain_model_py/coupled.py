@@ -97,8 +97,10 @@ class CoupledDrive:
         """A new model (a parameter change) between steps; the state stays.
         Its ``params.drive`` holds the chain's stiffness, damping, lash and
         rated load."""
-        self.model = model
         p = model.params
+        if p.drive.cush_stiffness > 0.0:
+            raise ValueError("drive.cush_stiffness: the coupled drive does not model a cush drive yet; set it to 0")
+        self.model = model
         self.params = p.drive
         self.r_p = kinematic_radius_m(p.driving_teeth, p.pitch_m)
         self.r_c = kinematic_radius_m(p.driven_teeth, p.pitch_m)

@@ -456,8 +456,9 @@ PARAMETER_SPECS: dict[str, ParamSpec] = dict(
             "drive.cush_stiffness",
             "float",
             0.0,
-            "Torsional stiffness k_h of the cush drive between rear sprocket and hub; 0: no cush drive, the rear "
-            "sprocket turns with the hub (typical rubber cush drive: 2000-10000).",
+            "Torsional stiffness k_h of the cush drive between rear sprocket and hub (typical rubber cush drive: "
+            "2000-10000); 0: none. chain-model dynamics sizes it; the coupled mode does not model it yet and "
+            "refuses a non-zero value.",
             "N*m/rad",
             0.0,
             1.0e7,
