@@ -526,20 +526,9 @@ class ChainDriveNode(Node):
         active = self._active
         if not active:
             return
-        r = state.result
-        m = self._m
-        for publisher, value in (
-            (self._p_torque, state.wheel_torque_Nm),
-            (self._p_speed, state.wheel_speed_rad_s),
-            (self._p_eff, r.efficiency),
-            (self._p_eff_t, r.tension_efficiency),
-            (self._p_tight, r.tight_tension_N),
-            (self._p_slack, r.slack_tension_N),
-            (self._p_loss, r.loss_power_W),
-        ):
-            if publisher in active:
-                m.data = value
-                publisher.publish(m)
+        self._publish_floats(
+            active, ((self._p_torque, state.wheel_torque_Nm), (self._p_speed, state.wheel_speed_rad_s)), state.result
+        )
         stamp = _stamp(now_ns)
         self._publish_wheel_stamped(active, stamp, state.wheel_torque_Nm, state.wheel_speed_rad_s)
         if self._p_joint in active:
@@ -549,6 +538,22 @@ class ChainDriveNode(Node):
             j.velocity = [state.wheel_speed_rad_s]
             j.effort = [state.wheel_torque_Nm]
             self._p_joint.publish(j)
+
+    def _publish_floats(self, active: frozenset[Any], own: tuple[tuple[Any, float], ...], r: ChainResult) -> None:
+        """The mode's own Float64 outputs and the chain/* ones, to the topics
+        with subscribers; the one message is filled in place."""
+        m = self._m
+        for publisher, value in (
+            *own,
+            (self._p_eff, r.efficiency),
+            (self._p_eff_t, r.tension_efficiency),
+            (self._p_tight, r.tight_tension_N),
+            (self._p_slack, r.slack_tension_N),
+            (self._p_loss, r.loss_power_W),
+        ):
+            if publisher in active:
+                m.data = value
+                publisher.publish(m)
 
     def _publish_wheel_stamped(self, active: frozenset[Any], stamp: Time, torque: float, speed: float) -> None:
         axis = self._config.axis
@@ -567,24 +572,15 @@ class ChainDriveNode(Node):
         active = self._active
         if not active:
             return
-        r = state.result
         hub_speed = self._hub.value
-        m = self._m
-        for publisher, value in (
+        own = (
             (self._p_load, state.load_torque_Nm),
             (self._p_torque, state.hub_torque_Nm),
             (self._p_speed, hub_speed),
             (self._p_stretch, state.stretch_m),
             (self._p_force, state.chain_force_N),
-            (self._p_eff, r.efficiency),
-            (self._p_eff_t, r.tension_efficiency),
-            (self._p_tight, r.tight_tension_N),
-            (self._p_slack, r.slack_tension_N),
-            (self._p_loss, r.loss_power_W),
-        ):
-            if publisher in active:
-                m.data = value
-                publisher.publish(m)
+        )
+        self._publish_floats(active, own, state.result)
         stamp = _stamp(now_ns)
         self._publish_wheel_stamped(active, stamp, state.hub_torque_Nm, hub_speed)
         if self._p_load_wrench in active:
