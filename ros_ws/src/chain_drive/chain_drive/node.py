@@ -418,13 +418,14 @@ class ChainDriveNode(Node):
             # Sim time before the first /clock: there is no time to step in.
             return
         dt = self._step_length_s(now_ns)
-        self._take_inputs(now_ns)
         try:
+            self._take_inputs(now_ns)
             self._step(dt, now_ns)
-        except RCLError:  # from publishing: the steps raise nothing else
+        except RuntimeError:  # rclpy's errors from taking or publishing: the steps raise nothing else
             if self.context.ok():
                 raise
-            # Shut down by a signal between the tick's start and its publishing.
+            # Shut down by a signal within the tick: taking from a subscription
+            # then fails with a bare RuntimeError, publishing with RCLError.
 
     def _step_kinematic(self, dt: float, now_ns: int) -> None:
         if not (self._speed.received and self._torque.received):
@@ -512,7 +513,12 @@ class ChainDriveNode(Node):
         served within a tenth of a second), and log the parameter changes
         accepted since the last call in one line: ``ros2 param load`` sets a
         file's parameters one by one."""
-        self._active = frozenset(p for p in self._outputs if p.get_subscription_count() > 0)
+        try:
+            self._active = frozenset(p for p in self._outputs if p.get_subscription_count() > 0)
+        except RuntimeError:  # as in _tick: a signal shut the context down meanwhile
+            if self.context.ok():
+                raise
+            return
         if self._unlogged_changes:
             names = sorted(self._unlogged_changes)
             self._unlogged_changes.clear()
