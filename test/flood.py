@@ -15,6 +15,26 @@ from std_msgs.msg import Float64
 
 KINDS = ("speed", "torque", "nan", "joint", "huge_joint")
 HUGE_JOINTS = 200_000
+DEPTH = 10  # the publishers' history: what DDS may hold in flight per writer
+
+
+TOPICS = {
+    "speed": "engine/speed",
+    "torque": "engine/torque",
+    "nan": "engine/speed",
+    "joint": "engine/joint_state",
+    "huge_joint": "engine/joint_state",
+}
+
+
+def flood_message(kind: str) -> Float64 | JointState:
+    """The one message a flood of KIND sends over and over."""
+    if kind in ("joint", "huge_joint"):
+        n = HUGE_JOINTS if kind == "huge_joint" else 1
+        return JointState(
+            name=[f"j{i}" for i in range(n)], velocity=[300.0] * n, effort=[math.nan if n > 1 else 100.0] * n
+        )
+    return Float64(data={"speed": 300.0, "torque": 100.0, "nan": math.nan}[kind])
 
 
 def main() -> int:
@@ -24,16 +44,8 @@ def main() -> int:
         return 2
     rclpy.init()
     node = Node(f"flood_{kind}")
-    if kind in ("joint", "huge_joint"):
-        n = HUGE_JOINTS if kind == "huge_joint" else 1
-        pub = node.create_publisher(JointState, "engine/joint_state", 10)
-        msg = JointState(
-            name=[f"j{i}" for i in range(n)], velocity=[300.0] * n, effort=[math.nan if n > 1 else 100.0] * n
-        )
-    else:
-        topic = "engine/torque" if kind == "torque" else "engine/speed"
-        pub = node.create_publisher(Float64, topic, 10)
-        msg = Float64(data={"speed": 300.0, "torque": 100.0, "nan": math.nan}[kind])
+    msg = flood_message(kind)
+    pub = node.create_publisher(type(msg), TOPICS[kind], DEPTH)
     # Wait for the node under test, so that the flood is not sent to nobody.
     deadline = time.monotonic() + 10.0
     while pub.get_subscription_count() == 0 and time.monotonic() < deadline:

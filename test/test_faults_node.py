@@ -25,9 +25,11 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import ListParameters, SetParameters
 from rclpy.parameter_client import AsyncParameterClient
+from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from .flood import DEPTH, flood_message
 from .node_graph import Graph, core, values
 from .ros_graph import ros_env, wait_for
 
@@ -206,11 +208,14 @@ def test_an_input_flood_does_not_stop_the_node(graph: Graph) -> None:
     # JointStates were taken throughout (the small ones: DDS keeps only the
     # newest on the topic, so a huge one is often overwritten before a tick).
     assert any(float(values(s)["input_rate_hz engine/joint_state"]) > 0 for _, s in during)
-    # Memory levels off: what DDS holds for the newest messages (some of
-    # them 5.6 MB), not a backlog that grows with the flood.
-    half = len(rss_samples) // 2
-    assert rss_after - max(rss_samples[:half]) < 20, rss_samples
-    assert rss_after - rss_before < 80, rss_samples
+    # Memory is bounded by what DDS can hold for the newest messages, not a
+    # backlog that grows with the flood (a backlog of the huge ones alone
+    # would be gigabytes). The receiving side grows in steps of one huge
+    # message while fragments of up to the writer's whole history are in
+    # flight, so the bound is that history plus the one being taken.
+    huge_mb = len(serialize_message(flood_message("huge_joint"))) / 2**20
+    held_mb = (DEPTH + 1) * huge_mb
+    assert rss_after - rss_before < held_mb + 16, (held_mb, rss_samples)
     graph.settle(core(300.0, 100.0))
     assert process.alive()
 
