@@ -1,22 +1,27 @@
 """The coupled drive in closed loop with an engine inertia and a vehicle
 inertia integrated here, as an engine model and a vehicle model would
-(explicit Euler on the torques the drive returns).  Oracles: Newton's law
-at steady state, the kinematic mode at the same operating point, energy
-conservation, the linearised two-inertia frequency, the lash's width."""
+(explicit Euler on the torques the drive returns), with and without a cush
+drive.  Oracles: Newton's and Hooke's laws at steady state, the kinematic
+mode at the same operating point, energy conservation, the eigenfrequencies
+of the linearised two- and three-inertia systems, the lash's and the free
+play's widths."""
 
 from __future__ import annotations
 
 import math
 
 import numpy as np
+import numpy.typing as npt
 import pytest
-from chain_model_py.coupled import SLACK, CoupledDrive, CoupledState, kinematic_radius_m
+from chain_model_py.coupled import SLACK, CoupledDrive, CoupledState
+from chain_model_py.geometry import kinematic_radius_m
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from chain_model_py import ChainModel, ChainParams, ParameterError
+from chain_model_py import ChainModel, ChainParams
 
 MODEL = ChainModel(ChainParams.defaults())
+CUSH = {"cush_stiffness": 5000.0, "cush_damping": 20.0, "cush_free_play": 0.02, "sprocket_inertia": 0.02}
 
 
 def drive_model(**drive: float) -> ChainModel:
@@ -49,14 +54,16 @@ def closed_loop(
     return drive, state, w_p, w_w
 
 
+@pytest.mark.parametrize("cush", [False, True], ids=["chain", "cush drive"])
 @pytest.mark.parametrize(
     ("engine_torque", "road_torque"),
     [(100.0, 0.0), (-30.0, 315.0)],  # drive; engine braking down a hill that pushes with 315 N*m
     ids=["drive", "engine braking"],
 )
-def test_steady_state_is_the_kinematic_mode(engine_torque: float, road_torque: float) -> None:
+def test_steady_state_is_the_kinematic_mode(engine_torque: float, road_torque: float, cush: bool) -> None:
+    model = drive_model(**CUSH) if cush else MODEL
     # Drag 2 N*m s/rad and 4 kg m^2: a vehicle time constant of 2 s, 60 s is 30 of them.
-    _, state, w_p, w_w = closed_loop(MODEL, engine_torque, 2.0, 60.0, j_vehicle=4.0, road_torque=road_torque)
+    _, state, w_p, w_w = closed_loop(model, engine_torque, 2.0, 60.0, j_vehicle=4.0, road_torque=road_torque)
     # Newton at steady state: the engine's torque is the chain's load, the
     # hub torque is the road load, and the sprockets turn at the ratio.
     assert state.load_torque_Nm == pytest.approx(engine_torque, rel=1e-6)
@@ -66,6 +73,12 @@ def test_steady_state_is_the_kinematic_mode(engine_torque: float, road_torque: f
     assert state.hub_torque_Nm == pytest.approx(kinematic.wheel_torque_Nm, rel=1e-6)
     for field in ("tight_tension_N", "slack_tension_N", "driving_loss_power_W", "driven_loss_power_W"):
         assert getattr(state.result, field) == pytest.approx(getattr(kinematic, field), rel=1e-5), field
+    if cush:
+        # Hooke: the cush drive carries the hub torque at a twist beyond half its free play.
+        q = model.params.drive
+        twist = math.copysign(abs(state.hub_torque_Nm) / q.cush_stiffness + 0.5 * q.cush_free_play, state.hub_torque_Nm)
+        assert state.cush_twist_rad == pytest.approx(twist, rel=1e-5)
+        assert state.sprocket_speed_rad_s == pytest.approx(w_w, rel=1e-9)
 
 
 def books(state: CoupledState, stored_at_start: float) -> float:
@@ -76,6 +89,7 @@ def books(state: CoupledState, stored_at_start: float) -> float:
         - state.energy_lost_driving_J
         - state.energy_lost_driven_J
         - state.energy_lost_damping_J
+        - state.energy_lost_cush_J
         - (state.stored_energy_J - stored_at_start)
     )
 
@@ -83,6 +97,27 @@ def books(state: CoupledState, stored_at_start: float) -> float:
 speed_history = st.lists(
     st.tuples(st.floats(-50.0, 600.0), st.floats(-0.2, 0.2)), min_size=5, max_size=40
 )  # engine speed, relative slip of the hub against the ratio
+
+
+def run_history(
+    drive: CoupledDrive, history: list[tuple[float, float]], dt: float = 1e-3
+) -> tuple[CoupledState, float]:
+    """The drive over ``history``; its last state and the work that went
+    through it (in and out, as magnitudes), J."""
+    throughput = 0.0
+    state = drive.step(0.0, 0.0, 0.0)
+    # Speeds as an engine and a vehicle model give them: continuous, here
+    # ramps of 50 ms between the history's points.
+    last = (0.0, 0.0)
+    for w_p1, slip in history:
+        for i in range(1, 51):
+            w_p = last[0] + (w_p1 - last[0]) * i / 50
+            w_w = w_p * R_P / R_C * (1.0 + (last[1] + (slip - last[1]) * i / 50) * 0.01)
+            state = drive.step(dt, w_p, w_w)
+            throughput += (abs(state.load_torque_Nm * w_p) + abs(state.hub_torque_Nm * w_w)) * dt
+        last = (w_p1, slip)
+    assert all(math.isfinite(x) for x in state[:-1] if isinstance(x, float))
+    return state, throughput
 
 
 @settings(max_examples=40)
@@ -93,36 +128,47 @@ def test_energy_books_close(history: list[tuple[float, float]], stiffness: float
     small fraction of what went through."""
     drive = CoupledDrive(drive_model(chain_stiffness=stiffness))
     stored = drive.stored_energy_J()
-    throughput = 0.0
-    state = drive.step(0.0, 0.0, 0.0)
-    # Speeds as an engine and a vehicle model give them: continuous, here
-    # ramps of 50 ms between the history's points.
-    last = (0.0, 0.0)
-    for w_p1, slip in history:
-        for i in range(1, 51):
-            w_p = last[0] + (w_p1 - last[0]) * i / 50
-            w_w = w_p * R_P / R_C * (1.0 + (last[1] + (slip - last[1]) * i / 50) * 0.01)
-            state = drive.step(1e-3, w_p, w_w)
-            throughput += (abs(state.load_torque_Nm * w_p) + abs(state.hub_torque_Nm * w_w)) * 1e-3
-        last = (w_p1, slip)
-    assert all(math.isfinite(x) for x in state[:-1] if isinstance(x, float))
+    state, throughput = run_history(drive, history)
     assert abs(books(state, stored)) <= 1e-3 * throughput + 1e-6
 
 
-def ring_frequency(model: ChainModel, j_engine: float, j_vehicle: float) -> float:
-    """The frequency of the stretch's ringing after a small torque step, rad/s."""
+@settings(max_examples=40, deadline=None)
+@given(speed_history, st.sampled_from([1e7, 1e9]), st.sampled_from([2000.0, 1e5]), st.sampled_from([0.0, 0.05]))
+def test_energy_books_close_to_rounding_with_a_cush_drive(
+    history: list[tuple[float, float]], stiffness: float, cush_stiffness: float, free_play: float
+) -> None:
+    """With a cush drive each sub-step is a discrete-gradient step: the
+    springs' and the rear sprocket's energies change by exactly the work
+    booked, so the books close to rounding, not to the step's error."""
+    drive = CoupledDrive(
+        drive_model(chain_stiffness=stiffness, cush_stiffness=cush_stiffness, cush_free_play=free_play)
+    )
+    stored = drive.stored_energy_J()
+    state, throughput = run_history(drive, history)
+    assert abs(books(state, stored)) <= 1e-9 * throughput + 1e-9
+
+
+def ring_frequency(model: ChainModel, j_engine: float, j_vehicle: float, signal: str = "stretch_m") -> float:
+    """The frequency of ``signal``'s ringing after a small torque step, rad/s."""
     dt = 1e-4
     drive, state, w_p, w_w = closed_loop(model, 100.0, 0.0, 0.0, j_engine, j_vehicle)
     params = model.params.drive
     # Start taut at the steady force for 100 N*m, then step to 110 N*m.
     drive.stretch_m = 0.5 * params.lash + 100.0 / R_P / params.chain_stiffness
+    if params.cush_stiffness > 0.0:
+        drive.twist_rad = 100.0 * R_C / R_P / params.cush_stiffness
     trace = []
     for _ in range(round(0.3 / dt)):
         state = drive.step(dt, w_p, w_w)
         w_p += (110.0 - state.load_torque_Nm) / j_engine * dt
         w_w += state.hub_torque_Nm / j_vehicle * dt
-        trace.append(state.stretch_m)
-    x = np.array(trace) - np.mean(trace)
+        trace.append(getattr(state, signal))
+    return dominant_frequency(np.array(trace), dt)
+
+
+def dominant_frequency(trace: npt.NDArray[np.float64], dt: float) -> float:
+    """The strongest line of a sampled signal's spectrum, rad/s."""
+    x = trace - np.mean(trace)
     # The strongest line of the spectrum, refined by a parabola through its
     # neighbours (the ringing is lightly damped, one line dominates).
     window = np.hanning(len(x))
@@ -180,10 +226,86 @@ def test_a_stiff_chain_at_any_step_stays_finite_and_bounded(dt: float) -> None:
         assert math.isfinite(state.load_torque_Nm) and math.isfinite(state.hub_torque_Nm)
 
 
-def test_a_cush_drive_is_refused_until_it_is_modelled() -> None:
-    with pytest.raises(ValueError, match="cush drive"):
-        CoupledDrive(drive_model(cush_stiffness=5000.0))
-    with pytest.raises(ParameterError, match=r"drive\.cush_stiffness: .*not model a cush drive"):
-        ChainParams.from_values({"drive.mode": "coupled", "drive.cush_stiffness": 5000.0})
-    # The kinematic mode keeps it, for chain-model dynamics to size.
-    assert ChainParams.from_values({"drive.cush_stiffness": 5000.0}).drive.cush_stiffness == 5000.0
+def three_inertia_frequencies(j_e: float, j_c: float, j_v: float, k: float, k_h: float) -> tuple[float, float]:
+    """Engine - chain - rear sprocket - cush drive - hub, undamped and
+    linear, in the sprockets' angles: the two non-zero eigenfrequencies of
+    M^-1 K, rad/s."""
+    k_pp, k_pc, k_cc = k * R_P * R_P, -k * R_P * R_C, k * R_C * R_C
+    stiffness = np.array([[k_pp, k_pc, 0.0], [k_pc, k_cc + k_h, -k_h], [0.0, -k_h, k_h]])
+    squares = np.sort(np.linalg.eigvals(np.diag([1.0 / j_e, 1.0 / j_c, 1.0 / j_v]) @ stiffness).real)
+    return float(math.sqrt(squares[1])), float(math.sqrt(squares[2]))
+
+
+def test_a_torque_step_rings_at_the_slow_three_inertia_frequency() -> None:
+    j_e, j_v = 0.3, 20.0
+    model = drive_model(chain_damping=0.0, lash=0.0, cush_stiffness=3000.0, cush_damping=0.0, sprocket_inertia=0.02)
+    q = model.params.drive
+    slow, _ = three_inertia_frequencies(j_e, q.sprocket_inertia, j_v, q.chain_stiffness, q.cush_stiffness)
+    assert ring_frequency(model, j_e, j_v, "cush_twist_rad") == pytest.approx(slow, rel=0.03)
+
+
+def test_the_rear_sprocket_rings_at_its_local_frequency() -> None:
+    """Both far ends held (prescribed speeds): the rear sprocket between
+    the chain and the cush drive, sqrt((k r_c^2 + k_h) / J_c)."""
+    model = drive_model(chain_damping=0.0, lash=0.0, cush_stiffness=5000.0, cush_damping=0.0, sprocket_inertia=0.02)
+    q = model.params.drive
+    drive = CoupledDrive(model)
+    w_w = 300.0 * R_P / R_C
+    drive.step(0.0, 300.0, w_w)
+    drive.sprocket_speed_rad_s = w_w + 1.0  # a knock on the rear sprocket
+    dt = 1e-4
+    twist = np.array([drive.step(dt, 300.0, w_w).cush_twist_rad for _ in range(4000)])
+    expected = math.sqrt((q.chain_stiffness * R_C**2 + q.cush_stiffness) / q.sprocket_inertia)
+    assert dominant_frequency(twist, dt) == pytest.approx(expected, rel=0.01)
+
+
+def test_a_torque_reversal_crosses_the_cush_drives_free_play() -> None:
+    play = 0.06
+    drive = CoupledDrive(drive_model(lash=0.0, cush_stiffness=5000.0, cush_free_play=play, cush_damping=0.0))
+    w_w = 300.0 * R_P / R_C
+    drive.step(0.0, 300.0, w_w)
+    drive.twist_rad = 0.5 * play + 0.01  # the cush drive loaded, driving
+    # The hub overruns the sprocket: the twist falls through the free play.
+    twists, torques = [], []
+    for _ in range(300):
+        state = drive.step(1e-3, 300.0, w_w + 0.5)
+        twists.append(state.cush_twist_rad)
+        torques.append(state.hub_torque_Nm)
+    x, m = np.array(twists), np.array(torques)
+    free = x[m == 0.0]
+    assert m[0] > 0.0 and m[-1] < 0.0
+    assert free.max() - free.min() == pytest.approx(play, rel=0.05)
+    assert np.all(np.abs(free) <= 0.5 * play)
+
+
+drive_parameters = st.fixed_dictionaries(
+    {
+        "chain_stiffness": st.floats(1e4, 1e10),
+        "chain_damping": st.floats(0.0, 1e7),
+        "cush_stiffness": st.floats(1.0, 1e7),
+        "cush_damping": st.floats(0.0, 1e5),
+        "cush_free_play": st.floats(0.0, 0.5),
+        "sprocket_inertia": st.floats(1e-5, 10.0),
+    }
+)
+
+
+@settings(max_examples=30, deadline=None)
+@given(drive_parameters, st.sampled_from([1e-3, 1.0]), speed_history)
+def test_a_cush_drive_is_stable_for_any_parameters_and_step(
+    parameters: dict[str, float], dt: float, history: list[tuple[float, float]]
+) -> None:
+    """Implicit sub-steps: finite and energy-consistent over the whole
+    ranges of the spec table, at 1 kHz and at the node's lowest rate."""
+    drive = CoupledDrive(drive_model(**parameters))
+    stored = drive.stored_energy_J()
+    state, throughput = run_history(drive, history[:8], dt)
+    assert abs(books(state, stored)) <= 1e-6 * throughput + 1e-6
+
+
+def test_a_cush_drive_switched_on_takes_over_the_torque_smoothly() -> None:
+    drive, state, w_p, w_w = closed_loop(MODEL, 100.0, 0.0, 2.0)
+    before = state.hub_torque_Nm
+    drive.set_model(drive_model(**CUSH))
+    after = drive.step(1e-3, w_p, w_w)
+    assert after.hub_torque_Nm == pytest.approx(before, rel=0.01)

@@ -77,12 +77,12 @@ class CoupledGraph:
         self.hub_speed = W_HUB
         self.hold()
 
-    def hold(self) -> None:
+    def hold(self, tolerance_m: float = 1e-12) -> None:
         stretch = self.outputs["chain/stretch"]
 
         def held() -> bool:
             recent = [m.data for m in stretch.messages[-20:]]
-            return len(recent) == 20 and max(recent) - min(recent) <= 1e-12
+            return len(recent) == 20 and max(recent) - min(recent) <= tolerance_m
 
         stretch.clear()
         wait_for(held, 15, "a constant stretch")
@@ -139,6 +139,29 @@ def test_constant_stretch_gives_the_kinematic_model_at_the_load_torque(graph: Gr
     spent = sum(v for k, v in books.items() if k != "energy_in_J")
     assert books["energy_in_J"] > 0.0
     assert spent == pytest.approx(books["energy_in_J"], rel=1e-4)
+
+
+def test_a_cush_drive_at_rest_carries_the_kinematic_wheel_torque(graph: Graph) -> None:
+    """Switched on at runtime: the rear sprocket settles on the hub's speed,
+    and the cush drive's twist carries the wheel torque (Hooke, beyond half
+    the free play)."""
+    graph.start("-p", "drive.mode:=coupled")
+    drive = CoupledGraph(graph)
+    drive.stretch_to(1500.0)
+    k_h, play = 4000.0, 0.02
+    result = graph.probe.set_parameters(**{"drive.cush_stiffness": k_h, "drive.cush_free_play": play})
+    assert all(r.successful for r in result), [r.reason for r in result]
+    drive.stretch_to(2500.0)
+    drive.hold(1e-10)
+    load, hub = drive.value("engine/load_torque"), graph.value("wheel/torque")
+    assert load is not None and hub is not None
+    kinematic = MODEL.evaluate(W_P, load)
+    assert hub == pytest.approx(kinematic.wheel_torque_Nm, rel=1e-6)
+    graph.diagnostics.clear()
+    kv = values(graph.status())
+    assert float(kv["cush_twist_rad"]) == pytest.approx(hub / k_h + 0.5 * play, rel=1e-4)
+    assert float(kv["sprocket_speed_rad_s"]) == pytest.approx(W_HUB, rel=1e-6)
+    assert float(kv["energy_lost_cush_J"]) > 0.0  # its damping worked while it settled
 
 
 def test_over_the_rated_load_is_an_error_and_the_node_runs_on(graph: Graph) -> None:

@@ -31,7 +31,8 @@ def replaced(old: str, new: str) -> str:
 
 
 def test_every_shipped_parameter_file_loads() -> None:
-    files = sorted((ROOT / "params").glob("*.yaml"))
+    # The chain's files; the reference engine and vehicle nodes have their own.
+    files = sorted((ROOT / "params").glob("chain_drive*.yaml"))
     assert files
     for path in files:
         ChainModel(load_params(str(path)))

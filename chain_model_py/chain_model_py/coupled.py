@@ -17,30 +17,35 @@ forward, a positive chain force drives the wheel.
   The paper's model at (w_p, C_p) then gives eta_T, the tensions and the
   losses, and the driven sprocket receives its wheel torque, so a steady
   state equals the kinematic mode at the same w_p and C_p.
-- A cush drive between rear sprocket and hub is not modelled yet: the rear
-  sprocket turns with the hub (w_c = w_w) and the hub torque is the model's
-  wheel torque.
-
-Integration: the speeds are prescribed over a step, so the stretch is
-integrated exactly; the torques go out at the end of the step (see
-``CoupledDrive._chain_force``), so that the closed loop with explicit
-engine and vehicle integrators is stable.
+- Without a cush drive (``drive.cush_stiffness`` 0) the rear sprocket
+  turns with the hub (w_c = w_w) and the hub torque is the model's wheel
+  torque.  The speeds are prescribed over a step, so the stretch is
+  integrated exactly; the torques go out at the end of the step (see
+  ``CoupledDrive._chain_force``), so that the closed loop with explicit
+  engine and vehicle integrators is stable.
+- With a cush drive the rear sprocket is a body of inertia J_c between the
+  chain and the hub: J_c dw_c/dt = Q - M_h, Q the model's wheel torque for
+  the chain force, M_h = k_h (twist beyond the free play) + c_h dtwist/dt
+  while engaged.  Its local mode, sqrt((k r_c^2 + k_h) / J_c), is far above
+  a 1 kHz tick, so the step is cut into sub-steps (see ``CushDrive``), each
+  an implicit discrete-gradient step: unconditionally stable, and the
+  energy books close to rounding.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
-from .model import ChainModel, ChainResult
+from scipy.optimize import brentq
+
+from .dynamics import local_mode_frequency_rad_s, stiffness_at_hub_Nm_per_rad
+from .geometry import kinematic_radius_m
+from .model import BACK_DRIVEN, ChainModel, ChainResult
 
 SLACK, TAUT_FORWARD, TAUT_REVERSE = 0, 1, -1
 LASH_STATES = {SLACK: "slack", TAUT_FORWARD: "taut forward", TAUT_REVERSE: "taut reverse"}
-
-
-def kinematic_radius_m(teeth: int, pitch_m: float) -> float:
-    """r = N p / (2 pi), m: one revolution moves N pitches of chain."""
-    return teeth * pitch_m / (2.0 * math.pi)
 
 
 def dead_band_energy_J(stiffness: float, gap: float, x: float) -> float:
@@ -56,6 +61,35 @@ def dead_band_force(stiffness: float, gap: float, x: float) -> float:
     return math.copysign(stiffness * over, x) if over > 0.0 else 0.0
 
 
+def dead_band_mean_force(stiffness: float, gap: float, x0: float, x1: float) -> tuple[float, float]:
+    """The mean of that spring's force over the travel from ``x0`` to ``x1``,
+    and the share of the travel outside the band (0-1).
+
+    The mean force is the discrete gradient (V(x1) - V(x0)) / (x1 - x0) of
+    the spring's energy V, so that force times travel is the energy change
+    exactly; it is written per region, without the difference of two
+    energies, so that it stays exact for a short travel."""
+    lo, hi = (x0, x1) if x0 <= x1 else (x1, x0)
+    half = 0.5 * gap
+    length = hi - lo
+    if length <= 0.0:
+        force = dead_band_force(stiffness, gap, lo)
+        return force, 1.0 if force != 0.0 else 0.0
+    mean = 0.0
+    share = 0.0
+    if hi > half:
+        a = lo if lo > half else half
+        f = (hi - a) / length
+        mean += f * (0.5 * (a + hi) - half)
+        share += f
+    if lo < -half:
+        b = hi if hi < -half else -half
+        f = (b - lo) / length
+        mean += f * (0.5 * (lo + b) + half)
+        share += f
+    return stiffness * mean, share
+
+
 class CoupledState(NamedTuple):
     """The drive after a step: torques and force at its end; energies
     cumulative, J."""
@@ -69,8 +103,13 @@ class CoupledState(NamedTuple):
     stretch_m: float
     lash_state: int
     """TAUT_FORWARD, SLACK or TAUT_REVERSE at the end of the step."""
+    sprocket_speed_rad_s: float
+    """w_c, the rear sprocket's speed: the hub's without a cush drive."""
+    cush_twist_rad: float
+    """The cush drive's twist, rear sprocket against hub; 0 without one."""
     stored_energy_J: float
-    """The chain spring's energy."""
+    """The chain's and the cush drive's springs, and the rear sprocket's
+    kinetic energy with a cush drive."""
     energy_in_J: float
     """Work of the driving sprocket on the chain, sum of C_p w_p dt."""
     energy_out_J: float
@@ -79,15 +118,28 @@ class CoupledState(NamedTuple):
     energy_lost_driven_J: float
     energy_lost_damping_J: float
     """The chain's damping, sum of c v^2 dt while taut."""
+    energy_lost_cush_J: float
+    """The cush drive's damping."""
     over_rated: bool
     """Whether the tight span exceeds the rated tensile load."""
     result: ChainResult
     """The paper's model at (w_p, C_p): efficiencies, T_t, T_s, losses."""
 
 
+MAX_SUBSTEPS = 32
+"""Sub-steps of a cush-drive step at most: beyond, the step stays stable
+and its books close, but the rear sprocket's ringing is no longer resolved."""
+SUBSTEP_PHASE_RAD = 0.5
+"""The local mode's phase per sub-step, rad: its frequency is then right
+to 2 % (the implicit midpoint's error is (w h)^2 / 12)."""
+
+
 class CoupledDrive:
     """Steps the coupled drive for one model and one set of dynamic
     parameters; deterministic for a given input sequence."""
+
+    cush: bool
+    """Whether the rear sprocket is a body on a cush drive (drive.cush_stiffness > 0)."""
 
     def __init__(self, model: ChainModel) -> None:
         self.reset()
@@ -95,28 +147,53 @@ class CoupledDrive:
 
     def set_model(self, model: ChainModel) -> None:
         """A new model (a parameter change) between steps; the state stays.
-        Its ``params.drive`` holds the chain's stiffness, damping, lash and
-        rated load."""
+        Its ``params.drive`` holds the chain's and the cush drive's
+        stiffness, damping, lash, free play, inertia and the rated load.  A
+        cush drive that comes in starts with the twist that carries the
+        chain's present torque."""
         p = model.params
-        if p.drive.cush_stiffness > 0.0:
-            raise ValueError("drive.cush_stiffness: the coupled drive does not model a cush drive yet; set it to 0")
+        cush_before = self.cush
         self.model = model
         self.params = p.drive
         self.r_p = kinematic_radius_m(p.driving_teeth, p.pitch_m)
         self.r_c = kinematic_radius_m(p.driven_teeth, p.pitch_m)
+        q = p.drive
+        self.cush = q.cush_stiffness > 0.0
+        if self.cush:
+            k_chain = stiffness_at_hub_Nm_per_rad(q.chain_stiffness, self.r_c)
+            self._local_mode_rad_s = local_mode_frequency_rad_s(k_chain, q.cush_stiffness, q.sprocket_inertia)
+            if not cush_before and self._result is not None:
+                torque = self._result.wheel_torque_Nm
+                self.twist_rad = math.copysign(abs(torque) / q.cush_stiffness + 0.5 * q.cush_free_play, torque)
+                self.hub_torque_Nm = torque
 
     def reset(self) -> None:
+        """Back to rest: no stretch, no twist, no energy booked."""
+        self.cush = False
         self.stretch_m = 0.0
+        self.twist_rad = 0.0
+        self.sprocket_speed_rad_s: float | None = None
         self.load_torque_Nm = 0.0
+        self.hub_torque_Nm = 0.0
+        self.chain_force_N = 0.0
+        self._result: ChainResult | None = None
         self.energy_in_J = 0.0
         self.energy_out_J = 0.0
         self.energy_lost_driving_J = 0.0
         self.energy_lost_driven_J = 0.0
         self.energy_lost_damping_J = 0.0
+        self.energy_lost_cush_J = 0.0
 
     def stored_energy_J(self) -> float:
+        """The springs' energy, and with a cush drive the rear sprocket's
+        kinetic energy, J."""
         q = self.params
-        return dead_band_energy_J(q.chain_stiffness, q.lash, self.stretch_m)
+        stored = dead_band_energy_J(q.chain_stiffness, q.lash, self.stretch_m)
+        if self.cush:
+            w_c = self.sprocket_speed_rad_s or 0.0
+            stored += dead_band_energy_J(q.cush_stiffness, q.cush_free_play, self.twist_rad)
+            stored += 0.5 * q.sprocket_inertia * w_c * w_c
+        return stored
 
     def step(self, dt_s: float, speed_rad_s: float, hub_speed_rad_s: float) -> CoupledState:
         """Advance by ``dt_s`` with w_p and w_w held over the step.  Raises
@@ -127,35 +204,54 @@ class CoupledDrive:
         error = self.model.speed_error(speed_rad_s) or self.model.speed_error(hub_speed_rad_s)
         if error is not None:
             raise ValueError(error)
+        if self.sprocket_speed_rad_s is None:
+            self.sprocket_speed_rad_s = hub_speed_rad_s
+        if self.cush:
+            result = self._step_cush(dt_s, speed_rad_s, hub_speed_rad_s)
+        else:
+            result = self._step_chain(dt_s, speed_rad_s, hub_speed_rad_s)
+        self._result = result
         q = self.params
-        v = self.r_p * speed_rad_s - self.r_c * hub_speed_rad_s
-        self.stretch_m += v * dt_s
-        force = self._chain_force(self.stretch_m, v)
-        if force != 0.0:
-            self.energy_lost_damping_J += q.chain_damping * v * v * dt_s
-        result = self._load(speed_rad_s, force)
-        c_p, hub = self.load_torque_Nm, result.wheel_torque_Nm
-        self.energy_in_J += c_p * speed_rad_s * dt_s
-        self.energy_out_J += hub * hub_speed_rad_s * dt_s
-        self.energy_lost_driving_J += (c_p - force * self.r_p) * speed_rad_s * dt_s
-        self.energy_lost_driven_J += (force * self.r_c - hub) * hub_speed_rad_s * dt_s
         x, half = self.stretch_m, 0.5 * q.lash
         lash = TAUT_FORWARD if x > half else TAUT_REVERSE if x < -half else SLACK
         return CoupledState(
-            c_p,
-            hub,
-            force,
+            self.load_torque_Nm,
+            self.hub_torque_Nm,
+            self.chain_force_N,
             x,
             lash,
+            self.sprocket_speed_rad_s,
+            self.twist_rad if self.cush else 0.0,
             self.stored_energy_J(),
             self.energy_in_J,
             self.energy_out_J,
             self.energy_lost_driving_J,
             self.energy_lost_driven_J,
             self.energy_lost_damping_J,
+            self.energy_lost_cush_J,
             result.tight_tension_N > q.rated_tensile_load,
             result,
         )
+
+    def _step_chain(self, dt_s: float, w_p: float, w_w: float) -> ChainResult:
+        """The rear sprocket turns with the hub: the stretch exactly, the
+        torques at the step's end."""
+        q = self.params
+        self.sprocket_speed_rad_s = w_w
+        v = self.r_p * w_p - self.r_c * w_w
+        self.stretch_m += v * dt_s
+        force = self._chain_force(self.stretch_m, v)
+        if force != 0.0:
+            self.energy_lost_damping_J += q.chain_damping * v * v * dt_s
+        result = self._load(w_p, force)
+        c_p, hub = self.load_torque_Nm, result.wheel_torque_Nm
+        self.chain_force_N = force
+        self.hub_torque_Nm = hub
+        self.energy_in_J += c_p * w_p * dt_s
+        self.energy_out_J += hub * w_w * dt_s
+        self.energy_lost_driving_J += (c_p - force * self.r_p) * w_p * dt_s
+        self.energy_lost_driven_J += (force * self.r_c - hub) * w_w * dt_s
+        return result
 
     def _chain_force(self, x: float, v: float) -> float:
         """Elastic plus damping force at stretch ``x`` moving at ``v``, N.
@@ -184,3 +280,125 @@ class CoupledDrive:
             result = self.model.evaluate(w_p, c_p)
         self.load_torque_Nm = c_p
         return result
+
+    def _step_cush(self, dt_s: float, w_p: float, w_w: float) -> ChainResult:
+        """The rear sprocket as a body between chain and cush drive.
+
+        Over the step the paper's factors are those of the last step's
+        operating point: C_p = F r_p / eta_T and Q = F r_c eta' / eta_T, with
+        eta' the model's torque factor (eta, or 1 / eta back-driven), so the
+        sub-steps are pure arithmetic; the model is evaluated once, at the
+        step's end.  Each sub-step is implicit: the rear sprocket's mean speed
+        over it solves its momentum balance with the springs' mean forces
+        over their travel (``dead_band_mean_force``), so that the kinetic
+        and spring energies change by exactly the booked work, and no step
+        size makes it unstable."""
+        if dt_s == 0.0:  # nothing moves: the torques of the last step
+            return self._result if self._result is not None else self.model.evaluate(w_p, self.load_torque_Nm)
+        q = self.params
+        previous = self._result if self._result is not None else self.model.evaluate(w_p, self.load_torque_Nm)
+        eta_t = previous.tension_efficiency
+        factor = 1.0 / previous.efficiency if previous.flags & BACK_DRIVEN else previous.efficiency
+        load_per_N = self.r_p / eta_t
+        sprocket_per_N = self.r_c * factor / eta_t
+        steps = min(MAX_SUBSTEPS, max(1, math.ceil(self._local_mode_rad_s * dt_s / SUBSTEP_PHASE_RAD)))
+        h = dt_s / steps
+        r_c, j_c = self.r_c, q.sprocket_inertia
+        k, lash, c = q.chain_stiffness, q.lash, q.chain_damping
+        k_h, play, c_h = q.cush_stiffness, q.cush_free_play, q.cush_damping
+        drawn = self.r_p * w_p
+        x, twist = self.stretch_m, self.twist_rad
+        w_c = self.sprocket_speed_rad_s if self.sprocket_speed_rad_s is not None else w_w
+        # d(residual)/d(mean speed): the inertia's, and each spring's while engaged.
+        inertia_slope = 2.0 * j_c / h
+        chain_slope = sprocket_per_N * r_c * (0.5 * k * h + c)
+        cush_slope = 0.5 * k_h * h + c_h
+        e_in = e_out = e_drv = e_dvn = e_damp = e_cush = 0.0
+
+        def residual(mean: float) -> tuple[float, float, float]:
+            """The momentum balance's residual at a mean speed, N*m, and the
+            shares of the sub-step the chain is taut and the cush engaged."""
+            v = drawn - r_c * mean
+            elastic, taut = dead_band_mean_force(k, lash, x, x + v * h)
+            rate = mean - w_w
+            cush_elastic, engaged = dead_band_mean_force(k_h, play, twist, twist + rate * h)
+            chain = sprocket_per_N * (elastic + c * v * taut)
+            return inertia_slope * (mean - w_c) - chain + cush_elastic + c_h * rate * engaged, taut, engaged
+
+        for _ in range(steps):
+            mean = self._root(residual, w_c, inertia_slope, chain_slope, cush_slope)
+            v = drawn - r_c * mean
+            elastic, taut = dead_band_mean_force(k, lash, x, x + v * h)
+            rate = mean - w_w
+            cush_elastic, engaged = dead_band_mean_force(k_h, play, twist, twist + rate * h)
+            damping = c * v * taut
+            cush_damping = c_h * rate * engaged
+            force = elastic + damping
+            hub = cush_elastic + cush_damping
+            c_p = force * load_per_N
+            sprocket = force * sprocket_per_N
+            e_in += c_p * w_p * h
+            e_out += hub * w_w * h
+            e_drv += (c_p - force * self.r_p) * w_p * h
+            e_dvn += (force * r_c - sprocket) * mean * h
+            e_damp += damping * v * h
+            e_cush += cush_damping * rate * h
+            x += v * h
+            twist += rate * h
+            w_c = 2.0 * mean - w_c
+        self.stretch_m, self.twist_rad, self.sprocket_speed_rad_s = x, twist, w_c
+        # The torques that go out are the forces at the step's end, as without
+        # a cush drive: the last sub-step's mean lags by half a sub-step,
+        # which an explicit engine or vehicle model turns into energy gained.
+        v = drawn - r_c * w_c
+        elastic = dead_band_force(k, lash, x)
+        cush_elastic = dead_band_force(k_h, play, twist)
+        self.chain_force_N = elastic + (c * v if elastic != 0.0 else 0.0)
+        self.hub_torque_Nm = cush_elastic + (c_h * (w_c - w_w) if cush_elastic != 0.0 else 0.0)
+        self.load_torque_Nm = self.chain_force_N * load_per_N
+        self.energy_in_J += e_in
+        self.energy_out_J += e_out
+        self.energy_lost_driving_J += e_drv
+        self.energy_lost_driven_J += e_dvn
+        self.energy_lost_damping_J += e_damp
+        self.energy_lost_cush_J += e_cush
+        return self.model.evaluate(w_p, self.load_torque_Nm)
+
+    @staticmethod
+    def _root(
+        residual: Callable[[float], tuple[float, float, float]],
+        start: float,
+        inertia_slope: float,
+        chain_slope: float,
+        cush_slope: float,
+    ) -> float:
+        """The mean speed where ``residual`` is zero, rad/s.
+
+        The residual is continuous and grows without bound both ways (the
+        inertia's term), with kinks where a spring engages.  Within the
+        springs' linear ranges Newton with the engaged shares' slope lands
+        on the root in one step, so a few Newton steps end almost every
+        call; otherwise steps doubled until the sign changes bracket the
+        root, and Brent's method (scipy) finds it."""
+        full = inertia_slope + chain_slope + cush_slope
+        mean = start
+        r, taut, engaged = residual(mean)
+        for newton in range(4):
+            if abs(r) <= 1e-13 * full * (1.0 + abs(mean)):
+                return mean
+            if newton == 3:
+                break
+            mean -= r / (inertia_slope + chain_slope * taut + cush_slope * engaged)
+            r, taut, engaged = residual(mean)
+        step = -r / full
+        for _ in range(200):
+            end = mean + step
+            r_end = residual(end)[0]
+            if r_end == 0.0:
+                return end
+            if (r_end < 0.0) != (r < 0.0):
+                lo, hi = (mean, end) if mean < end else (end, mean)
+                return float(brentq(lambda u: residual(u)[0], lo, hi, xtol=1e-15, rtol=8.9e-16))
+            mean, r = end, r_end
+            step *= 2.0
+        raise ArithmeticError("the rear sprocket's momentum balance has no root")  # unbounded, so it has one

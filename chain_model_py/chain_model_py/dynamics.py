@@ -10,7 +10,7 @@ the two sides by eta_T and eta, within a few percent of 1.
 
 Symbols: k (N/m) and c (N*s/m) the loaded span's stiffness and damping,
 k_h (N*m/rad) and c_h (N*m*s/rad) the cush drive's, J_c the rear sprocket's
-inertia, r_p and r_c the kinematic radii (``coupled.kinematic_radius_m``),
+inertia, r_p and r_c the kinematic radii (``geometry.kinematic_radius_m``),
 J_E the engine inertia at the driving sprocket, J_V the vehicle inertia at
 the hub.
 """
@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .coupled import kinematic_radius_m
+from .geometry import kinematic_radius_m
 from .parameters import ChainParams
 
 

@@ -21,6 +21,13 @@ def pitch_radius_m(teeth: float, pitch_m: float = DEFAULT_PITCH_M) -> float:
     return pitch_m / (2.0 * math.sin(math.pi / teeth))
 
 
+def kinematic_radius_m(teeth: int, pitch_m: float) -> float:
+    """r = N p / (2 pi), m: one revolution moves N pitches of chain, so
+    r_p / r_c is the velocity ratio exactly (the radius for chain speed,
+    sprocket speed and power)."""
+    return teeth * pitch_m / (2.0 * math.pi)
+
+
 def velocity_ratio(driving_teeth: float, driven_teeth: float) -> float:
     """Mean velocity ratio tau = omega_c / omega_p = N1 / N2 (dimensionless).
 

@@ -262,12 +262,6 @@ class ChainParams:
                 )
         if self.continuation.efficiency_min >= self.continuation.efficiency_max:
             raise ParameterError("continuation.efficiency_max", "must be above continuation.efficiency_min", src)
-        if self.drive.mode == "coupled" and self.drive.cush_stiffness > 0.0:
-            raise ParameterError(
-                "drive.cush_stiffness",
-                "the coupled drive does not model a cush drive yet (chain-model dynamics sizes one): set it to 0",
-                src,
-            )
         if self.model.efficiency_source == "map" and not self.model.efficiency_map_file:
             raise ParameterError(
                 "model.efficiency_map_file", "must name a file when model.efficiency_source is 'map'", src

@@ -457,8 +457,7 @@ PARAMETER_SPECS: dict[str, ParamSpec] = dict(
             "float",
             0.0,
             "Torsional stiffness k_h of the cush drive between rear sprocket and hub (typical rubber cush drive: "
-            "2000-10000); 0: none. chain-model dynamics sizes it; the coupled mode does not model it yet and "
-            "refuses a non-zero value.",
+            "2000-10000); 0: none, the rear sprocket then turns with the hub.",
             "N*m/rad",
             0.0,
             1.0e7,

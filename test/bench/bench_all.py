@@ -15,6 +15,8 @@ from . import bench_bags, bench_core, bench_flood, bench_node
 
 TARGETS = {
     "scalar_step_us": ("<=", 3.0, "us"),
+    "coupled_step_us": ("<=", 100.0, "us"),
+    "coupled_cush_step_us": ("<=", 100.0, "us"),
     "numpy_points_per_s": (">=", 20e6, "points/s"),
     "node_ticks_per_s": (">=", 995.0, "ticks/s"),
     "node_period_p50_ms": ("", 1.0, "ms"),

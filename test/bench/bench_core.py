@@ -1,10 +1,12 @@
-"""Core benchmarks: one full scalar simulator step, and numpy throughput."""
+"""Core benchmarks: one full scalar simulator step, one coupled-drive step
+in closed loop (with and without a cush drive), and numpy throughput."""
 
 from __future__ import annotations
 
 import time
 
 import numpy as np
+from chain_model_py.coupled import CoupledDrive
 
 from chain_model_py import ChainModel, ChainParams, ChainSimulator
 
@@ -23,6 +25,26 @@ def scalar_step_us(repeats: int = 15, steps: int = 20000) -> float:
         t0 = time.perf_counter()
         for w, c in zip(speeds, torques, strict=True):
             step(0.001, w, c)
+        runs.append((time.perf_counter() - t0) / steps * 1e6)
+    return min(runs)
+
+
+def coupled_step_us(cush_stiffness: float, repeats: int = 7, steps: int = 5000) -> float:
+    """Best over ``repeats`` runs of the mean time of one CoupledDrive.step
+    at 1 kHz between an engine (0.3 kg m^2) and a vehicle (20 kg m^2)
+    integrated by explicit Euler, the engine's torque alternating between
+    100 and -30 N*m every 0.5 s (drive, lash crossing, engine braking)."""
+    params = ChainParams.from_values({"drive.cush_stiffness": cush_stiffness, "drive.cush_free_play": 0.02})
+    runs = []
+    for _ in range(repeats):
+        drive = CoupledDrive(ChainModel(params))
+        w_p, w_w, dt = 300.0, 120.0, 1e-3
+        t0 = time.perf_counter()
+        for i in range(steps):
+            state = drive.step(dt, w_p, w_w)
+            torque = 100.0 if (i // 500) % 2 == 0 else -30.0
+            w_p += (torque - state.load_torque_Nm) / 0.3 * dt
+            w_w += (state.hub_torque_Nm - 2.0 * w_w) / 20.0 * dt
         runs.append((time.perf_counter() - t0) / steps * 1e6)
     return min(runs)
 
@@ -46,4 +68,9 @@ def _timed(fn: object) -> float:
 
 
 def run() -> dict[str, float]:
-    return {"scalar_step_us": scalar_step_us(), "numpy_points_per_s": numpy_points_per_s()}
+    return {
+        "scalar_step_us": scalar_step_us(),
+        "coupled_step_us": coupled_step_us(0.0),
+        "coupled_cush_step_us": coupled_step_us(5000.0),
+        "numpy_points_per_s": numpy_points_per_s(),
+    }
