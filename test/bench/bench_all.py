@@ -24,6 +24,10 @@ TARGETS = {
     "node_latency_p50_ms": ("", 1.0, "ms"),
     "node_latency_p99_ms": ("<=", 2.0, "ms"),
     "node_cpu_percent": ("<=", 50.0, "% core"),
+    "coupled_node_ticks_per_s": (">=", 995.0, "ticks/s"),
+    "coupled_node_period_p99_ms": ("<=", 1.5, "ms"),
+    "coupled_node_latency_p99_ms": ("<=", 2.0, "ms"),
+    "coupled_node_cpu_percent": ("<=", 50.0, "% core"),
     "replay_realtime_factor": (">=", 100.0, "x"),
     "record_messages_per_s": ("", 0.0, "msg/s"),
     "record_loss_on_sigkill_s": ("<=", 1.0, "s"),
@@ -53,6 +57,7 @@ def main() -> int:
     results: dict[str, float] = {}
     # The node on one core and its feeder on the other.
     results.update(bench_node.run(out))
+    results.update(bench_node.run(out, coupled=True))
     results.update(bench_flood.run(out))
     results.update(bench_bags.run())
     os.sched_setaffinity(0, {min(cores)})  # the model's figures are for one core

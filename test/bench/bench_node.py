@@ -1,10 +1,12 @@
-"""Node benchmark: chain_drive_node at 1 kHz, fed at 1 kHz from this process.
+"""Node benchmark: chain_drive_node at 1 kHz, fed at 1 kHz from this process,
+in kinematic mode and in coupled mode with a cush drive.
 
-Tick times come from the stamps of wheel/joint_state (the node's clock at
-each tick); latency is from publishing a speed sample here to receiving
-the first wheel/speed that reflects it (each sample is distinct, and the
-wheel speed is the sample times the ratio); CPU is the node's user+system
-time over the window, from /proc.
+Tick times come from the stamps of wheel/wrench (the node's clock at each
+tick); latency is from publishing a speed sample here to receiving the
+first wheel/speed that reflects it (each sample is distinct; the wheel
+speed is the engine speed times the ratio, or in coupled mode the hub
+speed sent, which is that too); CPU is the node's user+system time over
+the window, from /proc.
 """
 
 from __future__ import annotations
@@ -16,11 +18,11 @@ from pathlib import Path
 
 import numpy as np
 import rclpy
+from geometry_msgs.msg import WrenchStamped
 from rclpy.context import Context
 from rclpy.executors import Executor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from ..ros_graph import Process, executable, ros_domain
@@ -35,10 +37,16 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def run(out_dir: Path) -> dict[str, float]:
+def run(out_dir: Path, coupled: bool = False) -> dict[str, float]:
+    """The figures, with keys prefixed ``coupled_`` in coupled mode."""
     with ros_domain() as domain:
         prefix = os.environ.get("BENCH_NODE_PREFIX", "").split()
-        node = Process([*prefix, executable("chain_drive", "chain_drive_node")], domain, out_dir / "bench_node.log")
+        mode = ["--ros-args", "-p", "drive.mode:=coupled", "-p", "drive.cush_stiffness:=5000.0"] if coupled else []
+        node = Process(
+            [*prefix, executable("chain_drive", "chain_drive_node"), *mode],
+            domain,
+            out_dir / ("bench_node_coupled.log" if coupled else "bench_node.log"),
+        )
         context = Context()
         rclpy.init(context=context, domain_id=domain)
         probe = Node("bench_probe", context=context)
@@ -56,14 +64,14 @@ def run(out_dir: Path) -> dict[str, float]:
             if t0 is not None and measuring.is_set():
                 latencies.append(now - t0)
 
-        def on_joint(msg: JointState) -> None:
+        def on_wrench(msg: WrenchStamped) -> None:
             if measuring.is_set():
                 stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
 
         probe.create_subscription(Float64, "wheel/speed", on_speed, 10)
-        probe.create_subscription(JointState, "wheel/joint_state", on_joint, 10)
+        probe.create_subscription(WrenchStamped, "wheel/wrench", on_wrench, 10)
         pub_speed = probe.create_publisher(Float64, "engine/speed", 10)
-        pub_torque = probe.create_publisher(Float64, "engine/torque", 10)
+        pub_torque = probe.create_publisher(Float64, "hub/speed" if coupled else "engine/torque", 10)
         stop = threading.Event()
 
         def feed() -> None:
@@ -74,7 +82,7 @@ def run(out_dir: Path) -> dict[str, float]:
                 k += 1
                 sent[k] = time.perf_counter()
                 pub_speed.publish(Float64(data=100.0 + k * 1e-3))
-                pub_torque.publish(Float64(data=80.0))
+                pub_torque.publish(Float64(data=(100.0 + k * 1e-3) * RATIO if coupled else 80.0))
                 next_t += 0.001
                 delay = next_t - time.perf_counter()
                 if delay > 0:
@@ -104,13 +112,14 @@ def run(out_dir: Path) -> dict[str, float]:
     periods_ms = np.diff(np.array(stamps, dtype=np.int64)) * 1e-6
     lat_ms = np.array(latencies) * 1e3
     ticks_per_s = (len(stamps) - 1) / ((stamps[-1] - stamps[0]) * 1e-9) if len(stamps) > 1 else 0.0
+    key = "coupled_" if coupled else ""
     return {
-        "node_ticks_per_s": float(ticks_per_s),
-        "node_period_p50_ms": float(np.percentile(periods_ms, 50)),
-        "node_period_p99_ms": float(np.percentile(periods_ms, 99)),
-        "node_latency_p50_ms": float(np.percentile(lat_ms, 50)),
-        "node_latency_p99_ms": float(np.percentile(lat_ms, 99)),
-        "node_cpu_percent": float(100.0 * (cpu1 - cpu0) / (wall1 - wall0)),
+        f"{key}node_ticks_per_s": float(ticks_per_s),
+        f"{key}node_period_p50_ms": float(np.percentile(periods_ms, 50)),
+        f"{key}node_period_p99_ms": float(np.percentile(periods_ms, 99)),
+        f"{key}node_latency_p50_ms": float(np.percentile(lat_ms, 50)),
+        f"{key}node_latency_p99_ms": float(np.percentile(lat_ms, 99)),
+        f"{key}node_cpu_percent": float(100.0 * (cpu1 - cpu0) / (wall1 - wall0)),
     }
 
 
