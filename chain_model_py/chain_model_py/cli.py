@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from . import design, dynamics, geometry
+from . import design, dynamics, geometry, swingarm
 from .cases import CASES
 from .cliargs import (
     MAX_GRID_POINTS,
@@ -127,6 +127,11 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def cmd_geometry(args: argparse.Namespace) -> int:
+    if args.swingarm is not None:
+        return _swingarm_sweep(args)
+    given = [option for option, name in SWINGARM_ONLY if getattr(args, name) is not None]
+    if given:
+        raise UsageError(f"chain-model geometry: {given[0]} needs --swingarm")
     n1, n2, p = args.driving_teeth, args.driven_teeth, args.pitch
     out: dict[str, Any] = {
         "driving_pitch_radius_m": geometry.pitch_radius_m(n1, p),
@@ -149,6 +154,202 @@ def cmd_geometry(args: argparse.Namespace) -> int:
         for key, value in out.items():
             print(f"{key:<{width}}  {value:.6g}")
     return 0
+
+
+SWINGARM_ONLY = (
+    ("--countershaft", "countershaft"),
+    ("--angles", "angles"),
+    ("--speed", "speed"),
+    ("--torque", "torque"),
+    ("--tight-tension", "tight_tension"),
+    ("--slack-tension", "slack_tension"),
+    ("--png", "png"),
+    ("--csv", "csv"),
+)
+SWINGARM_ANGLES_DEG = "-20:20:41"
+SWINGARM_SPEED_RAD_S, SWINGARM_TORQUE_NM = 300.0, 100.0  # the README's reference operating point
+# A table is for reading and a plot for looking at: beyond this a sweep is a slipped exponent.
+MAX_SWINGARM_POINTS = 10_000
+SWINGARM_COLUMNS = (
+    ("swingarm_angle_deg", "theta deg", 1.0, "8.2f"),
+    ("center_distance_m", "C mm", 1000.0, "8.2f"),
+    ("extra_length_m", "extra mm", 1000.0, "8.3f"),
+    ("sag_m", "sag mm", 1000.0, "7.2f"),
+    ("clearance_m", "clear mm", 1000.0, "8.2f"),
+    ("force_x_N", "F_x N", 1.0, "8.1f"),
+    ("force_z_N", "F_z N", 1.0, "8.1f"),
+    ("force_line_angle_deg", "line deg", 1.0, "8.2f"),
+    ("force_line_arm_m", "arm mm", 1000.0, "8.2f"),
+    ("moment_about_pivot_Nm", "M_y N*m", 1.0, "8.2f"),
+    ("axle_force_moment_about_pivot_Nm", "M_axle", 1.0, "8.2f"),
+)
+
+
+def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout) -> tuple[float, float, str]:
+    """(T_t, T_s, where they come from): the options, or the paper's model
+    with the built-in constants at the driving sprocket's speed and torque."""
+    given = (args.tight_tension is not None, args.slack_tension is not None)
+    if any(given):
+        if not all(given):
+            raise UsageError("chain-model geometry: give both --tight-tension and --slack-tension, or neither")
+        if args.speed is not None or args.torque is not None:
+            raise UsageError(
+                "chain-model geometry: --speed/--torque and --tight-tension/--slack-tension exclude each other"
+            )
+        if args.tight_tension + args.slack_tension <= 0.0:
+            raise UsageError("chain-model geometry: the span tensions must not both be zero (no force, no line)")
+        return args.tight_tension, args.slack_tension, "given"
+    speed = SWINGARM_SPEED_RAD_S if args.speed is None else args.speed
+    torque = SWINGARM_TORQUE_NM if args.torque is None else args.torque
+    if torque <= 0.0:
+        raise UsageError(
+            "chain-model geometry: --torque must be positive (drive): under engine braking the lower span is the "
+            "tight one; give --tight-tension and --slack-tension (upper and lower span) instead"
+        )
+    params = ChainParams.from_values(
+        {
+            "sprocket_set": "",
+            "driving_teeth": layout.driving_teeth,
+            "driven_teeth": layout.driven_teeth,
+            "chain_links": layout.links,
+            "pitch": layout.pitch_m,
+        },
+        source="the built-in defaults",
+    )
+    model = ChainModel(params)
+    error = model.input_error(speed, torque)
+    if error is not None:
+        raise UsageError(f"chain-model geometry: {error}")
+    r = model.evaluate(speed, torque)
+    return r.tight_tension_N, r.slack_tension_N, f"the paper's model at {speed:g} rad/s, {torque:g} N*m"
+
+
+def _swingarm_sweep(args: argparse.Namespace) -> int:
+    """Centre distance, slack, clearance and the chain force against the
+    swingarm angle: the chain-growth plot."""
+    if args.links is None or args.countershaft is None:
+        raise UsageError("chain-model geometry: --swingarm needs --links and --countershaft X,Z")
+    angles_deg = np.array(args.angles if args.angles is not None else grid(SWINGARM_ANGLES_DEG))
+    if angles_deg.size > MAX_SWINGARM_POINTS:
+        raise UsageError(f"chain-model geometry: {angles_deg.size} swingarm angles; at most {MAX_SWINGARM_POINTS}")
+    try:
+        layout = swingarm.SwingarmLayout(
+            args.countershaft[0],
+            args.countershaft[1],
+            args.swingarm,
+            args.driving_teeth,
+            args.driven_teeth,
+            args.links,
+            args.pitch,
+        )
+        tight, slack, source = _swingarm_tensions(args, layout)
+        g = swingarm.swingarm_geometry(layout, np.radians(angles_deg), tight, slack)
+    except ValueError as exc:
+        raise UsageError(f"chain-model geometry: {exc}") from None
+    force_x, force_z = np.asarray(g.force_x_N), np.asarray(g.force_z_N)
+    moment = np.asarray(g.moment_about_pivot_Nm)
+    columns: dict[str, Any] = {
+        "swingarm_angle_deg": angles_deg,
+        "axle_x_m": np.asarray(g.axle_x_m),
+        "axle_z_m": np.asarray(g.axle_z_m),
+        "center_distance_m": np.asarray(g.center_distance_m),
+        "extra_length_m": np.asarray(g.extra_length_m),
+        "sag_m": np.asarray(g.sag_m),
+        "clearance_m": np.asarray(g.clearance_m),
+        "force_x_N": force_x,
+        "force_z_N": force_z,
+        "force_line_angle_deg": np.degrees(np.arctan2(force_z, force_x)),
+        # Signed distance of the resultant's line of action from the pivot: M_y = arm * |F|.
+        "force_line_arm_m": moment / np.hypot(force_x, force_z),
+        "moment_about_pivot_Nm": moment,
+        "axle_force_moment_about_pivot_Nm": np.asarray(g.axle_force_moment_about_pivot_Nm),
+    }
+    taut_point = swingarm.max_center_distance_angle_rad(layout)
+    band = swingarm.over_taut_angles_rad(layout)
+    taut_c = geometry.center_distance_m(layout.links, layout.driving_teeth, layout.driven_teeth, layout.pitch_m)
+    summary: dict[str, Any] = {
+        "tight_tension_N": tight,
+        "slack_tension_N": slack,
+        "tensions_from": source,
+        "taut_center_distance_m": taut_c,
+        "max_center_distance_m": swingarm.max_center_distance_m(layout),
+        "max_center_distance_angle_deg": math.degrees(taut_point),
+        "over_taut_angles_deg": None if band is None else [math.degrees(a) for a in band],
+    }
+    if args.csv:
+        with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
+            f.write(f"# written by: chain-model {' '.join(args.argv)}\n")
+            f.write(",".join(columns) + "\n")
+            for i in range(angles_deg.size):
+                f.write(",".join(f"{float(v[i]):.9g}" for v in columns.values()) + "\n")
+    if args.png:
+        with output_file(args.png) as path:
+            _swingarm_png(path, columns, summary, layout)
+    if args.json:
+        print(json.dumps({**summary, **{k: [float(x) for x in v] for k, v in columns.items()}}, indent=2))
+        return 0
+    print(
+        f"{layout.driving_teeth}/{layout.driven_teeth} sprockets, {layout.links} links of "
+        f"{layout.pitch_m * 1000:g} mm; countershaft ({layout.countershaft_x_m:g}, {layout.countershaft_z_m:g}) m "
+        f"from the pivot, swingarm {layout.swingarm_length_m:g} m"
+    )
+    print(f"span tensions: T_t {tight:.2f} N (upper), T_s {slack:.2f} N (lower), from {source}")
+    print(
+        f"taut point: swingarm angle {math.degrees(taut_point):.2f} deg, centre distance "
+        f"{summary['max_center_distance_m'] * 1000:.2f} mm; the chain is taut at {taut_c * 1000:.2f} mm, "
+        + (
+            "so it never goes taut"
+            if band is None
+            else f"over-taut from {math.degrees(band[0]):.2f} to {math.degrees(band[1]):.2f} deg"
+        )
+    )
+    print("  ".join(f"{label:>{int(fmt.split('.')[0])}}" for _, label, _, fmt in SWINGARM_COLUMNS))
+    for i in range(angles_deg.size):
+        print("  ".join(f"{float(columns[key][i]) * scale:{fmt}}" for key, _, scale, fmt in SWINGARM_COLUMNS))
+    for path in (args.csv, args.png):
+        if path:
+            print(f"wrote {path}")
+    return 0
+
+
+def _swingarm_png(path: str, columns: dict[str, Any], summary: dict[str, Any], layout: swingarm.SwingarmLayout) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")  # files only, no display
+    import matplotlib.pyplot as plt
+
+    theta = columns["swingarm_angle_deg"]
+    fig, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
+    a, b, c, d = axes
+    a.plot(theta, 1000 * columns["center_distance_m"], label="centre distance C")
+    a.axhline(1000 * summary["taut_center_distance_m"], color="r", ls="--", label="taut chain")
+    a.set_ylabel("C, mm")
+    b.plot(theta, 1000 * columns["clearance_m"], label="clearance 2h")
+    b.plot(theta, 1000 * columns["sag_m"], label="mid-span sag h")
+    b.axhline(20.0, color="0.5", ls=":", label="paper's fit: 20 mm")
+    b.set_ylabel("slack span, mm")
+    c.plot(theta, 1000 * columns["force_line_arm_m"], label="line of action from pivot")
+    c.set_ylabel("arm, mm")
+    c2 = c.twinx()
+    c2.plot(theta, columns["force_line_angle_deg"], color="C1", label="line angle above x")
+    c2.set_ylabel("line angle, deg")
+    c2.legend(fontsize=8, loc="upper center")
+    d.plot(theta, columns["moment_about_pivot_Nm"], label="span forces on their lines")
+    d.plot(theta, columns["axle_force_moment_about_pivot_Nm"], ls="--", label="force moved to the axle")
+    d.set_ylabel("M_y about pivot, N·m")
+    d.set_xlabel("swingarm angle θ, deg (about +y; positive raises the axle)")
+    for ax in axes:
+        ax.axvline(summary["max_center_distance_angle_deg"], color="r", lw=0.6)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8, loc="lower center" if ax is c else "upper left")
+    a.text(summary["max_center_distance_angle_deg"], a.get_ylim()[0], " taut point", color="r", va="bottom", fontsize=8)
+    a.set_title(
+        f"{layout.driving_teeth}/{layout.driven_teeth}, {layout.links} links; T_t {summary['tight_tension_N']:.0f} N, "
+        f"T_s {summary['slack_tension_N']:.0f} N"
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def cmd_cases(args: argparse.Namespace) -> int:
@@ -436,6 +637,29 @@ def bounded_float(low: float, high: float) -> Callable[[str], float]:
     return parse
 
 
+def positive_length(text: str) -> float:
+    value = finite_float(text)
+    if value <= 0.0:
+        raise argparse.ArgumentTypeError(f"must be a positive length in m (got {text})")
+    return value
+
+
+def tension_type(text: str) -> float:
+    value = finite_float(text)
+    if value < 0.0:
+        raise argparse.ArgumentTypeError(f"must not be negative: a chain cannot push (got {text})")
+    return value
+
+
+def point_xz(text: str) -> tuple[float, float]:
+    """``X,Z``: two finite numbers, m."""
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"{text!r} is not X,Z")
+    x, z = (finite_float(part) for part in parts)
+    return x, z
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="chain-model",
@@ -477,6 +701,48 @@ def build_parser() -> argparse.ArgumentParser:
         help="chain pitch, m (default 0.015875)",
     )
     geo.add_argument("--json", action="store_true", help="print one JSON object")
+    sw = geo.add_argument_group(
+        "swingarm sweep",
+        "Frame x forward, z up, origin at the swingarm pivot; the rear axle at (-L cos(theta), L sin(theta)). "
+        "Prints, and writes as CSV and PNG, centre distance, slack, clearance and the chain force's line and "
+        "moment about the pivot against the swingarm angle.",
+    )
+    sw.add_argument(
+        "--swingarm", type=positive_length, metavar="L", help="swingarm length, pivot to rear axle, m: sweep the angle"
+    )
+    sw.add_argument(
+        "--countershaft",
+        type=point_xz,
+        metavar="X,Z",
+        help="countershaft (driving sprocket) centre relative to the pivot, m, x forward and z up",
+    )
+    sw.add_argument(
+        "--angles",
+        type=grid,
+        metavar="GRID",
+        help="swingarm angles theta, DEGREES about +y, 0 = horizontal rearwards, positive raises the axle: "
+        f"START:STOP:COUNT or A,B,C (default {SWINGARM_ANGLES_DEG})",
+    )
+    sw.add_argument(
+        "--speed",
+        type=finite_float,
+        metavar="W",
+        help=f"driving-sprocket speed, rad/s, for the paper's model's span tensions (default {SWINGARM_SPEED_RAD_S:g})",
+    )
+    sw.add_argument(
+        "--torque",
+        type=finite_float,
+        metavar="C",
+        help=f"driving-sprocket torque, N*m, > 0 (default {SWINGARM_TORQUE_NM:g})",
+    )
+    sw.add_argument(
+        "--tight-tension", type=tension_type, metavar="N", help="upper-span tension T_t, N, instead of the model"
+    )
+    sw.add_argument(
+        "--slack-tension", type=tension_type, metavar="N", help="lower-span tension T_s, N, instead of the model"
+    )
+    sw.add_argument("--csv", metavar="FILE", help="the sweep's numbers, SI units as named in the header")
+    sw.add_argument("--png", metavar="FILE", help="the figure")
     geo.set_defaults(func=cmd_geometry)
 
     cases = sub.add_parser("cases", help="the paper's validation cases and off-envelope operating points")
