@@ -1,0 +1,164 @@
+"""``engine_sim``: the reference engine model (``motorcycle_sim.engine``) in a
+ROS 2 graph, the driving-sprocket side of chain_drive's coupled mode.
+
+Messages to numbers and back, the timer, parameters and diagnostics; the
+physics is ``motorcycle_sim.engine``'s."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from std_msgs.msg import Float64, Int32
+
+from .common import SimNode, Spec, fmt, run, within
+from .engine import RPM, EngineModel, EngineParams
+
+NODE_NAME = "engine_sim"
+_D = EngineParams()
+
+SPECS: dict[str, Spec] = {
+    "curve_speed_rad_s": Spec(
+        list(_D.curve_speed_rad_s), "full-load curve: crank speeds, strictly increasing", "rad/s"
+    ),
+    "curve_torque_Nm": Spec(list(_D.curve_torque_Nm), "full-load curve: net crank torque at those speeds", "N*m"),
+    "rev_limit_rad_s": Spec(
+        _D.rev_limit_rad_s, "rev limiter: fuel cut at and above this crank speed", "rad/s", 1.0, 5000.0
+    ),
+    "engine_braking_Nm_s_per_rad": Spec(
+        _D.engine_braking_Nm_s_per_rad, "closed-throttle drag per crank speed", "N*m*s/rad", 0.0, 10.0
+    ),
+    "crank_inertia_kgm2": Spec(_D.crank_inertia_kgm2, "crank-side inertia at the crank", "kg*m^2", 1e-5, 10.0),
+    "gearbox_inertia_kgm2": Spec(
+        _D.gearbox_inertia_kgm2, "gearbox inertia past the clutch, at the countershaft", "kg*m^2", 1e-5, 10.0
+    ),
+    "primary_ratio": Spec(_D.primary_ratio, "crank turns per clutch-basket turn", "", 0.1, 10.0),
+    "gear_ratios": Spec(list(_D.gear_ratios), "gearbox input turns per countershaft turn, first gear first", ""),
+    "clutch_capacity_Nm": Spec(_D.clutch_capacity_Nm, "torque the engaged clutch holds, at the crank", "N*m", 0.0, 1e5),
+    "upshift_speed_rad_s": Spec(
+        _D.upshift_speed_rad_s,
+        "shift schedule: up at this crank speed (0: off, the gear topic rules)",
+        "rad/s",
+        0.0,
+        5000.0,
+    ),
+    "downshift_speed_rad_s": Spec(
+        _D.downshift_speed_rad_s, "shift schedule: down below this crank speed", "rad/s", 0.0, 5000.0
+    ),
+    "initial_gear": Spec(1, "the gear at start-up, until a gear message", "", 1, 10, read_only=True),
+    "limits.max_load_torque_Nm": Spec(5000.0, "engine/load_torque beyond +-this is rejected", "N*m", 1.0, 1e6),
+}
+MODEL_KEYS = tuple(k for k in SPECS if k in EngineParams().values())
+
+HELP = """usage: ros2 run motorcycle_sim engine_sim [--ros-args ...]
+
+Engine, clutch and gearbox up to the driving sprocket, stepped at rate_hz on
+the node's clock (use_sim_time follows /clock).  Topics (relative names):
+  in   engine/load_torque   std_msgs/Float64  the chain's load on the driving sprocket, N*m
+  in   throttle             std_msgs/Float64  0..1 (0 until the first message)
+  in   gear                 std_msgs/Int32    1..gears (ignored under a shift schedule)
+  in   clutch               std_msgs/Float64  engagement 0 (open) .. 1 (engaged, the default)
+  out  engine/speed         std_msgs/Float64  driving-sprocket (countershaft) speed, rad/s
+  out  engine/drive_torque  std_msgs/Float64  engine-side torque on the countershaft, N*m
+  out  engine/crank_speed   std_msgs/Float64  crank speed, rad/s
+  out  /diagnostics         1 Hz, 'engine_sim: engine', energy totals in J
+Parameters (ros2 param describe shows units and ranges): see params/engine_sim.yaml
+"""
+
+
+class EngineNode(SimNode):
+    TASK = "engine"
+    COUPLING = ("engine/load_torque",)
+
+    _model: EngineModel
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME, SPECS)
+        v = self._values
+        self._load = self.float_input(
+            "engine/load_torque",
+            0.0,
+            within(
+                lambda: -float(v["limits.max_load_torque_Nm"]), lambda: float(v["limits.max_load_torque_Nm"]), "N*m"
+            ),
+        )
+        self._throttle = self.float_input("throttle", 0.0, within(lambda: 0.0, lambda: 1.0, ""))
+        self._clutch = self.float_input("clutch", 1.0, within(lambda: 0.0, lambda: 1.0, ""))
+        self._gear = self.held(
+            "gear", float(v["initial_gear"]), within(lambda: 1.0, lambda: float(self._model.params.gears), "")
+        )
+        self.create_subscription(Int32, "gear", self._on_gear, 10)
+        self._p_speed = self.create_publisher(Float64, "engine/speed", 10)
+        self._p_torque = self.create_publisher(Float64, "engine/drive_torque", 10)
+        self._p_crank = self.create_publisher(Float64, "engine/crank_speed", 10)
+        p = self._model.params
+        self.get_logger().info(
+            f"{p.gears} gears, primary {p.primary_ratio:g}, {float(v['rate_hz']):g} Hz"
+            + (", shift schedule" if p.upshift_speed_rad_s > 0.0 else "")
+        )
+
+    def _on_gear(self, msg: Int32) -> None:
+        self.accept(self._gear, float(msg.data))
+
+    @staticmethod
+    def _params(values: dict[str, Any]) -> EngineParams:
+        return EngineParams.from_values({k: values[k] for k in MODEL_KEYS})
+
+    def _validate(self, values: dict[str, Any]) -> None:
+        params = self._params(values)
+        if values["initial_gear"] > params.gears:
+            raise ValueError(f"initial_gear: {values['initial_gear']} is more than the {params.gears} gear_ratios")
+
+    def _configure(self, values: dict[str, Any], startup: bool) -> None:
+        self._validate(values)
+        params = self._params(values)
+        if startup:
+            self._model = EngineModel(params, gear=int(values["initial_gear"]))
+        else:
+            self._model.set_params(params)
+
+    def _advance(self, dt: float) -> None:
+        gear = int(self._gear.value) if self._gear.received else None
+        if gear is not None and gear > self._model.params.gears:
+            gear = self._model.params.gears  # a held gear that fewer gear_ratios no longer allow
+        self._model.step(dt, self._load.value, self._throttle.value, gear, self._clutch.value)
+
+    def _publish(self, now_ns: int) -> None:
+        s = self._model.state
+        self.publish_finite(
+            (
+                (self._p_speed, Float64(data=s.countershaft_speed_rad_s), s.countershaft_speed_rad_s),
+                (self._p_torque, Float64(data=s.drive_torque_Nm), s.drive_torque_Nm),
+                (self._p_crank, Float64(data=s.crank_speed_rad_s), s.crank_speed_rad_s),
+            )
+        )
+
+    def _diagnostic_values(self) -> list[tuple[str, str]]:
+        s = self._model.state
+        p = self._model.params
+        return [
+            ("speed_rad_s", fmt(s.countershaft_speed_rad_s)),
+            ("crank_speed_rad_s", fmt(s.crank_speed_rad_s)),
+            ("crank_speed_rpm", f"{s.crank_speed_rad_s / RPM:.0f}"),
+            ("drive_torque_Nm", fmt(s.drive_torque_Nm)),
+            ("engine_torque_Nm", fmt(s.engine_torque_Nm)),
+            ("load_torque_Nm", fmt(self._load.value)),
+            ("throttle", fmt(self._throttle.value)),
+            ("clutch", fmt(self._clutch.value)),
+            ("gear", str(s.gear)),
+            ("shift_schedule", "on" if p.upshift_speed_rad_s > 0.0 else "off"),
+            ("clutch_locked", str(s.clutch_locked).lower()),
+            ("engine_work_J", fmt(s.engine_work_J)),
+            ("load_work_J", fmt(s.load_work_J)),
+            ("clutch_loss_J", fmt(s.clutch_loss_J)),
+            ("kinetic_energy_J", fmt(s.kinetic_energy_J)),
+        ]
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run(NODE_NAME, EngineNode, HELP, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,140 @@
+"""``vehicle_sim``: the reference motorcycle model (``motorcycle_sim.vehicle``)
+in a ROS 2 graph, the hub side of chain_drive's coupled mode.
+
+Messages to numbers and back, the timer, parameters and diagnostics; the
+physics is ``motorcycle_sim.vehicle``'s."""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+from nav_msgs.msg import Odometry
+from std_msgs.msg import Float64
+
+from .common import SimNode, Spec, fmt, run, within
+from .vehicle import VehicleModel, VehicleParams
+
+NODE_NAME = "vehicle_sim"
+_D = VehicleParams()
+
+SPECS: dict[str, Spec] = {
+    "mass_kg": Spec(_D.mass_kg, "vehicle with rider", "kg", 1.0, 1e5),
+    "wheel_radius_m": Spec(_D.wheel_radius_m, "rear tyre's rolling radius", "m", 0.05, 2.0),
+    "rear_wheel_inertia_kgm2": Spec(
+        _D.rear_wheel_inertia_kgm2, "rear wheel with tyre, disc and sprocket", "kg*m^2", 0.0, 100.0
+    ),
+    "front_wheel_inertia_kgm2": Spec(
+        _D.front_wheel_inertia_kgm2, "front wheel with tyre and discs", "kg*m^2", 0.0, 100.0
+    ),
+    "front_wheel_radius_m": Spec(_D.front_wheel_radius_m, "front tyre's rolling radius", "m", 0.05, 2.0),
+    "rolling_resistance_coefficient": Spec(_D.rolling_resistance_coefficient, "C_rr", "", 0.0, 1.0),
+    "drag_area_m2": Spec(_D.drag_area_m2, "CdA", "m^2", 0.0, 10.0),
+    "air_density_kg_m3": Spec(_D.air_density_kg_m3, "air density", "kg/m^3", 0.0, 2.0),
+    "grade_rad": Spec(_D.grade_rad, "road grade as an angle, + uphill", "rad", -0.5, 0.5),
+    "limits.max_hub_torque_Nm": Spec(10000.0, "wheel/torque beyond +-this is rejected", "N*m", 1.0, 1e6),
+    "limits.max_brake_torque_Nm": Spec(5000.0, "brake above this is rejected", "N*m", 0.0, 1e6),
+    "odom_frame_id": Spec("odom", "header.frame_id of vehicle/odometry"),
+    "base_frame_id": Spec("base_link", "child_frame_id of vehicle/odometry"),
+}
+MODEL_KEYS = tuple(VehicleParams().values())
+
+HELP = """usage: ros2 run motorcycle_sim vehicle_sim [--ros-args ...]
+
+Longitudinal motorcycle dynamics at the rear hub, stepped at rate_hz on the
+node's clock (use_sim_time follows /clock).  Topics (relative names):
+  in   wheel/torque      std_msgs/Float64   torque on the rear hub (from chain_drive), N*m
+  in   brake             std_msgs/Float64   rear brake torque, N*m, >= 0 (0 until the first message)
+  out  hub/speed         std_msgs/Float64   rear hub speed, rad/s
+  out  vehicle/speed     std_msgs/Float64   vehicle speed, m/s
+  out  vehicle/odometry  nav_msgs/Odometry  pose.position.x distance along the road (m),
+                                            twist.linear.x speed (m/s), frames odom_frame_id/base_frame_id
+  out  /diagnostics      1 Hz, 'vehicle_sim: vehicle', energy totals in J
+Parameters (ros2 param describe shows units and ranges): see params/vehicle_sim.yaml
+"""
+
+
+class VehicleNode(SimNode):
+    TASK = "vehicle"
+    COUPLING = ("wheel/torque",)
+
+    _model: VehicleModel
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME, SPECS)
+        v = self._values
+        self._hub = self.float_input(
+            "wheel/torque",
+            0.0,
+            within(lambda: -float(v["limits.max_hub_torque_Nm"]), lambda: float(v["limits.max_hub_torque_Nm"]), "N*m"),
+        )
+        self._brake = self.float_input(
+            "brake", 0.0, within(lambda: 0.0, lambda: float(v["limits.max_brake_torque_Nm"]), "N*m")
+        )
+        self._p_hub = self.create_publisher(Float64, "hub/speed", 10)
+        self._p_speed = self.create_publisher(Float64, "vehicle/speed", 10)
+        self._p_odom = self.create_publisher(Odometry, "vehicle/odometry", 10)
+        self._odom = Odometry()
+        self._odom.pose.pose.orientation.w = 1.0
+        p = self._model.params
+        self.get_logger().info(
+            f"{p.mass_kg:g} kg, r {p.wheel_radius_m:g} m, CdA {p.drag_area_m2:g} m^2, {float(v['rate_hz']):g} Hz"
+        )
+
+    def _validate(self, values: dict[str, Any]) -> None:
+        VehicleParams.from_values({k: values[k] for k in MODEL_KEYS})
+        for key in ("odom_frame_id", "base_frame_id"):
+            if not isinstance(values[key], str):
+                raise ValueError(f"{key}: must be a string")
+
+    def _configure(self, values: dict[str, Any], startup: bool) -> None:
+        params = VehicleParams.from_values({k: values[k] for k in MODEL_KEYS})
+        if startup:
+            self._model = VehicleModel(params)
+        else:
+            self._model.set_params(params)
+
+    def _advance(self, dt: float) -> None:
+        self._model.step(dt, self._hub.value, self._brake.value)
+
+    def _publish(self, now_ns: int) -> None:
+        s = self._model.state
+        odom = self._odom
+        odom.header.stamp.sec, odom.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
+        odom.header.frame_id = self._values["odom_frame_id"]
+        odom.child_frame_id = self._values["base_frame_id"]
+        odom.pose.pose.position.x = s.distance_m
+        odom.twist.twist.linear.x = s.speed_m_s
+        self.publish_finite(
+            (
+                (self._p_hub, Float64(data=s.hub_speed_rad_s), s.hub_speed_rad_s),
+                (self._p_speed, Float64(data=s.speed_m_s), s.speed_m_s),
+                (self._p_odom, odom, s.distance_m),
+            )
+        )
+
+    def _diagnostic_values(self) -> list[tuple[str, str]]:
+        s = self._model.state
+        return [
+            ("hub_speed_rad_s", fmt(s.hub_speed_rad_s)),
+            ("speed_m_s", fmt(s.speed_m_s)),
+            ("speed_km_h", f"{s.speed_m_s * 3.6:.2f}"),
+            ("distance_m", fmt(s.distance_m)),
+            ("hub_torque_Nm", fmt(self._hub.value)),
+            ("brake_torque_Nm", fmt(self._brake.value)),
+            ("hub_work_J", fmt(s.hub_work_J)),
+            ("rolling_loss_J", fmt(s.rolling_loss_J)),
+            ("aero_loss_J", fmt(s.aero_loss_J)),
+            ("brake_loss_J", fmt(s.brake_loss_J)),
+            ("grade_energy_J", fmt(s.grade_energy_J)),
+            ("kinetic_energy_J", fmt(s.kinetic_energy_J)),
+        ]
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run(NODE_NAME, VehicleNode, HELP, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

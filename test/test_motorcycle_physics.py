@@ -1,0 +1,269 @@
+"""motorcycle_sim's engine and vehicle models (no ROS) against physics solved
+independently here: the coast-down ODE (closed form and scipy's solve_ivp),
+the top speed for a constant hub power (brentq on P = (F_roll + F_aero) v),
+the engine's torque balance on its full-load curve (numpy's interp and
+brentq), the open clutch's free bodies, the energy books and the brake."""
+
+from __future__ import annotations
+
+import math
+from itertools import pairwise
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+from motorcycle_sim.engine import EngineModel, EngineParams
+from motorcycle_sim.vehicle import VehicleModel, VehicleParams
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+ROOT = Path(__file__).resolve().parent.parent
+G = 9.80665
+DT = 1e-3
+
+# The parameters as numbers, read from the parameter files the nodes ship
+# (not from the models): the oracle's physics is written out below.
+ENGINE_YAML = yaml.safe_load((ROOT / "params" / "engine_sim.yaml").read_text())["engine_sim"]["ros__parameters"]
+VEHICLE_YAML = yaml.safe_load((ROOT / "params" / "vehicle_sim.yaml").read_text())["vehicle_sim"]["ros__parameters"]
+M = float(VEHICLE_YAML["mass_kg"])
+R = float(VEHICLE_YAML["wheel_radius_m"])
+M_EFF = (
+    M
+    + (
+        VEHICLE_YAML["rear_wheel_inertia_kgm2"]
+        + VEHICLE_YAML["front_wheel_inertia_kgm2"] * (R / VEHICLE_YAML["front_wheel_radius_m"]) ** 2
+    )
+    / R**2
+)
+"""Mass with the wheels' inertia as seen at the road, kg."""
+CRR = float(VEHICLE_YAML["rolling_resistance_coefficient"])
+HALF_RHO_CDA = 0.5 * float(VEHICLE_YAML["air_density_kg_m3"]) * float(VEHICLE_YAML["drag_area_m2"])
+
+
+def resistance_N(v: float, grade: float = 0.0) -> float:
+    return CRR * M * G * math.cos(grade) + HALF_RHO_CDA * v * abs(v) + M * G * math.sin(grade)
+
+
+def test_parameter_files_are_the_defaults() -> None:
+    engine = {k: ENGINE_YAML[k] for k in EngineParams().values()}
+    vehicle = {k: VEHICLE_YAML[k] for k in VehicleParams().values()}
+    assert EngineParams.from_values(engine) == EngineParams()
+    assert VehicleParams.from_values(vehicle) == VehicleParams()
+
+
+# -- vehicle ------------------------------------------------------------------
+
+
+def test_coast_down_on_the_flat_follows_the_closed_form() -> None:
+    """m_eff dv/dt = -(a + b v^2): v = sqrt(a/b) tan(atan(v0 sqrt(b/a)) - sqrt(a b) t / m_eff)."""
+    v0 = 60.0
+    a, b = CRR * M * G, HALF_RHO_CDA
+    k = math.sqrt(a * b) / M_EFF
+    phase = math.atan(v0 * math.sqrt(b / a))
+    t_stop = phase / k
+
+    def v_exact(t: float) -> float:
+        return math.sqrt(a / b) * math.tan(phase - k * t) if t < t_stop else 0.0
+
+    model = VehicleModel(VehicleParams(), hub_speed_rad_s=v0 / R)
+    t = 0.0
+    checked = 0
+    for check in (5.0, 20.0, 60.0, 0.9 * t_stop):
+        while t < check - 1e-9:
+            s = model.step(DT, 0.0)
+            t += DT
+        assert s.speed_m_s == pytest.approx(v_exact(t), rel=2e-4), f"t = {t:.3f} s"
+        checked += 1
+    while t < t_stop + 5.0:
+        s = model.step(DT, 0.0)
+        t += DT
+        assert s.speed_m_s >= 0.0
+    assert checked == 4
+    assert s.speed_m_s == 0.0, "resistance alone never reverses it: it stops and stays"
+
+
+def test_coast_down_uphill_follows_solve_ivp() -> None:
+    grade, v0 = 0.03, 40.0
+    sol = solve_ivp(
+        lambda _t, y: [-resistance_N(y[0], grade) / M_EFF, y[0]],
+        (0.0, 10.0),
+        [v0, 0.0],
+        rtol=1e-10,
+        atol=1e-10,
+        dense_output=True,
+    )
+    model = VehicleModel(VehicleParams(grade_rad=grade), hub_speed_rad_s=v0 / R)
+    for n in range(1, 10001):
+        s = model.step(DT, 0.0)
+        if n % 2500 == 0:
+            v_ref, x_ref = sol.sol(n * DT)
+            assert s.speed_m_s == pytest.approx(v_ref, rel=2e-4)
+            assert s.distance_m == pytest.approx(x_ref, rel=2e-4)
+
+
+@pytest.mark.parametrize("power_W", [50e3, 100e3, 149.7e3])
+def test_top_speed_for_a_constant_hub_power(power_W: float) -> None:
+    v_top = brentq(lambda v: power_W - resistance_N(v) * v, 1.0, 200.0, xtol=1e-12)
+    model = VehicleModel(VehicleParams(), hub_speed_rad_s=30.0 / R)
+    s = model.state
+    for _ in range(200_000):
+        s = model.step(DT, power_W / s.hub_speed_rad_s)
+    assert s.speed_m_s == pytest.approx(v_top, rel=1e-6)
+
+
+def test_vehicle_energy_books_close() -> None:
+    params = VehicleParams(grade_rad=0.02)
+    model = VehicleModel(params)
+    s = model.state
+    hub_work = 0.0
+    for n in range(40_000):
+        t = n * DT
+        hub = 400.0 if t < 15.0 else -30.0 if t < 25.0 else 0.0
+        brake = 800.0 if 30.0 <= t < 32.0 else 0.0
+        w_old = s.hub_speed_rad_s
+        s = model.step(DT, hub, brake)
+        hub_work += hub * (w_old + s.hub_speed_rad_s) / 2.0 * DT  # at the step's mean speed
+    assert s.speed_m_s > 5.0, "the scenario keeps it moving forward"
+    kinetic = 0.5 * M_EFF * s.speed_m_s**2
+    rolling = CRR * M * G * math.cos(params.grade_rad) * s.distance_m  # it only went forward
+    grade = M * G * math.sin(params.grade_rad) * s.distance_m
+    assert s.kinetic_energy_J == pytest.approx(kinetic, rel=1e-12)
+    assert s.rolling_loss_J == pytest.approx(rolling, rel=1e-12)
+    assert s.grade_energy_J == pytest.approx(grade, rel=1e-12)
+    assert s.hub_work_J == pytest.approx(hub_work, rel=1e-6)
+    assert s.brake_loss_J > 0.0 and s.aero_loss_J > 0.0
+    losses = s.rolling_loss_J + s.aero_loss_J + s.brake_loss_J + s.grade_energy_J + s.kinetic_energy_J
+    assert s.hub_work_J == pytest.approx(losses, rel=1e-9)
+
+
+def test_brake_never_reverses_the_motion() -> None:
+    model = VehicleModel(VehicleParams(), hub_speed_rad_s=20.0 / R)
+    speeds = [model.state.speed_m_s]
+    for _ in range(5000):  # hard braking with engine braking on the hub
+        speeds.append(model.step(DT, -80.0, 1500.0).speed_m_s)
+    assert speeds[-1] == 0.0
+    assert all(b <= a for a, b in pairwise(speeds)), "it only slows down"
+    assert min(speeds) == 0.0
+    # At rest: the brake and rolling resistance hold it against a torque
+    # smaller than their sum, in either direction, and start nothing alone.
+    hold = R * CRR * M * G + 200.0
+    for hub in (0.0, 0.99 * hold, -0.99 * hold):
+        for _ in range(1000):
+            s = model.step(DT, hub, 200.0)
+        assert s.hub_speed_rad_s == 0.0
+    assert model.step(DT, 1.01 * hold, 200.0).hub_speed_rad_s > 0.0
+
+
+# -- engine -------------------------------------------------------------------
+
+CURVE_W = np.array(ENGINE_YAML["curve_speed_rad_s"])
+CURVE_T = np.array(ENGINE_YAML["curve_torque_Nm"])
+C_DRAG = float(ENGINE_YAML["engine_braking_Nm_s_per_rad"])
+J_E = float(ENGINE_YAML["crank_inertia_kgm2"])
+J_G = float(ENGINE_YAML["gearbox_inertia_kgm2"])
+
+
+def ratio(gear: int) -> float:
+    return float(ENGINE_YAML["primary_ratio"] * ENGINE_YAML["gear_ratios"][gear - 1])
+
+
+def crank_torque(w: float, throttle: float) -> float:
+    return throttle * float(np.interp(w, CURVE_W, CURVE_T)) - (1.0 - throttle) * C_DRAG * w
+
+
+@pytest.mark.parametrize(("gear", "throttle", "crank_load_Nm"), [(6, 1.0, 100.0), (6, 0.6, 50.0), (3, 1.0, 105.0)])
+def test_engine_settles_where_the_curve_meets_the_load(gear: int, throttle: float, crank_load_Nm: float) -> None:
+    """Up to speed without load, then a constant load: the stable balance is
+    on the curve's falling side, between peak torque and the limiter."""
+    i = ratio(gear)
+    w_expected = brentq(lambda w: crank_torque(w, throttle) - crank_load_Nm, 1151.92, 1518.0, xtol=1e-12)
+    model = EngineModel(EngineParams(), gear=gear)
+    while model.state.crank_speed_rad_s < 1400.0:
+        model.step(DT, 0.0, throttle)
+    for _ in range(10_000):
+        s = model.step(DT, crank_load_Nm * i, throttle)
+    assert s.clutch_locked
+    assert s.crank_speed_rad_s == pytest.approx(w_expected, rel=1e-9)
+    assert s.countershaft_speed_rad_s == pytest.approx(w_expected / i, rel=1e-9)
+    assert s.drive_torque_Nm == pytest.approx(crank_load_Nm * i, rel=1e-9)
+
+
+def test_locked_driveline_accelerates_its_reflected_inertia() -> None:
+    """J_e (i_p i_g)^2 + J_g at the countershaft, driven by i T_eng - load."""
+    model = EngineModel(EngineParams(), gear=2, countershaft_speed_rad_s=300.0)
+    i = ratio(2)
+    s = model.step(DT, 80.0, 1.0)
+    acc = (i * crank_torque(300.0 * i, 1.0) - 80.0) / (J_E * i * i + J_G)
+    assert (s.countershaft_speed_rad_s - 300.0) / DT == pytest.approx(acc, rel=1e-9)
+
+
+def test_open_clutch_decouples_crank_and_countershaft() -> None:
+    model = EngineModel(EngineParams(), gear=1, countershaft_speed_rad_s=200.0)
+    w_e0 = 200.0 * ratio(1)
+    s = model.step(DT, 50.0, 0.5, clutch=0.0)
+    assert not s.clutch_locked and s.drive_torque_Nm == 0.0
+    assert (s.countershaft_speed_rad_s - 200.0) / DT == pytest.approx(-50.0 / J_G, rel=1e-9)
+    assert (s.crank_speed_rad_s - w_e0) / DT == pytest.approx(crank_torque(w_e0, 0.5) / J_E, rel=1e-9)
+
+
+def test_rev_limiter_cuts_the_fuel() -> None:
+    model = EngineModel(EngineParams(), gear=6)
+    peak = 0.0
+    for _ in range(5000):
+        peak = max(peak, model.step(DT, 0.0, 1.0).crank_speed_rad_s)
+    limit = ENGINE_YAML["rev_limit_rad_s"]
+    assert limit <= peak < limit * 1.01
+    # Above the limit the engine is motored: the drag alone.
+    model = EngineModel(EngineParams(), gear=6, countershaft_speed_rad_s=1.05 * limit / ratio(6))
+    assert model.step(DT, 0.0, 1.0).engine_torque_Nm == pytest.approx(-C_DRAG * 1.05 * limit)
+
+
+def test_engine_energy_books_close() -> None:
+    """A launch on a slipping clutch, shifts (each slips the clutch), a
+    throttle chop and an open clutch: engine work = load work + clutch loss
+    + kinetic energy, with the kinetic energy and the load work summed here."""
+    model = EngineModel(EngineParams(upshift_speed_rad_s=1400.0, downshift_speed_rad_s=600.0))
+    w_e, w_cs = 0.0, 0.0
+    s = model.state
+    load_work = 0.0
+    gears = set()
+    for n in range(30_000):
+        t = n * DT
+        throttle = 1.0 if t < 20.0 else 0.0
+        clutch = min(1.0, t) if t < 26.0 else 0.0
+        load = 3.4e-4 * w_cs * abs(w_cs) + 5.0  # the default bike's resistance at the 16/40 sprocket
+        s = model.step(DT, load, throttle, clutch=clutch)
+        gears.add(s.gear)
+        load_work += load * (w_cs + s.countershaft_speed_rad_s) / 2.0 * DT
+        w_e, w_cs = s.crank_speed_rad_s, s.countershaft_speed_rad_s
+    assert gears == {1, 2, 3, 4, 5, 6}
+    kinetic = 0.5 * J_E * w_e**2 + 0.5 * J_G * w_cs**2
+    assert s.kinetic_energy_J == pytest.approx(kinetic, rel=1e-12)
+    # The model's load work takes the speeds before a lock within the step
+    # (the lock is at its end); the sum here the speeds after it.
+    assert s.load_work_J == pytest.approx(load_work, rel=1e-6)
+    assert s.clutch_loss_J > 0.0
+    assert s.engine_work_J == pytest.approx(s.load_work_J + s.clutch_loss_J + kinetic, rel=1e-9)
+
+
+@pytest.mark.parametrize(
+    "change",
+    [
+        {"curve_speed_rad_s": (100.0, 100.0)},
+        {"curve_torque_Nm": (1.0, 2.0)},
+        {"gear_ratios": (2.0, -1.0)},
+        {"crank_inertia_kgm2": 0.0},
+        {"rev_limit_rad_s": math.nan},
+        {"upshift_speed_rad_s": 1400.0, "downshift_speed_rad_s": 1350.0},
+    ],
+)
+def test_engine_rejects_bad_parameters(change: dict[str, object]) -> None:
+    with pytest.raises(ValueError, match=next(iter(change))):
+        EngineParams.from_values(change)
+
+
+@pytest.mark.parametrize("change", [{"mass_kg": 0.0}, {"drag_area_m2": -0.1}, {"grade_rad": math.inf}, {"cda": 0.3}])
+def test_vehicle_rejects_bad_parameters(change: dict[str, float]) -> None:
+    with pytest.raises(ValueError, match=next(iter(change))):
+        VehicleParams.from_values(change)
