@@ -40,8 +40,8 @@ $(WS)/log:
 build: | $(WS)/log
 
 lint: $(STAMP)
-	$(VENV)/bin/ruff check chain_model_py ros_ws/src/chain_drive test
-	$(VENV)/bin/ruff format --check chain_model_py ros_ws/src/chain_drive test
+	$(VENV)/bin/ruff check chain_model_py ros_ws/src/chain_drive ros_ws/src/motorcycle_sim test
+	$(VENV)/bin/ruff format --check chain_model_py ros_ws/src/chain_drive ros_ws/src/motorcycle_sim test
 	$(VENV)/bin/mypy
 
 test: build lint
