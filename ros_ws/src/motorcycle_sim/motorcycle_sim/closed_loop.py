@@ -1,0 +1,202 @@
+"""The reference vehicle graph in one process: engine, coupled chain and
+motorcycle stepped together at one rate, with the causality of the graph
+over DDS (each model steps on the others' outputs of the last tick).
+Plain Python, no ROS: the oracles of the graph's tests and the demo's
+figures come from here and from the graph's recordings alike.
+
+A ride is the driver's script (``Ride``): a clutch launch at full throttle,
+the gears shifted by the engine's schedule, a throttle chop at a given time
+and engine braking to the end.  ``ride_figures`` reads the traces a ride
+leaves (from this loop or from a recording of the graph) and gives what a
+user asks of a sprocket pair: the 0-100 and 0-200 km/h times, the top
+speed, the energy the chain lost, the peak tight-span tension and the
+driveline shunt after the chop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import numpy.typing as npt
+from chain_model_py.coupled import CoupledDrive, CoupledState
+
+from chain_model_py import ChainModel
+
+from .engine import EngineModel, EngineParams, EngineState
+from .vehicle import VehicleModel, VehicleParams, VehicleState
+
+FloatArray = npt.NDArray[np.float64]
+
+KMH = 1.0 / 3.6
+"""m/s per km/h."""
+
+
+@dataclass(frozen=True)
+class Ride:
+    """The driver's script, s from the start: the clutch engages linearly
+    over ``launch_s`` at full throttle, the throttle closes at ``chop_s``
+    and stays closed to ``end_s``; no brake."""
+
+    launch_s: float = 1.0
+    chop_s: float = 40.0
+    end_s: float = 43.0
+
+    def controls(self, t: float) -> tuple[float, float]:
+        """(throttle, clutch) at time t, both 0-1."""
+        clutch = min(1.0, t / self.launch_s) if self.launch_s > 0.0 else 1.0
+        return (1.0 if t < self.chop_s else 0.0), clutch
+
+
+class Sample(NamedTuple):
+    """One tick of the loop."""
+
+    time_s: float
+    engine: EngineState
+    drive: CoupledState
+    vehicle: VehicleState
+
+
+class ClosedLoop:
+    """Engine, chain and vehicle, each stepped explicitly on the others'
+    last outputs, as the three nodes of the graph step on the messages of
+    the last tick."""
+
+    def __init__(
+        self,
+        engine: EngineParams,
+        vehicle: VehicleParams,
+        chain: ChainModel,
+        gear: int = 1,
+        hub_speed_rad_s: float = 0.0,
+    ) -> None:
+        ratio = chain.params.driving_teeth / chain.params.driven_teeth
+        self.engine = EngineModel(engine, gear, hub_speed_rad_s / ratio)
+        self.vehicle = VehicleModel(vehicle, hub_speed_rad_s)
+        self.drive = CoupledDrive(chain)
+        self.time_s = 0.0
+        self.last = Sample(0.0, self.engine.state, self.drive.step(0.0, *self._speeds()), self.vehicle.state)
+
+    def _speeds(self) -> tuple[float, float]:
+        return self.engine.state.countershaft_speed_rad_s, self.vehicle.state.hub_speed_rad_s
+
+    def step(self, dt_s: float, throttle: float, clutch: float = 1.0, brake_Nm: float = 0.0) -> Sample:
+        """One tick of ``dt_s``: the chain on the speeds of the last tick,
+        then the engine and the vehicle on the chain's torques of the last
+        tick."""
+        load, hub = self.last.drive.load_torque_Nm, self.last.drive.hub_torque_Nm
+        drive = self.drive.step(dt_s, *self._speeds())
+        engine = self.engine.step(dt_s, load, throttle, None, clutch)
+        vehicle = self.vehicle.step(dt_s, hub, brake_Nm)
+        self.time_s += dt_s
+        self.last = Sample(self.time_s, engine, drive, vehicle)
+        return self.last
+
+
+def ride(loop: ClosedLoop, script: Ride, dt_s: float = 1e-3) -> list[Sample]:
+    """The loop driven by ``script`` from its start to its end, one sample a tick."""
+    samples = [loop.last]
+    for k in range(1, round(script.end_s / dt_s) + 1):
+        throttle, clutch = script.controls((k - 1) * dt_s)
+        samples.append(loop.step(dt_s, throttle, clutch))
+    return samples
+
+
+class Traces(NamedTuple):
+    """What a ride leaves, one entry a tick: the graph's outputs."""
+
+    time_s: FloatArray
+    speed_m_s: FloatArray
+    """Vehicle speed."""
+    hub_torque_Nm: FloatArray
+    tight_tension_N: FloatArray
+    loss_power_W: FloatArray
+    """The paper's loss power of the chain at its operating point."""
+    chain_force_N: FloatArray
+    """0 while the chain is slack (within its lash)."""
+
+
+def traces(samples: list[Sample]) -> Traces:
+    """The traces of a ride of the loop in this process."""
+    return Traces(
+        np.array([s.time_s for s in samples]),
+        np.array([s.vehicle.speed_m_s for s in samples]),
+        np.array([s.drive.hub_torque_Nm for s in samples]),
+        np.array([s.drive.result.tight_tension_N for s in samples]),
+        np.array([s.drive.result.loss_power_W for s in samples]),
+        np.array([s.drive.chain_force_N for s in samples]),
+    )
+
+
+class RideFigures(NamedTuple):
+    """What a ride says about a sprocket pair."""
+
+    time_to_100_kmh_s: float
+    """nan if never reached."""
+    time_to_200_kmh_s: float
+    top_speed_kmh: float
+    """The highest vehicle speed before the chop."""
+    chain_loss_J: float
+    """The paper's chain losses integrated over the ride."""
+    peak_tight_tension_N: float
+    shunt_peak_to_peak_Nm: float
+    """The hub torque's swing in the second after the chop."""
+    shunt_frequency_Hz: float
+    """The frequency of its ringing once the chain stays taut (after the
+    last crossing of the lash in that second); nan if it does not ring."""
+
+
+def time_to_speed_s(t: FloatArray, v: FloatArray, speed_m_s: float) -> float:
+    """The first time ``v`` reaches ``speed_m_s``, interpolated between ticks, s (nan if never)."""
+    above = np.flatnonzero(v >= speed_m_s)
+    if above.size == 0:
+        return math.nan
+    k = int(above[0])
+    if k == 0:
+        return float(t[0])
+    return float(t[k - 1] + (speed_m_s - v[k - 1]) * (t[k] - t[k - 1]) / (v[k] - v[k - 1]))
+
+
+def ring_frequency_Hz(t: FloatArray, x: FloatArray) -> float:
+    """The frequency of a decaying oscillation of ``x``, from the spacing of
+    its extrema (maxima and minima alternate, half a period apart), Hz.
+    The ringing ends at the first swing under a tenth of the first one, so
+    that a slow drift and the flat tail's rounding do not count.  nan with
+    fewer than three extrema."""
+    slope = np.sign(np.diff(x))
+    turns = np.flatnonzero(slope[1:] * slope[:-1] < 0) + 1
+    if turns.size < 3:
+        return math.nan
+    swings = np.abs(np.diff(x[turns]))
+    small = np.flatnonzero(swings < 0.1 * swings[0])
+    turns = turns[: small[0] + 1] if small.size else turns
+    if turns.size < 3:
+        return math.nan
+    # Each extremum's time to a fraction of a tick: the vertex of the
+    # parabola through it and its neighbours.
+    before, at, after = x[turns - 1], x[turns], x[turns + 1]
+    curvature = before - 2.0 * at + after
+    shift = np.divide(0.5 * (before - after), curvature, out=np.zeros_like(at), where=curvature != 0.0)
+    times = t[turns] + shift * (t[turns + 1] - t[turns - 1]) / 2.0
+    return float(1.0 / (2.0 * np.mean(np.diff(times))))
+
+
+def ride_figures(tr: Traces, script: Ride) -> RideFigures:
+    """The figures of a ride's traces (any tick spacing)."""
+    t, v = tr.time_s, tr.speed_m_s
+    before = t < script.chop_s
+    after = (t >= script.chop_s) & (t < script.chop_s + 1.0)
+    shunt = tr.hub_torque_Nm[after]
+    slack = np.flatnonzero(after & (tr.chain_force_N == 0.0))
+    taut = after & (t > t[slack[-1]]) if slack.size else after
+    return RideFigures(
+        time_to_speed_s(t, v, 100.0 * KMH),
+        time_to_speed_s(t, v, 200.0 * KMH),
+        float(np.max(v[before]) / KMH) if before.any() else math.nan,
+        float(np.trapezoid(tr.loss_power_W, t)),
+        float(np.max(tr.tight_tension_N)),
+        float(np.ptp(shunt)) if shunt.size else math.nan,
+        ring_frequency_Hz(t[taut], tr.hub_torque_Nm[taut]) if taut.sum() > 3 else math.nan,
+    )

@@ -1,0 +1,119 @@
+"""The reference vehicle graph in one process (motorcycle_sim.closed_loop):
+engine, coupled chain with a cush drive, motorcycle.  Oracles: the top
+speed solved independently from the power balance, the whole graph's
+energy books, and the linearised two-inertia frequency of the shunt after
+a throttle chop."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from chain_model_py.geometry import kinematic_radius_m
+from motorcycle_sim.closed_loop import ClosedLoop, Ride, ride, ride_figures, traces
+from motorcycle_sim.engine import EngineParams, full_load_torque_Nm
+from motorcycle_sim.vehicle import GRAVITY_M_S2, VehicleParams
+from scipy.optimize import brentq
+
+from chain_model_py import ChainModel, ChainParams
+
+RPM = math.pi / 30.0
+ENGINE = EngineParams(upshift_speed_rad_s=13500 * RPM)
+VEHICLE = VehicleParams()
+
+
+def chain(driving: int = 16, driven: int = 40, **drive: float) -> ChainModel:
+    values: dict[str, object] = {"sprocket_set": "", "driving_teeth": driving, "driven_teeth": driven}
+    values.update({f"drive.{k}": v for k, v in {"cush_stiffness": 5000.0, **drive}.items()})
+    return ChainModel(ChainParams.from_values(values))
+
+
+def top_speed_m_s(model: ChainModel, gear: int) -> float:
+    """Where the engine's full-load power at the wheel, times the chain's
+    efficiency there, meets rolling and aero resistance (flat road)."""
+    p, v = model.params, VEHICLE
+    i = ENGINE.ratio(gear)
+
+    def surplus_N(speed: float) -> float:
+        hub = speed / v.wheel_radius_m
+        countershaft = hub * p.driven_teeth / p.driving_teeth
+        torque = i * full_load_torque_Nm(ENGINE, i * countershaft)
+        efficiency = model.evaluate(countershaft, torque).efficiency
+        wheel_power = efficiency * torque * countershaft
+        resistance = v.rolling_resistance_coefficient * v.mass_kg * GRAVITY_M_S2 + v.aero_force_N(speed)
+        return wheel_power / speed - resistance
+
+    return float(brentq(surplus_N, 50.0, 120.0, xtol=1e-9))
+
+
+@pytest.mark.parametrize(("driving", "driven"), [(16, 40), (15, 36)])
+def test_top_speed_is_where_wheel_power_meets_the_resistance(driving: int, driven: int) -> None:
+    model = chain(driving, driven)
+    script = Ride(chop_s=70.0, end_s=70.0)
+    samples = ride(ClosedLoop(ENGINE, VEHICLE, model), script)
+    end = samples[-1]
+    assert end.engine.gear == ENGINE.gears  # power-limited in top gear, below the limiter
+    assert end.engine.crank_speed_rad_s < ENGINE.rev_limit_rad_s
+    # 70 s is 12 of the approach's time constants at top speed: settled to 1e-5.
+    assert end.vehicle.speed_m_s == pytest.approx(top_speed_m_s(model, ENGINE.gears), rel=2e-4)
+
+
+def test_the_whole_graphs_energy_books_close() -> None:
+    """Engine work = chain losses + clutch + rolling + aero + brake + the
+    kinetic and stored energies, over a launch, the shifts, a chop and
+    engine braking; to what the models' different step rules leave (the
+    engine and vehicle count work on their step's mean speed, the chain on
+    the speeds it held)."""
+    script = Ride(chop_s=12.0, end_s=15.0)
+    end = ride(ClosedLoop(ENGINE, VEHICLE, chain()), script)[-1]
+    e, d, v = end.engine, end.drive, end.vehicle
+    chain_losses = d.energy_lost_driving_J + d.energy_lost_driven_J + d.energy_lost_damping_J + d.energy_lost_cush_J
+    spent = (
+        chain_losses
+        + e.clutch_loss_J
+        + v.rolling_loss_J
+        + v.aero_loss_J
+        + v.brake_loss_J
+        + v.grade_energy_J
+        + e.kinetic_energy_J
+        + v.kinetic_energy_J
+        + d.stored_energy_J
+    )
+    assert chain_losses > 0.01 * e.engine_work_J  # the chain's share is in the books, not lost in rounding
+    assert spent == pytest.approx(e.engine_work_J, rel=1e-3)
+
+
+@pytest.mark.parametrize("cush_stiffness", [2000.0, 5000.0])
+def test_the_shunt_after_a_chop_rings_at_the_two_inertia_frequency(cush_stiffness: float) -> None:
+    """In top gear at 180 km/h, full throttle, then closed: the chain crosses
+    its lash into engine braking and the driveline rings at
+    omega^2 = k_eq (1/J_E + 1/J_V), all at the hub: J_E the locked engine's
+    inertia at the countershaft times (N2/N1)^2, J_V the vehicle's, k_eq the
+    chain (k r_c^2) and the cush drive in series."""
+    model = chain(cush_stiffness=cush_stiffness)
+    loop = ClosedLoop(ENGINE, VEHICLE, model, gear=6, hub_speed_rad_s=50.0 / VEHICLE.wheel_radius_m)
+    script = Ride(launch_s=0.0, chop_s=3.0, end_s=4.5)
+    figures = ride_figures(traces(ride(loop, script)), script)
+    q = model.params.drive
+    r_p, r_c = (kinematic_radius_m(n, model.params.pitch_m) for n in (16, 40))
+    j_e = ENGINE.reflected_inertia_kgm2(6) * (r_c / r_p) ** 2
+    j_v = VEHICLE.inertia_at_hub_kgm2
+    k_eq = 1.0 / (1.0 / (q.chain_stiffness * r_c**2) + 1.0 / q.cush_stiffness)
+    expected_Hz = math.sqrt(k_eq * (1.0 / j_e + 1.0 / j_v)) / (2.0 * math.pi)
+    assert figures.shunt_frequency_Hz == pytest.approx(expected_Hz, rel=0.04)
+    assert figures.shunt_peak_to_peak_Nm > 500.0  # a real shunt: drive to engine braking through the lash
+
+
+def test_a_launch_gives_the_figures_a_rider_asks_for() -> None:
+    """Plausibility against the physics, not against a recording: 0-100
+    km/h under full power takes longer than the kinetic energy over the
+    peak power, and the tight span peaks above its steady pull in first."""
+    script = Ride(chop_s=8.0, end_s=9.0)
+    model = chain()
+    figures = ride_figures(traces(ride(ClosedLoop(ENGINE, VEHICLE, model), script)), script)
+    kinetic = 0.5 * VEHICLE.inertia_at_hub_kgm2 * (100.0 / 3.6 / VEHICLE.wheel_radius_m) ** 2
+    assert figures.time_to_100_kmh_s > kinetic / 150e3
+    assert figures.time_to_100_kmh_s < figures.time_to_200_kmh_s < script.chop_s
+    first_gear_pull = ENGINE.ratio(1) * max(ENGINE.curve_torque_Nm) / model.driving_pitch_radius_m
+    assert figures.peak_tight_tension_N > 0.5 * first_gear_pull
+    assert figures.chain_loss_J > 0.0
