@@ -14,6 +14,7 @@ ROS_ENV := source $(VENV)/bin/activate && export AMENT_PREFIX_PATH=$(VENV) && \
 
 # `ros2 run chain_drive X` runs $(LIB)/X; there is no ros2 CLI on these machines.
 LIB := $(WS)/install/chain_drive/lib/chain_drive
+MS_LIB := $(WS)/install/motorcycle_sim/lib/motorcycle_sim
 
 .PHONY: all setup build test lint demo bench bags params clean
 
@@ -48,7 +49,7 @@ test: build lint
 	$(ROS_ENV) && python -m pytest
 
 demo: build
-	$(ROS_ENV) && chain-model cases && echo && $(LIB)/chain-drive-demo
+	$(ROS_ENV) && chain-model cases && echo && $(LIB)/chain-drive-demo && echo && $(MS_LIB)/motorcycle-demo
 
 bags: build
 	$(ROS_ENV) && $(LIB)/chain-bag generate --out bags

@@ -12,12 +12,15 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>nav_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>chain_drive</exec_depend>
+  <exec_depend>chain_model_py</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>domain_coordinator</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-scipy</test_depend>
   <test_depend>python3-yaml</test_depend>
-  <test_depend>chain_drive</test_depend>
-  <test_depend>domain_coordinator</test_depend>
   <test_depend>ament_index_python</test_depend>
 
   <export>

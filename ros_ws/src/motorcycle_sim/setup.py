@@ -1,3 +1,5 @@
+from glob import glob
+
 from setuptools import find_packages, setup
 
 PACKAGE = "motorcycle_sim"
@@ -11,6 +13,7 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         # params links to the repository's params/: one copy of every file.
         (f"share/{PACKAGE}/params", ["params/engine_sim.yaml", "params/vehicle_sim.yaml"]),
+        (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -22,6 +25,7 @@ setup(
         "console_scripts": [
             "engine_sim = motorcycle_sim.engine_node:main",
             "vehicle_sim = motorcycle_sim.vehicle_node:main",
+            "motorcycle-demo = motorcycle_sim.demo:main",
         ],
     },
 )

@@ -1,0 +1,92 @@
+"""The closed-loop vehicle graph: chain_drive_node in coupled mode between
+engine_sim and vehicle_sim, and a recorder.
+
+ros2 launch motorcycle_sim closed_loop.launch.py
+ros2 launch motorcycle_sim closed_loop.launch.py driving_teeth:=15 driven_teeth:=36 record:=false
+ros2 topic pub /throttle std_msgs/msg/Float64 "{data: 1.0}"
+
+The rider's inputs (throttle, clutch, gear, brake) are the user's; the
+motorcycle-demo executable rides the same graph by a script.
+"""
+
+import math
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, ExecuteProcess
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+from launch_ros.substitutions import ExecutableInPackage
+
+RECORDED = [
+    "/throttle",
+    "/clutch",
+    "/engine/speed",
+    "/engine/load_torque",
+    "/hub/speed",
+    "/wheel/torque",
+    "/vehicle/speed",
+    "/chain/force",
+    "/chain/tight_span_tension",
+    "/chain/loss_power",
+]
+
+
+def generate_launch_description() -> LaunchDescription:
+    params = os.path.join(get_package_share_directory("motorcycle_sim"), "params")
+    arg = LaunchConfiguration
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument("driving_teeth", default_value="16", description="countershaft sprocket teeth"),
+            DeclareLaunchArgument("driven_teeth", default_value="40", description="rear sprocket teeth"),
+            DeclareLaunchArgument(
+                "cush_stiffness", default_value="5000.0", description="cush drive stiffness, N*m/rad (0: none)"
+            ),
+            DeclareLaunchArgument(
+                "upshift_speed_rad_s",
+                default_value=str(13500 * math.pi / 30.0),
+                description="engine_sim's shift schedule: up at this crank speed, rad/s (0: the gear topic rules)",
+            ),
+            DeclareLaunchArgument("record", default_value="true", description="record the graph with chain-bag"),
+            DeclareLaunchArgument("bag", default_value="closed_loop.mcap", description="the recording, MCAP"),
+            Node(
+                package="chain_drive",
+                executable="chain_drive_node",
+                name="chain_drive",
+                parameters=[
+                    {
+                        "sprocket_set": "",
+                        "driving_teeth": arg("driving_teeth"),
+                        "driven_teeth": arg("driven_teeth"),
+                        "drive.mode": "coupled",
+                        "drive.cush_stiffness": arg("cush_stiffness"),
+                    }
+                ],
+                output="screen",
+            ),
+            Node(
+                package="motorcycle_sim",
+                executable="engine_sim",
+                name="engine_sim",
+                parameters=[
+                    os.path.join(params, "engine_sim.yaml"),
+                    {"upshift_speed_rad_s": arg("upshift_speed_rad_s")},
+                ],
+                output="screen",
+            ),
+            Node(
+                package="motorcycle_sim",
+                executable="vehicle_sim",
+                name="vehicle_sim",
+                parameters=[os.path.join(params, "vehicle_sim.yaml")],
+                output="screen",
+            ),
+            ExecuteProcess(
+                cmd=[ExecutableInPackage("chain-bag", "chain_drive"), "record", "-o", arg("bag"), *RECORDED],
+                condition=IfCondition(arg("record")),
+                output="screen",
+            ),
+        ]
+    )

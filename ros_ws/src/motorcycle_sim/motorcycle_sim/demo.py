@@ -1,0 +1,243 @@
+"""``motorcycle-demo``: what does a sprocket pair cost? The closed-loop
+graph over DDS for each pair: chain_drive_node in coupled mode with a cush
+drive, engine_sim with a shift schedule, vehicle_sim and chain-bag record,
+each in its own process on a fresh ROS domain, ridden from rest at full
+throttle through the gears, then a throttle chop and engine braking; the
+recording is read back and the figures printed and plotted.
+
+The same graph as ``ros2 launch motorcycle_sim closed_loop.launch.py``,
+without launch, which this machine does not have.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+import numpy as np
+
+matplotlib.use("Agg")  # files only, no display
+import matplotlib.pyplot as plt
+import rclpy
+from ament_index_python.packages import get_package_prefix, get_package_share_directory
+from chain_drive.bag import Bag, read_bag
+from chain_drive.compare import series
+from domain_coordinator import domain_id
+from rclpy.context import Context
+from rclpy.node import Node
+from std_msgs.msg import Float64
+
+from .closed_loop import KMH, Ride, RideFigures, Traces, ride_figures
+
+PAIRS = ((16, 40), (15, 36))
+RIDE = Ride(launch_s=1.0, chop_s=26.0, end_s=29.0)
+UPSHIFT_RPM = 13500.0
+CUSH_STIFFNESS = 5000.0
+"""N*m/rad: a rubber cush drive, so that the shunt rings through it."""
+RECORDED = [
+    "/throttle",
+    "/clutch",
+    "/engine/speed",
+    "/engine/load_torque",
+    "/hub/speed",
+    "/wheel/torque",
+    "/vehicle/speed",
+    "/chain/force",
+    "/chain/tight_span_tension",
+    "/chain/loss_power",
+]
+CONTROL_HZ = 200.0
+
+
+def _exe(package: str, name: str) -> str:
+    return str(Path(get_package_prefix(package)) / "lib" / package / name)
+
+
+def _params(package: str, name: str) -> str:
+    return os.path.join(get_package_share_directory(package), "params", name)
+
+
+def graph_commands(pair: tuple[int, int], record: Path) -> list[list[str]]:
+    """The four processes of the graph for a sprocket pair."""
+    n1, n2 = pair
+    chain = [
+        "sprocket_set:=''",  # the teeth as given, not a named set
+        f"driving_teeth:={n1}",
+        f"driven_teeth:={n2}",
+        "drive.mode:=coupled",
+        f"drive.cush_stiffness:={CUSH_STIFFNESS}",
+    ]
+    upshift = UPSHIFT_RPM * math.pi / 30.0
+    return [
+        [_exe("chain_drive", "chain_drive_node"), "--ros-args", *(a for p in chain for a in ("-p", p))],
+        [
+            _exe("motorcycle_sim", "engine_sim"),
+            "--ros-args",
+            "--params-file",
+            _params("motorcycle_sim", "engine_sim.yaml"),
+            "-p",
+            f"upshift_speed_rad_s:={upshift}",
+        ],
+        [
+            _exe("motorcycle_sim", "vehicle_sim"),
+            "--ros-args",
+            "--params-file",
+            _params("motorcycle_sim", "vehicle_sim.yaml"),
+        ],
+        [_exe("chain_drive", "chain-bag"), "record", "-o", str(record), *RECORDED],
+    ]
+
+
+class Driver:
+    """The rider: publishes the script's throttle and clutch from this process."""
+
+    def __init__(self, domain: int) -> None:
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = Node("rider", context=self.context)
+        self.throttle = self.node.create_publisher(Float64, "throttle", 10)
+        self.clutch = self.node.create_publisher(Float64, "clutch", 10)
+
+    def wait_for_graph(self, timeout_s: float = 20.0) -> bool:
+        """Until engine_sim and the recorder both take the controls."""
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.throttle.get_subscription_count() >= 2 and self.clutch.get_subscription_count() >= 2:
+                return True
+            time.sleep(0.05)
+        return False
+
+    def ride(self, script: Ride, stop: threading.Event) -> None:
+        start = time.monotonic()
+        while not stop.is_set():
+            t = time.monotonic() - start
+            if t > script.end_s:
+                return
+            throttle, clutch = script.controls(t)
+            self.throttle.publish(Float64(data=throttle))
+            self.clutch.publish(Float64(data=clutch))
+            time.sleep(1.0 / CONTROL_HZ)
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        self.context.try_shutdown()
+
+
+def run_pair(pair: tuple[int, int], record: Path, script: Ride) -> None:
+    """The graph for ``pair``, ridden by ``script``, recorded to ``record``."""
+    record.unlink(missing_ok=True)
+    with domain_id() as domain:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        log = open(record.with_suffix(".log"), "w")  # noqa: SIM115 - closed below
+        processes = [
+            subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT) for cmd in graph_commands(pair, record)
+        ]
+        driver = Driver(domain)
+        stop = threading.Event()
+        try:
+            if not driver.wait_for_graph():
+                raise RuntimeError(f"the graph did not come up; see {record.with_suffix('.log')}")
+            time.sleep(1.0)  # the recorder's subscriptions to the outputs too
+            driver.ride(script, stop)
+        finally:
+            stop.set()
+            driver.close()
+            # The recorder first, so that it holds the whole ride.
+            for process in [processes[-1], *processes[:-1]]:
+                process.send_signal(signal.SIGINT)
+                try:
+                    process.wait(15)
+                except subprocess.TimeoutExpired:
+                    process.kill()
+                    process.wait()
+            log.close()
+
+
+def recorded_traces(bag: Bag) -> Traces:
+    """The ride's traces from a recording, on the ticks of vehicle/speed,
+    times from the rider's first throttle sample."""
+    t0 = series(bag, "/throttle")[0][0]
+    t, speed = series(bag, "/vehicle/speed")
+
+    def on_ticks(topic: str) -> np.ndarray:
+        times, values = series(bag, topic)
+        return np.interp(t, times, values)
+
+    return Traces(
+        t - t0,
+        speed,
+        on_ticks("/wheel/torque"),
+        on_ticks("/chain/tight_span_tension"),
+        on_ticks("/chain/loss_power"),
+        on_ticks("/chain/force"),
+    )
+
+
+def plot(results: dict[tuple[int, int], tuple[Traces, RideFigures]], script: Ride, path: Path) -> None:
+    fig, (ax_v, ax_t, ax_s) = plt.subplots(3, 1, figsize=(10, 10))
+    for (n1, n2), (tr, fig_) in results.items():
+        label = f"{n1}/{n2}"
+        ax_v.plot(tr.time_s, tr.speed_m_s / KMH, label=f"{label}: top {fig_.top_speed_kmh:.1f} km/h")
+        ax_t.plot(tr.time_s, tr.tight_tension_N / 1e3, label=label, linewidth=0.8)
+        near = (tr.time_s > script.chop_s - 0.2) & (tr.time_s < script.chop_s + 1.0)
+        shunt = f"{label}: {fig_.shunt_frequency_Hz:.1f} Hz"
+        ax_s.plot(tr.time_s[near] - script.chop_s, tr.hub_torque_Nm[near], label=shunt)
+    ax_v.set(xlabel="time s", ylabel="speed km/h", title=f"full throttle from rest, chop at {script.chop_s:.0f} s")
+    ax_t.set(xlabel="time s", ylabel="tight-span tension kN")
+    ax_s.set(xlabel="time after the chop s", ylabel="hub torque N*m", title="driveline shunt")
+    for ax in (ax_v, ax_t, ax_s):
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="motorcycle-demo", description=(__doc__ or "").split("\n\n")[0])
+    parser.add_argument("--out", default="out", help="output folder for the recordings and the plot (default out)")
+    parser.add_argument("--chop-s", type=float, default=RIDE.chop_s, help=f"throttle chop, s (default {RIDE.chop_s:g})")
+    parser.add_argument(
+        "--brake-s", type=float, default=RIDE.end_s - RIDE.chop_s, help="engine braking after it, s (default 3)"
+    )
+    args = parser.parse_args(argv)
+    if not (2.0 <= args.chop_s <= 300.0 and 1.0 <= args.brake_s <= 60.0):
+        parser.error("--chop-s must be within 2-300 s and --brake-s within 1-60 s")
+    script = Ride(RIDE.launch_s, args.chop_s, args.chop_s + args.brake_s)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results: dict[tuple[int, int], tuple[Traces, RideFigures]] = {}
+    for pair in PAIRS:
+        record = out / f"closed_loop_{pair[0]}_{pair[1]}.mcap"
+        print(f"{pair[0]}/{pair[1]}: riding the graph for {script.end_s:.0f} s ...", flush=True)
+        run_pair(pair, record, script)
+        tr = recorded_traces(read_bag(record))
+        results[pair] = (tr, ride_figures(tr, script))
+    print()
+    print(
+        f"{'pair':<6} {'0-100 s':>8} {'0-200 s':>8} {'top km/h':>9} {'chain loss kJ':>13} "
+        f"{'peak T_t kN':>11} {'shunt N*m':>9} {'shunt Hz':>8}"
+    )
+    for (n1, n2), (_, f) in results.items():
+        print(
+            f"{f'{n1}/{n2}':<6} {f.time_to_100_kmh_s:8.2f} {f.time_to_200_kmh_s:8.2f} {f.top_speed_kmh:9.1f} "
+            f"{f.chain_loss_J / 1e3:13.1f} {f.peak_tight_tension_N / 1e3:11.2f} {f.shunt_peak_to_peak_Nm:9.0f} "
+            f"{f.shunt_frequency_Hz:8.1f}"
+        )
+    plot(results, script, out / "closed_loop.png")
+    print(f"\nrecordings: {', '.join(str(out / f'closed_loop_{a}_{b}.mcap') for a, b in PAIRS)}")
+    print(f"plot: {out / 'closed_loop.png'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
