@@ -135,6 +135,30 @@ chain_drive:
       # Inertia J_c of the rear sprocket and its carrier, between chain and cush drive. Unit: kg*m^2. Range:
       # 1e-05 to 10.
       sprocket_inertia: 0.02
+    swingarm:
+      # Put the rear axle on a swingarm: the centre distance, slack and clearance follow the swingarm angle
+      # (swingarm/angle or swingarm/joint_state), the node publishes the chain's force on the axle, and in
+      # coupled mode the lash is the chain's extra length at that angle. false: the centre distance stays the
+      # one chain_links gives.
+      enabled: false
+      # Swingarm length L, pivot to rear axle. Unit: m. Range: 0.2 to 2.
+      length: 0.645
+      # Countershaft (driving sprocket) centre relative to the swingarm pivot, x (REP-103: forward). Unit: m.
+      # Range: -0.5 to 0.5.
+      countershaft_x: 0.08
+      # Countershaft (driving sprocket) centre relative to the swingarm pivot, z (REP-103: up). Unit: m. Range:
+      # -0.5 to 0.5.
+      countershaft_z: 0.02
+      # Swingarm angle used until an input arrives: about +y, 0 = horizontal pointing rearwards, positive raises
+      # the axle (the default is near the paper's 20 mm clearance on the default layout). Unit: rad. Range:
+      # -1.5708 to 1.5708.
+      angle: -0.25
+      # Lower edge of the clearance band the paper's fit is taken to hold in (a choice around its 20 mm mounting
+      # clearance); below it diagnostics warn. Unit: m. Range: 0 to 0.1.
+      clearance_min: 0.01
+      # Upper edge of the clearance band the paper's fit is taken to hold in (a choice around its 20 mm mounting
+      # clearance); above it diagnostics warn. Unit: m. Range: 0.001 to 0.5.
+      clearance_max: 0.03
     sprocket_sets:
       # Names of the sprocket sets that sprocket_set can pick. The defaults: the 16/40 validation rig (120
       # links, 727.6 mm centres), the 300 km/h run (15/36), the 20/20 extrapolation case and the corners of the

@@ -88,8 +88,9 @@ def test_every_parameter_survives_every_value_type(graph: Graph) -> None:
         assert graph.process is not None and graph.process.alive(), name
     after = graph.probe.get_parameters(*names)
     changed = {n for n, b, a in zip(names, before, after, strict=True) if b != a}
-    assert changed <= {"model.chordal_ripple", "use_sim_time"}, changed
-    graph.probe.set_parameters(**{"model.chordal_ripple": False, "use_sim_time": False})
+    # The bools take the one bool value (swingarm.enabled then runs the rest with the swingarm on).
+    assert changed <= {"model.chordal_ripple", "swingarm.enabled", "use_sim_time"}, changed
+    graph.probe.set_parameters(**{"model.chordal_ripple": False, "swingarm.enabled": False, "use_sim_time": False})
     graph.settle(expected)
 
 

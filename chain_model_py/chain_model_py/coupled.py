@@ -142,13 +142,32 @@ class CoupledDrive:
     """Whether the rear sprocket is a body on a cush drive (drive.cush_stiffness > 0)."""
 
     def __init__(self, model: ChainModel) -> None:
+        self._lash_m: float | None = None
         self.reset()
         self.set_model(model)
+
+    @property
+    def lash_m(self) -> float:
+        """The lash s the drive steps with, m: ``drive.lash``, or the one
+        :meth:`set_lash` gave."""
+        return self.params.lash if self._lash_m is None else self._lash_m
+
+    def set_lash(self, lash_m: float | None) -> None:
+        """Set the lash between steps, m (the swingarm's geometry gives it:
+        the chain's extra length at the current angle); None goes back to
+        ``drive.lash``.  It holds across :meth:`set_model`.  The stretch
+        stays, so the spring's energy changes with no work booked: the
+        suspension does that work.  Raises ValueError for a negative or
+        non-finite lash."""
+        if lash_m is not None and not (0.0 <= lash_m < math.inf):
+            raise ValueError(f"lash {lash_m} m must be finite and non-negative")
+        self._lash_m = lash_m
 
     def set_model(self, model: ChainModel) -> None:
         """A new model (a parameter change) between steps; the state stays.
         Its ``params.drive`` holds the chain's and the cush drive's
-        stiffness, damping, lash, free play, inertia and the rated load.  A
+        stiffness, damping, lash (unless :meth:`set_lash` set one), free
+        play, inertia and the rated load.  A
         cush drive that comes in starts with the twist that carries the
         chain's present torque."""
         p = model.params
@@ -188,7 +207,7 @@ class CoupledDrive:
         """The springs' energy, and with a cush drive the rear sprocket's
         kinetic energy, J."""
         q = self.params
-        stored = dead_band_energy_J(q.chain_stiffness, q.lash, self.stretch_m)
+        stored = dead_band_energy_J(q.chain_stiffness, self.lash_m, self.stretch_m)
         if self.cush:
             w_c = self.sprocket_speed_rad_s or 0.0
             stored += dead_band_energy_J(q.cush_stiffness, q.cush_free_play, self.twist_rad)
@@ -212,7 +231,7 @@ class CoupledDrive:
             result = self._step_chain(dt_s, speed_rad_s, hub_speed_rad_s)
         self._result = result
         q = self.params
-        x, half = self.stretch_m, 0.5 * q.lash
+        x, half = self.stretch_m, 0.5 * self.lash_m
         lash = TAUT_FORWARD if x > half else TAUT_REVERSE if x < -half else SLACK
         return CoupledState(
             self.load_torque_Nm,
@@ -263,7 +282,7 @@ class CoupledDrive:
         (The step's mean force would close the energy books to rounding but
         make the same loop gain energy at every step.)"""
         q = self.params
-        elastic = dead_band_force(q.chain_stiffness, q.lash, x)
+        elastic = dead_band_force(q.chain_stiffness, self.lash_m, x)
         return elastic + (q.chain_damping * v if elastic != 0.0 else 0.0)
 
     def _load(self, w_p: float, force: float) -> ChainResult:
@@ -304,7 +323,7 @@ class CoupledDrive:
         steps = min(MAX_SUBSTEPS, max(1, math.ceil(self._local_mode_rad_s * dt_s / SUBSTEP_PHASE_RAD)))
         h = dt_s / steps
         r_c, j_c = self.r_c, q.sprocket_inertia
-        k, lash, c = q.chain_stiffness, q.lash, q.chain_damping
+        k, lash, c = q.chain_stiffness, self.lash_m, q.chain_damping
         k_h, play, c_h = q.cush_stiffness, q.cush_free_play, q.cush_damping
         drawn = self.r_p * w_p
         x, twist = self.stretch_m, self.twist_rad

@@ -12,6 +12,7 @@ from . import geometry
 from .messages import brief
 from .specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParameterValue
 from .sprockets import SprocketSet, resolved_values, sprocket_sets_from, unknown_model_names
+from .swingarm import SwingarmLayout, swingarm_angle_error
 
 
 @dataclass(frozen=True)
@@ -121,6 +122,25 @@ class Drive:
     """kg*m^2"""
 
 
+@dataclass(frozen=True)
+class Swingarm:
+    """The rear axle on a swingarm (chain_model_py.swingarm); off by default."""
+
+    enabled: bool
+    length: float
+    """m, pivot to rear axle"""
+    countershaft_x: float
+    """m, countershaft centre relative to the pivot, forward"""
+    countershaft_z: float
+    """m, the same, up"""
+    angle: float
+    """rad, the angle used until an input arrives"""
+    clearance_min: float
+    """m"""
+    clearance_max: float
+    """m"""
+
+
 GROUP_TYPES: Mapping[str, type] = {
     "efficiency": EfficiencyConstants,
     "tension_efficiency": TensionEfficiencyConstants,
@@ -130,6 +150,7 @@ GROUP_TYPES: Mapping[str, type] = {
     "model": ModelOptions,
     "limits": Limits,
     "drive": Drive,
+    "swingarm": Swingarm,
 }
 """The typed group of each dotted prefix; a spec without a field here, or a
 field without a spec, fails the tests (test_parameters)."""
@@ -177,6 +198,7 @@ class ChainParams:
     model: ModelOptions
     limits: Limits
     drive: Drive
+    swingarm: Swingarm
     sprocket_sets: tuple[SprocketSet, ...]
     base_dir: str | None = None
     ignored: tuple[str, ...] = ()
@@ -266,6 +288,40 @@ class ChainParams:
             raise ParameterError(
                 "model.efficiency_map_file", "must name a file when model.efficiency_source is 'map'", src
             )
+        self._check_swingarm()
+
+    def swingarm_layout(self) -> SwingarmLayout:
+        """The swingarm's layout with these sprockets, links and pitch (also
+        when ``swingarm.enabled`` is false).  Raises ValueError for one
+        SwingarmLayout refuses."""
+        s = self.swingarm
+        return SwingarmLayout(
+            s.countershaft_x,
+            s.countershaft_z,
+            s.length,
+            self.driving_teeth,
+            self.driven_teeth,
+            self.chain_links,
+            self.pitch_m,
+        )
+
+    def _check_swingarm(self) -> None:
+        """The clearance band is a band; the layout is one; when enabled, the
+        sprockets fit at swingarm.angle (an over-taut chain is allowed: the
+        node reports it and runs on)."""
+        src, s = self.source, self.swingarm
+        if s.clearance_min >= s.clearance_max:
+            raise ParameterError(
+                "swingarm.clearance_max", f"must be above swingarm.clearance_min ({s.clearance_min:g} m)", src
+            )
+        try:
+            layout = self.swingarm_layout()
+        except ValueError as exc:
+            raise ParameterError("swingarm.length", str(exc), src) from None
+        if s.enabled:
+            error = swingarm_angle_error(layout, s.angle)
+            if error is not None:
+                raise ParameterError("swingarm.angle", error, src)
 
     def to_values(self) -> dict[str, ParameterValue]:
         """All parameters by dotted name, teeth and links as resolved."""

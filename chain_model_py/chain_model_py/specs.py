@@ -17,6 +17,7 @@ from typing import Any
 
 from . import geometry
 from .messages import brief
+from .swingarm import MAX_SWINGARM_ANGLE_RAD
 
 ParameterValue = bool | int | float | str | tuple[str, ...] | tuple[int, ...]
 
@@ -489,6 +490,75 @@ PARAMETER_SPECS: dict[str, ParamSpec] = dict(
             1.0e-5,
             10.0,
         ),
+        # The motorcycle's geometry (chain_model_py.swingarm): the rear axle on a
+        # swingarm.  Defaults: the README's worked example, the rig's 16/40 with
+        # 120 links on a 0.645 m swingarm.
+        _spec(
+            "swingarm.enabled",
+            "bool",
+            False,
+            "Put the rear axle on a swingarm: the centre distance, slack and clearance follow the swingarm angle "
+            "(swingarm/angle or swingarm/joint_state), the node publishes the chain's force on the axle, and in "
+            "coupled mode the lash is the chain's extra length at that angle. false: the centre distance stays "
+            "the one chain_links gives.",
+        ),
+        _spec(
+            "swingarm.length",
+            "float",
+            0.645,
+            "Swingarm length L, pivot to rear axle.",
+            "m",
+            0.2,
+            2.0,
+        ),
+        _spec(
+            "swingarm.countershaft_x",
+            "float",
+            0.08,
+            "Countershaft (driving sprocket) centre relative to the swingarm pivot, x (REP-103: forward).",
+            "m",
+            -0.5,
+            0.5,
+        ),
+        _spec(
+            "swingarm.countershaft_z",
+            "float",
+            0.02,
+            "Countershaft (driving sprocket) centre relative to the swingarm pivot, z (REP-103: up).",
+            "m",
+            -0.5,
+            0.5,
+        ),
+        _spec(
+            "swingarm.angle",
+            "float",
+            -0.25,
+            "Swingarm angle used until an input arrives: about +y, 0 = horizontal pointing rearwards, positive "
+            "raises the axle (the default is near the paper's 20 mm clearance on the default layout).",
+            "rad",
+            -MAX_SWINGARM_ANGLE_RAD,
+            MAX_SWINGARM_ANGLE_RAD,
+        ),
+        _spec(
+            "swingarm.clearance_min",
+            "float",
+            0.010,
+            "Lower edge of the clearance band the paper's fit is taken to hold in (a choice around its 20 mm "
+            "mounting clearance); below it diagnostics warn.",
+            "m",
+            0.0,
+            0.1,
+        ),
+        _spec(
+            "swingarm.clearance_max",
+            "float",
+            0.030,
+            "Upper edge of the clearance band the paper's fit is taken to hold in (a choice around its 20 mm "
+            "mounting clearance); above it diagnostics warn.",
+            "m",
+            0.001,
+            0.5,
+        ),
         _spec(
             "sprocket_sets.names",
             "str[]",
@@ -536,6 +606,7 @@ GROUPS = (
     "model",
     "limits",
     "drive",
+    "swingarm",
     "sprocket_sets",
 )
 """Prefixes owned by the model: an unknown name under one of them is a typo."""

@@ -385,3 +385,96 @@ def swingarm_geometry(
         moment_about_pivot_Nm=chain_moment_about_pivot_Nm(upper, lower, t_t, t_s),
         axle_force_moment_about_pivot_Nm=axle_force_moment_about_pivot_Nm(axle_x, axle_z, force_x, force_z),
     )
+
+
+MAX_SWINGARM_ANGLE_RAD = math.pi / 2
+"""Largest swingarm angle magnitude taken, rad: beyond it the axle would be
+ahead of the pivot, which no swingarm does; a larger input is a fault."""
+
+
+def swingarm_angle_error(layout: SwingarmLayout, swingarm_angle_rad: float) -> str | None:
+    """Why a swingarm angle (rad) cannot be taken, or None: not finite,
+    beyond +/- :data:`MAX_SWINGARM_ANGLE_RAD`, or the sprockets' pitch
+    circles would overlap there.  Costs about a microsecond, so that an
+    input can be checked sample by sample; an over-taut chain is not an
+    error here (the node reports it and runs on)."""
+    theta = swingarm_angle_rad
+    if not math.isfinite(theta):
+        return f"swingarm angle {theta} is not finite"
+    if abs(theta) > MAX_SWINGARM_ANGLE_RAD:
+        return f"swingarm angle {theta:.6g} rad is beyond +/-{MAX_SWINGARM_ANGLE_RAD:.6g} rad"
+    reach = math.hypot(
+        -layout.swingarm_length_m * math.cos(theta) - layout.countershaft_x_m,
+        layout.swingarm_length_m * math.sin(theta) - layout.countershaft_z_m,
+    )
+    radii = layout.driving_radius_m + layout.driven_radius_m
+    if not reach > radii:
+        return (
+            f"at swingarm angle {_degrees(theta)} the sprockets' pitch circles overlap: centres "
+            f"{reach * 1000:.1f} mm apart, radii adding up to {radii * 1000:.1f} mm"
+        )
+    return None
+
+
+@dataclass(frozen=True)
+class SwingarmPose:
+    """What depends on the swingarm angle alone, at one angle, in floats:
+    the node computes it when the angle or the layout changes (about
+    100 us) and the chain's loads from it at every tick (:meth:`loads`,
+    about a microsecond).
+
+    Unlike :func:`swingarm_geometry` an over-taut chain is not an error:
+    ``extra_length_m`` keeps its sign, and sag and clearance are 0 when it
+    is not positive."""
+
+    swingarm_angle_rad: float
+    axle_x_m: float
+    axle_z_m: float
+    center_distance_m: float
+    upper: Span
+    lower: Span
+    extra_length_m: float
+    """Signed: <= 0 means taut or over-taut (too short to reach)."""
+    sag_m: float
+    clearance_m: float
+
+    @property
+    def taut(self) -> bool:
+        """Whether the chain is taut or over-taut at this angle (extra length <= 0)."""
+        return self.extra_length_m <= 0.0
+
+    def loads(self, upper_tension_N: float, lower_tension_N: float) -> tuple[float, float, float, float]:
+        """The chain's loads for these span tensions (N, upper and lower
+        span): the force on the rear axle (F_x, F_z), N, the y moment of the
+        span forces on their lines about the pivot, N*m
+        (:func:`chain_moment_about_pivot_Nm`), and that of the force moved to
+        the axle, A x F (:func:`axle_force_moment_about_pivot_Nm`), N*m.
+        The same sums as those functions, in float arithmetic."""
+        u, lo = self.upper, self.lower
+        ux, uz = upper_tension_N * float(u.direction_x), upper_tension_N * float(u.direction_z)
+        lx, lz = lower_tension_N * float(lo.direction_x), lower_tension_N * float(lo.direction_z)
+        fx, fz = ux + lx, uz + lz
+        moment = (float(u.rear_z_m) * ux - float(u.rear_x_m) * uz) + (float(lo.rear_z_m) * lx - float(lo.rear_x_m) * lz)
+        return fx, fz, moment, self.axle_z_m * fx - self.axle_x_m * fz
+
+
+def swingarm_pose(layout: SwingarmLayout, swingarm_angle_rad: float) -> SwingarmPose:
+    """The drive's geometry at one swingarm angle (rad), over-taut or not.
+    Raises ValueError for an angle :func:`swingarm_angle_error` refuses."""
+    error = swingarm_angle_error(layout, swingarm_angle_rad)
+    if error is not None:
+        raise ValueError(error)
+    theta = float(swingarm_angle_rad)
+    axle_x, axle_z = (float(v) for v in rear_axle_position_m(layout.swingarm_length_m, theta))
+    upper, lower = chain_spans(
+        layout.countershaft_x_m,
+        layout.countershaft_z_m,
+        layout.driving_radius_m,
+        axle_x,
+        axle_z,
+        layout.driven_radius_m,
+    )
+    center = float(swingarm_center_distance_m(layout, theta))
+    extra = float(chain_extra_length_m(layout, center))
+    sag = float(slack_span_sag_m(extra, lower.length_m)) if extra > 0.0 else 0.0
+    return SwingarmPose(theta, axle_x, axle_z, center, upper, lower, extra, sag, float(chain_clearance_m(sag)))

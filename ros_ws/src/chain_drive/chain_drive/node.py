@@ -24,6 +24,7 @@ from chain_model_py.paramfile import load_yaml, read_parameter_file
 from chain_model_py.simulator import ChainState
 from chain_model_py.specs import PARAMETER_SPECS
 from chain_model_py.sprockets import SET_KEYS, resolved_values
+from chain_model_py.swingarm import SwingarmLayout, SwingarmPose, swingarm_angle_error, swingarm_pose
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
@@ -65,7 +66,7 @@ MAX_INPUT_SAMPLES_PER_TICK = 10
 a tick takes: a deeper history would only hold older samples of a
 sample-and-hold input and let a flood cost more per tick."""
 MAX_JOINT_STATE_BYTES = 16 * 1024
-"""Largest engine/joint_state or hub/joint_state message decoded, bytes
+"""Largest engine/joint_state, hub/joint_state or swingarm/joint_state message decoded, bytes
 (some 300 joints with 20-character names); a larger one is rejected from its
 size alone, so that a tick's decoding stays under a millisecond at any input
 rate."""
@@ -137,12 +138,16 @@ class ChainDriveNode(Node):
     """Engine speed and torque in; wheel torque, speed, tensions, losses and
     diagnostics out, stepped on a timer of the node's clock.  In coupled
     mode (drive.mode, fixed at start-up) engine and hub speed in, the
-    chain's torque on each side out."""
+    chain's torque on each side out.  With swingarm.enabled (switchable at
+    runtime) the swingarm angle in as well, and the chain's force on the
+    rear axle, the centre distance and the clearance out."""
 
     _sim: ChainSimulator
     """The kinematic mode's stepper (that mode only)."""
     _drive: CoupledDrive
     """The coupled mode's (that mode only)."""
+    _pose: SwingarmPose | None
+    """The geometry at the current swingarm angle; None while swingarm.enabled is false."""
 
     def __init__(self, params_files: Sequence[str] = (), **kwargs: Any) -> None:
         super().__init__(NODE_NAME, **kwargs)
@@ -159,12 +164,19 @@ class ChainDriveNode(Node):
         else:
             self._sim = ChainSimulator(model)
         self._step = self._step_coupled if self._coupled else self._step_kinematic
-        self._pending: tuple[dict[str, Any], NodeConfig, ChainModel] | None = None
+        self._pending: tuple[dict[str, Any], NodeConfig, ChainModel, SwingarmPose | None] | None = None
         self._unlogged_changes: set[str] = set()
 
         self._speed = HeldSignal()
         self._torque = HeldSignal()
         self._hub = HeldSignal()
+        self._swingarm_angle = HeldSignal()
+        self._swingarm_source = ""
+        """The input that gave the held swingarm angle."""
+        self._pose = None
+        self._layout: SwingarmLayout | None = None
+        self._swingarm_inputs: tuple[PolledInput, ...] = ()
+        self._swingarm_outputs: tuple[Publisher, ...] = ()
         self._rejected: dict[str, int] = {}
         self._rejected_since_report = 0
         self._last_rejection = ""
@@ -188,8 +200,10 @@ class ChainDriveNode(Node):
             qos_profile_sensor_data.depth if config.qos_profile == "sensor_data" else config.qos_depth,
             MAX_INPUT_SAMPLES_PER_TICK,
         )
+        self._qos = qos
         self._make_inputs(_with_depth(qos, self._input_depth))
         self._make_outputs(qos)
+        self._apply_swingarm(self._swingarm_pose_for(model.params))
         self.add_pre_set_parameters_callback(self._on_pre_set)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._on_post_set)
@@ -201,7 +215,9 @@ class ChainDriveNode(Node):
         p = model.params
         self.get_logger().info(
             f"{p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)}), {config.rate_hz:g} Hz, "
-            f"qos {config.qos_profile}" + (", coupled drive" if self._coupled else "")
+            f"qos {config.qos_profile}"
+            + (", coupled drive" if self._coupled else "")
+            + (", swingarm" if self._pose is not None else "")
         )
 
     def _declare_parameters(self) -> tuple[dict[str, Any], ChainModel, NodeConfig]:
@@ -251,8 +267,9 @@ class ChainDriveNode(Node):
 
     @property
     def subscriptions(self) -> Iterator[Subscription]:
-        """The subscriptions executors serve: all but the engine and hub inputs,
-        which the tick takes itself (:meth:`_take_inputs`).  A sample-and-hold
+        """The subscriptions executors serve: all but the engine, hub and
+        swingarm inputs, which the tick takes itself (:meth:`_take_inputs`;
+        the swingarm's come and go with swingarm.enabled).  A sample-and-hold
         input needs only its newest samples, so under any input rate DDS
         drops the excess in its keep-last history at no cost to the node,
         and no flood can queue callbacks ahead of the timer."""
@@ -272,12 +289,13 @@ class ChainDriveNode(Node):
         # until its size is checked (_joint_index), and DDS holds only the
         # newest one, so that a flood of huge ones holds a single message in
         # memory.
+        self._polled_input = polled
         newest = _with_depth(qos, 1)
         speed = polled(Float64, "engine/speed", lambda m, t: self._on_speed("engine/speed", m.data, t), qos)
         twist = polled(TwistStamped, "engine/twist", self._on_twist, qos)
         if self._coupled:
             # The engine model gives the speed only: the chain gives it its torque back.
-            self._inputs = (
+            self._mode_inputs = (
                 speed,
                 twist,
                 polled(JointState, "engine/joint_state", self._on_engine_velocity_bytes, newest, raw=True),
@@ -285,13 +303,14 @@ class ChainDriveNode(Node):
                 polled(JointState, "hub/joint_state", self._on_hub_velocity_bytes, newest, raw=True),
             )
         else:
-            self._inputs = (
+            self._mode_inputs = (
                 speed,
                 polled(Float64, "engine/torque", lambda m, t: self._on_torque("engine/torque", m.data, t), qos),
                 twist,
                 polled(WrenchStamped, "engine/wrench", self._on_wrench, qos),
                 polled(JointState, "engine/joint_state", self._on_joint_state_bytes, newest, raw=True),
             )
+        self._inputs: tuple[PolledInput, ...] = self._mode_inputs
         self._polled = frozenset(i.subscription for i in self._inputs)
 
     def _take_inputs(self, now_ns: int) -> None:
@@ -329,6 +348,31 @@ class ChainDriveNode(Node):
 
     def _on_hub_speed(self, topic: str, value: float, now_ns: int) -> None:
         self._accept(topic, value, now_ns, self._hub, self._model.speed_error)
+
+    def _on_swingarm_angle(self, topic: str, value: float, now_ns: int) -> None:
+        """An angle is checked against the layout (finite, within +/- pi/2,
+        sprockets apart) in a microsecond; the geometry follows once per tick
+        (_update_pose)."""
+        layout = self._layout
+        if layout is None:  # swingarm.enabled went false with the sample in flight
+            return
+        error = swingarm_angle_error(layout, value)
+        if error is not None:
+            self._reject(topic, error)
+            return
+        self._swingarm_angle.hold(value, now_ns)
+        self._swingarm_source = topic
+
+    def _on_swingarm_joint_bytes(self, data: bytes, now_ns: int) -> None:
+        topic = "swingarm/joint_state"
+        found = self._joint_index(topic, data, self._config.swingarm_joint)
+        if found is None:
+            return
+        msg, i = found
+        if i < len(msg.position):
+            self._on_swingarm_angle(topic, msg.position[i], now_ns)
+        else:
+            self._reject(topic, "message has no position for the joint")
 
     def _joint_index(self, topic: str, data: bytes, name: str) -> tuple[JointState, int] | None:
         """The JointState in ``data`` and the index of joint ``name`` (the
@@ -420,6 +464,8 @@ class ChainDriveNode(Node):
         dt = self._step_length_s(now_ns)
         try:
             self._take_inputs(now_ns)
+            if self._pose is not None:
+                self._update_pose()
             self._step(dt, now_ns)
         except RuntimeError:  # rclpy's errors from taking or publishing: the steps raise nothing else
             if self.context.ok():
@@ -445,6 +491,8 @@ class ChainDriveNode(Node):
         self._state = state
         self._ticks += 1
         self._publish(state, now_ns)
+        if self._pose is not None:
+            self._publish_swingarm(state.result, now_ns)
 
     def _step_coupled(self, dt: float, now_ns: int) -> None:
         """Both speeds are held when stale: there is no input torque to fade."""
@@ -462,6 +510,8 @@ class ChainDriveNode(Node):
             self._over_rated_s += dt
             self._over_rated_peak_N = max(self._over_rated_peak_N, state.result.tight_tension_N)
         self._publish_coupled(state, now_ns)
+        if self._pose is not None:
+            self._publish_swingarm(state.result, now_ns)
 
     def _make_outputs(self, qos: QoSProfile | int) -> None:
         pub = self.create_publisher
@@ -478,7 +528,7 @@ class ChainDriveNode(Node):
         self._p_slack = pub(Float64, "chain/slack_span_tension", qos)
         self._p_loss = pub(Float64, "chain/loss_power", qos)
         self._p_diag = pub(DiagnosticArray, "/diagnostics", 10)
-        self._outputs: tuple[Publisher, ...]
+        self._mode_outputs: tuple[Publisher, ...]
         chain = (self._p_eff, self._p_eff_t, self._p_tight, self._p_slack, self._p_loss)
         wheel = (self._p_torque, self._p_speed, self._p_wrench, self._p_twist)
         if self._coupled:
@@ -486,9 +536,10 @@ class ChainDriveNode(Node):
             self._p_load_wrench = pub(WrenchStamped, "engine/load_wrench", qos)
             self._p_stretch = pub(Float64, "chain/stretch", qos)
             self._p_force = pub(Float64, "chain/force", qos)
-            self._outputs = (*wheel, self._p_load, self._p_load_wrench, self._p_stretch, self._p_force, *chain)
+            self._mode_outputs = (*wheel, self._p_load, self._p_load_wrench, self._p_stretch, self._p_force, *chain)
         else:
-            self._outputs = (*wheel, self._p_joint, *chain)
+            self._mode_outputs = (*wheel, self._p_joint, *chain)
+        self._outputs: tuple[Publisher, ...] = self._mode_outputs
         self._active: frozenset[Any] = frozenset()
         # Messages are filled in place each tick; publish() serialises at once.
         self._m = Float64()
@@ -497,6 +548,8 @@ class ChainDriveNode(Node):
     def _make_stamped(self, config: NodeConfig) -> None:
         """Fresh stamped messages for the configured frame, joint and axis:
         a reused message would keep the last value on an axis left behind."""
+        self._m_axle_wrench = WrenchStamped()
+        self._m_axle_wrench.header.frame_id = config.swingarm_frame_id
         self._m_wrench = WrenchStamped()
         self._m_wrench.header.frame_id = config.wheel_frame_id
         self._m_twist = TwistStamped()
@@ -595,6 +648,98 @@ class ChainDriveNode(Node):
             setattr(w.wrench.torque, self._config.axis, state.load_torque_Nm)
             self._p_load_wrench.publish(w)
 
+    # -- the swingarm ----------------------------------------------------------
+
+    def _swingarm_pose_for(self, params: ChainParams) -> SwingarmPose | None:
+        """The geometry for ``params`` at the current angle: the held input's
+        while swingarm.enabled stays true, else swingarm.angle; None when
+        disabled.  Raises ValueError when the sprockets would overlap there."""
+        if not params.swingarm.enabled:
+            return None
+        held = self._swingarm_angle
+        angle = held.value if held.received and self._pose is not None else params.swingarm.angle
+        return swingarm_pose(params.swingarm_layout(), angle)
+
+    def _apply_swingarm(self, pose: SwingarmPose | None) -> None:
+        """Switch the swingarm's topics on or off with swingarm.enabled, and
+        take the new geometry (and in coupled mode its lash)."""
+        if pose is not None and not self._swingarm_inputs:
+            qos = self._qos
+            polled = self._polled_input
+            self._swingarm_inputs = (
+                polled(
+                    Float64,
+                    "swingarm/angle",
+                    lambda m, t: self._on_swingarm_angle("swingarm/angle", m.data, t),
+                    _with_depth(qos, self._input_depth),
+                ),
+                polled(
+                    JointState, "swingarm/joint_state", self._on_swingarm_joint_bytes, _with_depth(qos, 1), raw=True
+                ),
+            )
+            pub = self.create_publisher
+            self._p_axle_wrench = pub(WrenchStamped, "chain/axle_wrench", qos)
+            self._p_center = pub(Float64, "chain/center_distance", qos)
+            self._p_clearance = pub(Float64, "chain/clearance", qos)
+            self._swingarm_outputs = (self._p_axle_wrench, self._p_center, self._p_clearance)
+        elif pose is None and self._swingarm_inputs:
+            for source in self._swingarm_inputs:
+                self._received_at_report.pop(source.topic, None)
+                self.destroy_subscription(source.subscription)
+            for publisher in self._swingarm_outputs:
+                self.destroy_publisher(publisher)
+            self._active = self._active - frozenset(self._swingarm_outputs)
+            self._swingarm_inputs, self._swingarm_outputs = (), ()
+            self._swingarm_angle = HeldSignal()
+            self._swingarm_source = ""
+        self._inputs = (*self._mode_inputs, *self._swingarm_inputs)
+        self._polled = frozenset(i.subscription for i in self._inputs)
+        self._outputs = (*self._mode_outputs, *self._swingarm_outputs)
+        self._layout = None if pose is None else self._model.params.swingarm_layout()
+        self._set_pose(pose)
+
+    def _set_pose(self, pose: SwingarmPose | None) -> None:
+        self._pose = pose
+        if self._coupled:
+            # The lash follows the geometry: the chain's extra length at this angle.
+            self._drive.set_lash(None if pose is None else max(pose.extra_length_m, 0.0))
+
+    def _update_pose(self) -> None:
+        """The geometry anew when the held angle moved: once per tick at most
+        (swingarm_pose, about 50 us); the loads are taken per tick from its
+        span directions (SwingarmPose.loads, under a microsecond)."""
+        pose, held = self._pose, self._swingarm_angle
+        if pose is None or not held.received or held.value == pose.swingarm_angle_rad or self._layout is None:
+            return
+        try:
+            self._set_pose(swingarm_pose(self._layout, held.value))
+        except ValueError as exc:  # checked when it arrived, so not expected
+            self._reject("held input", str(exc))
+            held.value = pose.swingarm_angle_rad
+
+    def _publish_swingarm(self, r: ChainResult, now_ns: int) -> None:
+        """chain/axle_wrench: the span forces' resultant on the rear axle
+        (force.x, force.z) and their moment about the pivot on their own
+        lines (torque.y), which is where the frame's origin is, so that the
+        wrench is the chain's pull on swingarm and wheel together (the
+        chain's part of anti-squat); chain/center_distance, chain/clearance."""
+        active, pose = self._active, self._pose
+        if not active or pose is None:
+            return
+        if self._p_axle_wrench in active:
+            fx, fz, moment, _ = pose.loads(*_span_tensions(r))
+            w = self._m_axle_wrench
+            w.header.stamp = _stamp(now_ns)
+            w.wrench.force.x = fx
+            w.wrench.force.z = fz
+            w.wrench.torque.y = moment
+            self._p_axle_wrench.publish(w)
+        m = self._m
+        for publisher, value in ((self._p_center, pose.center_distance_m), (self._p_clearance, pose.clearance_m)):
+            if publisher in active:
+                m.data = value
+                publisher.publish(m)
+
     # -- parameters ------------------------------------------------------------
 
     def _validate(self, values: dict[str, Any]) -> tuple[ChainParams, NodeConfig]:
@@ -632,7 +777,11 @@ class ChainDriveNode(Node):
             model = ChainModel(params)
         except (ParameterError, TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        self._pending = (values, config, model)
+        try:
+            pose = self._swingarm_pose_for(params)
+        except ValueError as exc:  # the held angle's: swingarm.angle was checked with the parameters
+            return SetParametersResult(successful=False, reason=f"swingarm: at the current swingarm angle: {exc}")
+        self._pending = (values, config, model, pose)
         return SetParametersResult(successful=True)
 
     def _on_post_set(self, parameters: list[Parameter]) -> None:
@@ -640,7 +789,7 @@ class ChainDriveNode(Node):
             self._restart_timer()
         if self._pending is None:
             return
-        values, config, model = self._pending
+        values, config, model, pose = self._pending
         self._pending = None
         self._unlogged_changes.update(k for k, v in values.items() if v != self._values[k])
         self._values = values
@@ -651,6 +800,7 @@ class ChainDriveNode(Node):
             self._drive.set_model(model)
         else:
             self._sim.set_model(model)
+        self._apply_swingarm(pose)
 
     def _restart_timer(self) -> None:
         """A new tick timer for the clock's new time source.  A timer made
@@ -742,6 +892,24 @@ class ChainDriveNode(Node):
         elif self._state is not None:
             kv.extend(_state_values(self._state))
             result = self._state.result
+        warnings = []
+        pose = self._pose
+        if pose is not None:
+            kv.extend(self._swingarm_values(pose, result))
+            sw = p.swingarm
+            if pose.taut:
+                errors.append(
+                    f"chain {'over-taut' if pose.extra_length_m < 0.0 else 'taut'} at swingarm angle "
+                    f"{pose.swingarm_angle_rad:.6g} rad: {-pose.extra_length_m * 1000:.3g} mm short of the "
+                    f"{pose.center_distance_m * 1000:.2f} mm centre distance"
+                )
+            elif not sw.clearance_min <= pose.clearance_m <= sw.clearance_max:
+                warnings.append(
+                    f"clearance {pose.clearance_m * 1000:.3g} mm outside the clearance the fit assumes "
+                    f"({sw.clearance_min * 1000:g} to {sw.clearance_max * 1000:g} mm)"
+                )
+        if result is not None and result.extrapolated:
+            warnings.append("outside the fitted envelope: " + "; ".join(result.notes))
         jumps = self._jumps_since_report
         if errors:
             level, message = ERROR, "; ".join(errors)
@@ -754,8 +922,8 @@ class ChainDriveNode(Node):
             fading = cfg.stale_input_action == "fade" and not self._coupled  # no input torque to fade
             action = "fading the torque to zero" if fading else "holding them"
             level, message = WARN, f"inputs stale ({age:.2f} s > {cfg.input_timeout:g} s): {action}"
-        elif result is not None and result.extrapolated:
-            level, message = WARN, "outside the fitted envelope: " + "; ".join(result.notes)
+        elif warnings:
+            level, message = WARN, "; ".join(warnings)
         else:
             level, message = OK, "running"
         return DiagnosticStatus(
@@ -765,6 +933,34 @@ class ChainDriveNode(Node):
             hardware_id=hardware,
             values=[KeyValue(key=k, value=v) for k, v in kv],
         )
+
+    def _swingarm_values(self, pose: SwingarmPose, result: ChainResult | None) -> list[tuple[str, str]]:
+        kv = [
+            ("swingarm_angle_rad", f"{pose.swingarm_angle_rad:.6g}"),
+            ("swingarm_angle_source", self._swingarm_source or "swingarm.angle"),
+            ("center_distance_m", f"{pose.center_distance_m:.6g}"),
+            ("extra_length_m", f"{pose.extra_length_m:.6g}"),
+            ("clearance_m", f"{pose.clearance_m:.6g}"),
+        ]
+        if result is not None:
+            fx, fz, moment, axle_moment = pose.loads(*_span_tensions(result))
+            kv += [
+                ("axle_force_x_N", f"{fx:.6g}"),
+                ("axle_force_z_N", f"{fz:.6g}"),
+                ("moment_about_pivot_Nm", f"{moment:.6g}"),
+                ("axle_force_moment_about_pivot_Nm", f"{axle_moment:.6g}"),
+            ]
+        if self._coupled:
+            kv.append(("lash_m", f"{self._drive.lash_m:.6g}"))
+        return kv
+
+
+def _span_tensions(r: ChainResult) -> tuple[float, float]:
+    """(upper, lower) span tensions, N: the upper span is the tight one in
+    drive (driving torque >= 0), the lower one under engine braking."""
+    if r.torque_Nm >= 0.0:
+        return r.tight_tension_N, r.slack_tension_N
+    return r.slack_tension_N, r.tight_tension_N
 
 
 def _state_values(state: ChainState) -> list[tuple[str, str]]:
@@ -841,6 +1037,9 @@ Inputs (relative names; remap or namespace as usual):      mode
   engine/wrench       geometry_msgs/WrenchStamped torque.<axis>, N*m    kinematic
   hub/speed           std_msgs/Float64            rad/s                 coupled
   hub/joint_state     sensor_msgs/JointState      hub_joint's velocity  coupled
+  swingarm/angle      std_msgs/Float64            swingarm angle, rad   swingarm.enabled
+  swingarm/joint_state sensor_msgs/JointState     swingarm_joint's      swingarm.enabled
+                      position, rad (about +y, 0 = rearwards, positive raises the axle)
 Outputs:
   wheel/torque, wheel/speed                       Float64, N*m and rad/s  both
                                                   (coupled: hub torque, the hub speed input)
@@ -853,6 +1052,11 @@ Outputs:
   engine/load_torque                              Float64, N*m: the chain's load on the engine  coupled
   engine/load_wrench                              stamped, frame engine_frame_id  coupled
   chain/stretch, chain/force                      Float64, m and N        coupled
+  chain/axle_wrench                               stamped, frame swingarm_frame_id (the pivot):  swingarm.enabled
+                                                  the chain's force on the rear axle (force.x, force.z)
+                                                  and its moment about the pivot (torque.y)
+  chain/center_distance, chain/clearance          Float64, m              swingarm.enabled
+                                                  (coupled: the lash is the chain's extra length)
 
 Defaults come from the installed params/chain_drive.yaml; --params-file and
 -p override them.  Parameters (ros2 param describe shows units and ranges):

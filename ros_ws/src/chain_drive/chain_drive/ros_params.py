@@ -70,6 +70,20 @@ NODE_SPECS: dict[str, ParamSpec] = {
         ParamSpec("wheel_frame_id", "str", "wheel_sprocket", "frame_id of wheel/wrench and wheel/twist."),
         ParamSpec("engine_frame_id", "str", "engine_sprocket", "frame_id of engine/load_wrench (coupled mode)."),
         ParamSpec(
+            "swingarm_joint",
+            "str",
+            "",
+            "Joint whose position (the swingarm angle, rad) is read from swingarm/joint_state (swingarm.enabled); "
+            "empty takes the first joint.",
+        ),
+        ParamSpec(
+            "swingarm_frame_id",
+            "str",
+            "swingarm_pivot",
+            "frame_id of chain/axle_wrench (swingarm.enabled): a frame at the swingarm pivot, fixed to the "
+            "motorcycle's frame, x forward and z up; the wrench's torque is taken about its origin.",
+        ),
+        ParamSpec(
             "qos_profile",
             "str",
             "reliable",
@@ -110,6 +124,8 @@ class NodeConfig:
     wheel_joint: str
     wheel_frame_id: str
     engine_frame_id: str
+    swingarm_joint: str
+    swingarm_frame_id: str
     qos_profile: str
     qos_depth: int
 
