@@ -52,7 +52,7 @@ demo: build
 	$(ROS_ENV) && chain-model cases && echo && $(LIB)/chain-drive-demo && echo && $(MS_LIB)/motorcycle-demo
 
 bags: build
-	$(ROS_ENV) && $(LIB)/chain-bag generate --out bags
+	$(ROS_ENV) && $(LIB)/chain-bag generate --out bags && $(MS_LIB)/motorcycle-bag generate --out bags
 
 params: build
 	$(ROS_ENV) && chain-model params -o params/chain_drive.yaml

@@ -12,6 +12,8 @@ engine_sim:
     rate_hz: 1000.0              # step rate on the node's clock, Hz (read-only)
     max_step: 1.0                # s: a longer (or backward) clock step is a jump, not integrated;
                                  # a shorter late tick is integrated in sub-steps of at most 1/rate_hz
+    step_on_coupling: true       # step when engine/load_torque arrives (chain_drive_node paces the loop;
+                                 # read-only); false: on the timer alone
     # Full-load (net, brake) crank torque, linear between points; the first
     # torque is held below the first speed (no idle/stall model), 0 above the
     # last.  rpm: 1000 3000 5000 7000 9000 11000 12000 13000 14000 14500.

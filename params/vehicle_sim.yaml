@@ -9,6 +9,8 @@ vehicle_sim:
     rate_hz: 1000.0              # step rate on the node's clock, Hz (read-only)
     max_step: 1.0                # s: a longer (or backward) clock step is a jump, not integrated;
                                  # a shorter late tick is integrated in sub-steps of at most 1/rate_hz
+    step_on_coupling: true       # step when wheel/torque arrives (chain_drive_node paces the loop;
+                                 # read-only); false: on the timer alone
     mass_kg: 280.0               # about 200 kg wet (makers publish 190-210 kg) plus an 80 kg rider
     wheel_radius_m: 0.31         # 190/55 ZR17 rear: 0.32 m unloaded, about 0.31 m rolling (typical)
     rear_wheel_inertia_kgm2: 0.8 # with tyre, disc and sprocket (order of textbook values; estimate)

@@ -112,7 +112,8 @@ def test_engine_settles_where_the_curve_meets_the_load(start: Callable[..., Sim]
         ENGINE["rev_limit_rad_s"] - 1e-6,
         xtol=1e-12,
     )
-    sim = start("engine_sim", "-p", "initial_gear:=6")
+    # On its timer: the probe sends the load at its own pace, not the chain's.
+    sim = start("engine_sim", "-p", "initial_gear:=6", "-p", "step_on_coupling:=false")
     speed: Inbox[Float64] = sim.probe.inbox(Float64, "engine/speed")
     torque: Inbox[Float64] = sim.probe.inbox(Float64, "engine/drive_torque")
     send = keep_publishing(sim, {"throttle": 1.0, "engine/load_torque": 0.0})
@@ -154,7 +155,7 @@ def test_vehicle_follows_its_equation_of_motion(start: Callable[..., Sim]) -> No
         force -= 0.5 * VEHICLE["air_density_kg_m3"] * VEHICLE["drag_area_m2"] * v * abs(v)
         return [force / m_eff, v]
 
-    sim = start("vehicle_sim")
+    sim = start("vehicle_sim", "-p", "step_on_coupling:=false")  # on its timer, as above
     odom: Inbox[Odometry] = sim.probe.inbox(Odometry, "vehicle/odometry")
     hub_speed: Inbox[Float64] = sim.probe.inbox(Float64, "hub/speed")
     keep_publishing(sim, {"wheel/torque": hub})

@@ -26,6 +26,7 @@ setup(
             "engine_sim = motorcycle_sim.engine_node:main",
             "vehicle_sim = motorcycle_sim.vehicle_node:main",
             "motorcycle-demo = motorcycle_sim.demo:main",
+            "motorcycle-bag = motorcycle_sim.regression:main",
         ],
     },
 )

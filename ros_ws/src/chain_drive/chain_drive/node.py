@@ -189,6 +189,7 @@ class ChainDriveNode(Node):
         self._state: ChainState | None = None
         self._coupled_state: CoupledState | None = None
         self._over_rated_s = 0.0
+        self._coupled_lost_s = 0.0
         self._over_rated_peak_N = 0.0
         """The highest tight-span tension over the rated load since the last report (0: none)."""
         self._time: Clock = self.get_clock()
@@ -498,6 +499,14 @@ class ChainDriveNode(Node):
         """Both speeds are held when stale: there is no input torque to fade."""
         if not (self._speed.received and self._hub.received):
             return
+        limit = 2.0 / self._config.rate_hz
+        if dt > limit:
+            # A stalled host: the gap is stepped as two periods, as the paced
+            # reference models step it, so that the loop loses the same time
+            # everywhere; integrated on the held speeds, a gap would stretch the
+            # chain by their last difference times the gap.
+            self._coupled_lost_s += dt - limit
+            dt = limit
         try:
             state = self._drive.step(dt, self._speed.value, self._hub.value)
         except ValueError as exc:
@@ -879,6 +888,7 @@ class ChainDriveNode(Node):
                 ("mode", "coupled"),
                 ("rated_tensile_load_N", f"{rated:g}"),
                 ("over_rated_s", f"{self._over_rated_s:.6g}"),
+                ("lost_s", f"{self._coupled_lost_s:.6g}"),
             ]
             coupled = self._coupled_state
             if coupled is not None:

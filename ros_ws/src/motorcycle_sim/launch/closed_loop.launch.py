@@ -28,6 +28,7 @@ RECORDED = [
     "/hub/speed",
     "/wheel/torque",
     "/vehicle/speed",
+    "/vehicle/odometry",
     "/chain/force",
     "/chain/tight_span_tension",
     "/chain/loss_power",

@@ -70,7 +70,18 @@ NODE_SPECS: dict[str, Spec] = {
         1e-4,
         10.0,
     ),
+    "step_on_coupling": Spec(
+        True,
+        "step when the chain's torque arrives, so that chain_drive_node's tick paces the loop and each model is "
+        "one tick behind the chain, as in one process; the timer steps only while that input is silent for "
+        "more than 0.1 s (before the chain starts, after it stops). false: the timer alone",
+        read_only=True,
+    ),
 }
+
+
+SILENCE_NS = 100_000_000
+"""Paced, the timer steps once the chain's torque has been silent this long (0.1 s)."""
 
 
 class HeldInput:
@@ -138,11 +149,14 @@ class SimNode(Node):
         self._nonfinite_outputs = 0
         self._nonfinite_since_report = 0
         self._last_tick_ns: int | None = None
+        self._last_coupling_ns = -(2**62)
+        self._late_paced = 0
         self._time: Clock = self.get_clock()
         self._p_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._on_post_set)
-        self._timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._tick)
+        self._period_ns = round(1e9 / float(self._values["rate_hz"]))
+        self._timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_timer)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = self.create_timer(1.0, self._publish_diagnostics, clock=steady)
 
@@ -185,8 +199,14 @@ class SimNode(Node):
         """A held std_msgs/Float64 input."""
         held = self.held(topic, initial, check)
 
+        coupling = topic in self.COUPLING and bool(self._values["step_on_coupling"])
+
         def on_msg(msg: Float64) -> None:
+            before = held.received
             self.accept(held, msg.data)
+            if coupling and held.received > before:
+                self._last_coupling_ns = self._time.now().nanoseconds
+                self._tick(paced=True)
 
         self.create_subscription(Float64, topic, on_msg, 10)
         return held
@@ -222,11 +242,24 @@ class SimNode(Node):
             return 0.0
         return dt
 
-    def _tick(self) -> None:
+    def _on_timer(self) -> None:
+        # Paced, a stalled chain is waited for: stepping on without it would
+        # drift from the stretch it holds.  The timer steps before the chain
+        # starts and once it has been silent for SILENCE_S.
+        if self._time.now().nanoseconds - self._last_coupling_ns > SILENCE_NS:
+            self._tick()
+
+    def _tick(self, paced: bool = False) -> None:
         now_ns = self._time.now().nanoseconds
         if now_ns == 0:  # sim time before the first /clock
             return
         dt = self._step_length_s(now_ns)
+        if paced and dt > 2 * self._period_ns * 1e-9:
+            # A stalled host: chain_drive_node in coupled mode steps such a gap as
+            # two periods, and so does the model, so that the loop loses the
+            # same time everywhere instead of integrating it on stale torques.
+            self._late_paced += 1
+            dt = 2 * self._period_ns * 1e-9
         # A late tick is integrated in sub-steps of at most one period, on the
         # held inputs, so that the model follows the clock's elapsed time.
         n = max(1, math.ceil(dt * float(self._values["rate_hz"]) - 1e-6))
@@ -275,13 +308,15 @@ class SimNode(Node):
             # A timer made for the new time source (see chain_drive's node).
             self.destroy_timer(self._timer)
             self._last_tick_ns = None
-            self._timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._tick)
+            self._period_ns = round(1e9 / float(self._values["rate_hz"]))
+        self._timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_timer)
 
     # -- diagnostics ---------------------------------------------------------
 
     def _publish_diagnostics(self) -> None:
         kv = [
             ("ticks", str(self._ticks)),
+            ("late_chain_ticks", str(self._late_paced)),
             *self._diagnostic_values(),
             ("rejected_total", str(sum(s.rejected for s in self._inputs.values()))),
             *((f"rejected {s.topic}", str(s.rejected)) for s in self._inputs.values()),

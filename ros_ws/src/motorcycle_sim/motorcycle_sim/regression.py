@@ -1,0 +1,128 @@
+"""``motorcycle-bag generate``: the closed-loop regression bag.
+
+A launch from rest (clutch ramp at full throttle, the shifts up to third,
+a throttle chop) of the reference graph run in one process
+(``closed_loop``), written as an MCAP bag: the rider's inputs on /throttle
+and /clutch, and what the graph should publish under ``/expected/`` at
+100 Hz.  Played into the graph over DDS (``chain-bag play --topics
+/throttle /clutch``), the graph's outputs are compared with it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from chain_drive.bag import BagError, BagWriter
+from chain_drive.scenarios import EXPECTED_PREFIX
+from std_msgs.msg import Float64
+
+from chain_model_py import ChainModel, ChainParams
+
+from .closed_loop import KMH, ClosedLoop, Ride, Sample, ride, ride_figures, traces
+from .engine import EngineParams
+from .vehicle import VehicleParams
+
+NAME = "closed_loop_launch"
+RIDE = Ride(launch_s=1.0, chop_s=6.5, end_s=7.5)
+UPSHIFT_RAD_S = 13500 * math.pi / 30.0
+CUSH_STIFFNESS = 5000.0
+START_NS = 1_000_000_000
+"""The bag's first tick: 1 s, as the other bags."""
+DECIMATION = 10
+"""Expected outputs every tenth 1 kHz tick: 100 Hz keeps the bag small."""
+EXPECTED = {
+    "/engine/speed": lambda s: s.engine.countershaft_speed_rad_s,
+    "/engine/load_torque": lambda s: s.drive.load_torque_Nm,
+    "/hub/speed": lambda s: s.vehicle.hub_speed_rad_s,
+    "/wheel/torque": lambda s: s.drive.hub_torque_Nm,
+    "/vehicle/speed": lambda s: s.vehicle.speed_m_s,
+    "/vehicle/distance": lambda s: s.vehicle.distance_m,
+}
+"""What the graph publishes, from a sample of the loop (the distance is
+vehicle/odometry's pose.pose.position.x)."""
+
+
+def chain_model() -> ChainModel:
+    """chain_drive_node's model in the graph: 16/40, coupled, a cush drive."""
+    return ChainModel(
+        ChainParams.from_values(
+            {"sprocket_set": "16-40", "drive.mode": "coupled", "drive.cush_stiffness": CUSH_STIFFNESS}
+        )
+    )
+
+
+def engine_params() -> EngineParams:
+    """engine_sim's defaults with the shift schedule the graph runs."""
+    return EngineParams(upshift_speed_rad_s=UPSHIFT_RAD_S)
+
+
+def write_regression_bag(path: Path) -> dict[str, Any]:
+    """Write the bag; return its summary for review."""
+    samples: list[Sample] = ride(ClosedLoop(engine_params(), VehicleParams(), chain_model()), RIDE)
+    with BagWriter(path) as bag:
+        for topic in ("/throttle", "/clutch"):
+            bag.add_topic(topic, "std_msgs/msg/Float64")
+        for topic in EXPECTED:
+            bag.add_topic(EXPECTED_PREFIX + topic.lstrip("/"), "std_msgs/msg/Float64")
+        for k, sample in enumerate(samples):
+            t_ns = START_NS + k * 1_000_000
+            if k % DECIMATION:
+                continue
+            throttle, clutch = RIDE.controls(sample.time_s)
+            bag.write("/throttle", Float64(data=throttle), t_ns)
+            bag.write("/clutch", Float64(data=clutch), t_ns)
+            for topic, value in EXPECTED.items():
+                bag.write(EXPECTED_PREFIX + topic.lstrip("/"), Float64(data=value(sample)), t_ns)
+    figures = ride_figures(traces(samples), RIDE)
+    end = samples[-1]
+    return {
+        "bag": path.name,
+        "description": (
+            "the closed-loop graph (engine_sim, chain_drive_node coupled 16/40 with a cush drive, vehicle_sim): "
+            "clutch launch at full throttle, the shifts up to third, a throttle chop"
+        ),
+        "duration_s": RIDE.end_s,
+        "ticks": len(samples) - 1,
+        "time_to_100_kmh_s": round(figures.time_to_100_kmh_s, 4),
+        "speed_at_chop_kmh": round(max(s.vehicle.speed_m_s for s in samples if s.time_s <= RIDE.chop_s) / KMH, 3),
+        "final_gear": end.engine.gear,
+        "engine_work_J": round(end.engine.engine_work_J, 3),
+        "chain_loss_J": round(
+            end.drive.energy_lost_driving_J
+            + end.drive.energy_lost_driven_J
+            + end.drive.energy_lost_damping_J
+            + end.drive.energy_lost_cush_J,
+            3,
+        ),
+        "peak_tight_tension_N": round(figures.peak_tight_tension_N, 3),
+        "all_finite": all(math.isfinite(f(s)) for s in samples for f in EXPECTED.values()),
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="motorcycle-bag", description=(__doc__ or "").split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    gen = sub.add_parser("generate", help=f"write {NAME}.mcap and {NAME}.json into a folder")
+    gen.add_argument("--out", default="bags", help="folder (default bags)")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        summary = write_regression_bag(out / f"{NAME}.mcap")
+        text = json.dumps(summary, indent=2) + "\n"
+        (out / f"{NAME}.json").write_text(text)
+    except (OSError, BagError) as exc:
+        print(f"motorcycle-bag generate: {exc}", file=sys.stderr)
+        return 2
+    print(text, end="")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
