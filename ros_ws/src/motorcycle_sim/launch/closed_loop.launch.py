@@ -27,6 +27,7 @@ RECORDED = [
     "/engine/load_torque",
     "/hub/speed",
     "/wheel/torque",
+    "/wheel/wrench",
     "/vehicle/speed",
     "/vehicle/odometry",
     "/chain/force",

@@ -159,27 +159,38 @@ def time_to_speed_s(t: FloatArray, v: FloatArray, speed_m_s: float) -> float:
     return float(t[k - 1] + (speed_m_s - v[k - 1]) * (t[k] - t[k - 1]) / (v[k] - v[k - 1]))
 
 
-def ring_frequency_Hz(t: FloatArray, x: FloatArray) -> float:
+def ring_frequency_Hz(t: FloatArray, x: FloatArray, smoothing_s: float = 0.005) -> float:
     """The frequency of a decaying oscillation of ``x``, from the spacing of
     its extrema (maxima and minima alternate, half a period apart), Hz.
-    The ringing ends at the first swing under a tenth of the first one, so
-    that a slow drift and the flat tail's rounding do not count.  nan with
-    fewer than three extrema."""
-    slope = np.sign(np.diff(x))
+
+    The samples are put on an even grid and averaged over ``smoothing_s``
+    first, so that a recording's uneven ticks and the tick-to-tick wiggle
+    they leave do not make extrema of their own.  The ringing ends at the
+    first swing under a tenth of the first one, so that a slow drift and
+    the flat tail's rounding do not count.  nan with fewer than three
+    extrema."""
+    if len(t) < 5:
+        return math.nan
+    step = float(np.median(np.diff(t)))
+    grid = np.arange(t[0], t[-1], step)
+    width = max(1, round(smoothing_s / step))
+    y = np.convolve(np.interp(grid, t, x), np.ones(width) / width, mode="valid")
+    grid = grid[(width - 1) // 2 : (width - 1) // 2 + len(y)]
+    slope = np.sign(np.diff(y))
     turns = np.flatnonzero(slope[1:] * slope[:-1] < 0) + 1
     if turns.size < 3:
         return math.nan
-    swings = np.abs(np.diff(x[turns]))
+    swings = np.abs(np.diff(y[turns]))
     small = np.flatnonzero(swings < 0.1 * swings[0])
     turns = turns[: small[0] + 1] if small.size else turns
     if turns.size < 3:
         return math.nan
-    # Each extremum's time to a fraction of a tick: the vertex of the
+    # Each extremum's time to a fraction of a step: the vertex of the
     # parabola through it and its neighbours.
-    before, at, after = x[turns - 1], x[turns], x[turns + 1]
+    before, at, after = y[turns - 1], y[turns], y[turns + 1]
     curvature = before - 2.0 * at + after
     shift = np.divide(0.5 * (before - after), curvature, out=np.zeros_like(at), where=curvature != 0.0)
-    times = t[turns] + shift * (t[turns + 1] - t[turns - 1]) / 2.0
+    times = grid[turns] + shift * step
     return float(1.0 / (2.0 * np.mean(np.diff(times))))
 
 

@@ -24,6 +24,7 @@ from pathlib import Path
 
 import matplotlib
 import numpy as np
+import numpy.typing as npt
 
 matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt
@@ -50,6 +51,7 @@ RECORDED = [
     "/engine/load_torque",
     "/hub/speed",
     "/wheel/torque",
+    "/wheel/wrench",
     "/vehicle/speed",
     "/vehicle/odometry",
     "/chain/force",
@@ -164,19 +166,25 @@ def run_pair(pair: tuple[int, int], record: Path, script: Ride) -> None:
 
 
 def recorded_traces(bag: Bag) -> Traces:
-    """The ride's traces from a recording, on the ticks of vehicle/speed,
-    times from the rider's first throttle sample."""
-    t0 = series(bag, "/throttle")[0][0]
-    t, speed = series(bag, "/vehicle/speed")
+    """The ride's traces from a recording, on chain_drive_node's ticks: the
+    stamps of wheel/wrench (the recorder's own times carry the transport's
+    jitter, which would blur the shunt's extrema), times from the rider's
+    first throttle sample.  The other topics are placed on those ticks by
+    their arrival, which follows each tick's wrench within the jitter."""
+    wrenches = [(m.log_time_ns * 1e-9, m.decode()) for m in bag.messages if m.topic == "/wheel/wrench"]
+    arrival = np.array([a for a, _ in wrenches])
+    ticks = np.array([w.header.stamp.sec + w.header.stamp.nanosec * 1e-9 for _, w in wrenches])
+    hub_torque = np.array([w.wrench.torque.z for _, w in wrenches])
 
-    def on_ticks(topic: str) -> np.ndarray:
+    def on_ticks(topic: str) -> npt.NDArray[np.float64]:
         times, values = series(bag, topic)
-        return np.interp(t, times, values)
+        return np.asarray(np.interp(arrival, times, values), dtype=np.float64)
 
+    t0 = float(np.interp(series(bag, "/throttle")[0][0], arrival, ticks))
     return Traces(
-        t - t0,
-        speed,
-        on_ticks("/wheel/torque"),
+        ticks - t0,
+        on_ticks("/vehicle/speed"),
+        hub_torque,
         on_ticks("/chain/tight_span_tension"),
         on_ticks("/chain/loss_power"),
         on_ticks("/chain/force"),
