@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -31,6 +30,7 @@ from domain_coordinator import domain_id
 from .bag import Bag, read_bag
 from .compare import RECORDED_WINDOW_S, compare_bags, series
 from .replay import replay
+from .runtime import interrupt_all
 from .scenarios import OUTPUT_TOPICS
 
 INPUT_TOPICS = ["/engine/speed", "/engine/torque", "/parameter_events"]
@@ -73,13 +73,7 @@ def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: floa
         )
         time.sleep(0.5)
     finally:
-        for process in (recorder, node):
-            process.send_signal(signal.SIGINT)
-            try:
-                process.wait(15)
-            except subprocess.TimeoutExpired:
-                process.kill()
-                process.wait()
+        interrupt_all((recorder, node))
         log.close()
 
 

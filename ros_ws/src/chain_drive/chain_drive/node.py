@@ -8,14 +8,12 @@ chain_model_py.  See ``chain_drive_node --help`` for topics and parameters.
 from __future__ import annotations
 
 import array
-import gc
 import os
 import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any
 
-import rclpy
 from builtin_interfaces.msg import Time
 from chain_model_py.coupled import LASH_STATES, CoupledDrive, CoupledState
 from chain_model_py.messages import brief
@@ -34,8 +32,6 @@ from rclpy.exceptions import (
     InvalidParameterValueException,
     ParameterException,
 )
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -58,6 +54,7 @@ from .ros_params import (
     descriptor,
     to_ros_value,
 )
+from .runtime import StartupError, run_node, user_args
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE)
 RCLError = _rclpy.RCLError
@@ -70,10 +67,6 @@ MAX_JOINT_STATE_BYTES = 16 * 1024
 (some 300 joints with 20-character names); a larger one is rejected from its
 size alone, so that a tick's decoding stays under a millisecond at any input
 rate."""
-
-
-class StartupError(Exception):
-    """The node cannot start: a parameter or file is invalid.  One line."""
 
 
 class HeldSignal:
@@ -1084,8 +1077,8 @@ def _help() -> str:
 
 def main(args: Sequence[str] | None = None) -> int:
     argv = list(sys.argv if args is None else args)
-    user_args = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
-    if "-h" in user_args or "--help" in user_args:
+    own = user_args(argv)
+    if "-h" in own or "--help" in own:
         sys.stdout.write(_help())
         return 0
     params_files = [argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg == "--params-file"]
@@ -1097,37 +1090,7 @@ def main(args: Sequence[str] | None = None) -> int:
     except ParameterFileError as exc:
         print(f"{NODE_NAME}: cannot start: {exc}", file=sys.stderr)
         return 2
-    try:
-        rclpy.init(args=argv)
-    except Exception as exc:  # rclpy raises RCLError subclasses for bad --ros-args or parameter files
-        print(f"{NODE_NAME}: cannot start: {str(exc).splitlines()[0]}", file=sys.stderr)
-        return 2
-    try:
-        node = ChainDriveNode(params_files=params_files)
-    except StartupError as exc:
-        print(f"{NODE_NAME}: cannot start: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    # The events executor holds a 1 kHz timer far better than the default
-    # one; its spin() does not return on SIGINT/SIGTERM, spin_once() does.
-    executor = EventsExecutor()
-    executor.add_node(node)
-    # Everything allocated so far lives as long as the node: keep it out of
-    # the collector's way, so that collections stay short at 1 kHz.
-    gc.collect()
-    gc.freeze()
-    ok = node.context.ok
-    spin_once = executor.spin_once
-    try:
-        while ok():
-            spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(NODE_NAME, lambda: ChainDriveNode(params_files=params_files), argv)
 
 
 if __name__ == "__main__":

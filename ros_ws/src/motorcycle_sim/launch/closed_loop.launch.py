@@ -19,21 +19,7 @@ from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.substitutions import ExecutableInPackage
-
-RECORDED = [
-    "/throttle",
-    "/clutch",
-    "/engine/speed",
-    "/engine/load_torque",
-    "/hub/speed",
-    "/wheel/torque",
-    "/wheel/wrench",
-    "/vehicle/speed",
-    "/vehicle/odometry",
-    "/chain/force",
-    "/chain/tight_span_tension",
-    "/chain/loss_power",
-]
+from motorcycle_sim.demo import RECORDED
 
 
 def generate_launch_description() -> LaunchDescription:

@@ -5,7 +5,6 @@ diagnostics at 1 Hz and a main() that ends cleanly on SIGINT and SIGTERM
 
 from __future__ import annotations
 
-import gc
 import math
 import sys
 import time
@@ -13,23 +12,17 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-import rclpy
+from chain_drive.runtime import StartupError, run_node, user_args
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException
-from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE)
 RCLPY_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
-
-
-class StartupError(Exception):
-    """The node cannot start: a parameter is invalid.  One line."""
 
 
 @dataclass(frozen=True)
@@ -361,38 +354,11 @@ def run(name: str, factory: Callable[[], SimNode], help_text: str, args: Sequenc
     """main(): --help, start-up errors in one line, and a clean exit (0) on
     SIGINT and SIGTERM, as chain_drive_node does."""
     argv = list(sys.argv if args is None else args)
-    user_args = argv[1 : argv.index("--ros-args")] if "--ros-args" in argv else argv[1:]
-    if "-h" in user_args or "--help" in user_args:
+    own = user_args(argv)
+    if "-h" in own or "--help" in own:
         sys.stdout.write(help_text)
         return 0
-    try:
-        rclpy.init(args=argv)
-    except Exception as exc:  # rclpy raises RCLError subclasses for bad --ros-args or parameter files
-        print(f"{name}: cannot start: {str(exc).splitlines()[0]}", file=sys.stderr)
-        return 2
-    try:
-        node = factory()
-    except StartupError as exc:
-        print(f"{name}: cannot start: {exc}", file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    # The events executor holds a 1 kHz timer far better than the default
-    # one; its spin() does not return on SIGINT/SIGTERM, spin_once() does.
-    executor = EventsExecutor()
-    executor.add_node(node)
-    gc.collect()
-    gc.freeze()
-    ok = node.context.ok
-    try:
-        while ok():
-            executor.spin_once(timeout_sec=0.1)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        executor.shutdown()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    return run_node(name, factory, argv)
 
 
 def fmt(value: float) -> str:

@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -32,6 +31,7 @@ import rclpy
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
 from chain_drive.bag import Bag, read_bag
 from chain_drive.compare import series
+from chain_drive.runtime import interrupt_all
 from domain_coordinator import domain_id
 from rclpy.context import Context
 from rclpy.node import Node
@@ -155,13 +155,7 @@ def run_pair(pair: tuple[int, int], record: Path, script: Ride) -> None:
             stop.set()
             driver.close()
             # The recorder first, so that it holds the whole ride.
-            for process in [processes[-1], *processes[:-1]]:
-                process.send_signal(signal.SIGINT)
-                try:
-                    process.wait(15)
-                except subprocess.TimeoutExpired:
-                    process.kill()
-                    process.wait()
+            interrupt_all([processes[-1], *processes[:-1]])
             log.close()
 
 
