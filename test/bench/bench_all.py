@@ -11,7 +11,7 @@ import platform
 import sys
 from pathlib import Path
 
-from . import bench_bags, bench_core, bench_flood, bench_node
+from . import bench_bags, bench_core, bench_flood, bench_graph, bench_node
 
 TARGETS = {
     "scalar_step_us": ("<=", 3.0, "us"),
@@ -28,6 +28,8 @@ TARGETS = {
     "coupled_node_period_p99_ms": ("<=", 1.5, "ms"),
     "coupled_node_latency_p99_ms": ("<=", 2.0, "ms"),
     "coupled_node_cpu_percent": ("<=", 50.0, "% core"),
+    "graph_ticks_per_s": ("", 0.0, "ticks/s"),
+    "graph_chain_lost_s": ("", 0.0, "s"),
     "replay_realtime_factor": (">=", 100.0, "x"),
     "record_messages_per_s": ("", 0.0, "msg/s"),
     "record_loss_on_sigkill_s": ("<=", 1.0, "s"),
@@ -58,6 +60,7 @@ def main() -> int:
     # The node on one core and its feeder on the other.
     results.update(bench_node.run(out))
     results.update(bench_node.run(out, coupled=True))
+    results.update(bench_graph.run(out))
     results.update(bench_flood.run(out))
     results.update(bench_bags.run())
     os.sched_setaffinity(0, {min(cores)})  # the model's figures are for one core
