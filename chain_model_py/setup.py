@@ -11,7 +11,7 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
     ],
-    install_requires=["numpy", "PyYAML"],
+    install_requires=["numpy", "PyYAML", "scipy"],
     zip_safe=True,
     maintainer="chain_drive maintainers",
     maintainer_email="maintainers@chain-drive.org",
