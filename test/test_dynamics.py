@@ -128,6 +128,9 @@ def test_the_cush_drive_modes_match_the_three_inertia_eigenfrequencies() -> None
     assert d.cush.series_stiffness_at_hub_Nm_per_rad == pytest.approx(1.0 / (1.0 / k + 1.0 / k_h), rel=1e-12)
     # The slow mode is softer than the chain alone's.
     assert d.cush.natural_frequency_rad_s < d.natural_frequency_rad_s
+    # The node's sub-steps: half a radian of the rear sprocket's local mode each at 1 kHz.
+    local = math.sqrt((1e7 * (40 * 0.015875 / (2 * math.pi)) ** 2 + k_h) / j_c)
+    assert d.cush.substeps == min(32, math.ceil(local * 1e-3 / 0.5))
 
 
 def test_a_stiff_cush_drive_on_a_light_vehicle_sets_the_step_limit() -> None:
@@ -211,6 +214,7 @@ CUSH_KEYS = {
     "sprocket_frequency_rad_s",
     "sprocket_frequency_Hz",
     "sprocket_damping_ratio",
+    "substeps",
 }
 INERTIAS = ("--engine-inertia", "0.3", "--vehicle-inertia", "20")
 

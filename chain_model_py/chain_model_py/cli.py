@@ -596,6 +596,7 @@ def cmd_dynamics(args: argparse.Namespace) -> int:
                 _mode(c.sprocket_frequency_rad_s, c.sprocket_frequency_Hz, c.sprocket_damping_ratio)
                 + f" (J_c {c.sprocket_inertia_kg_m2:.4g} kg*m^2)",
             ),
+            ("coupled step", f"{c.substeps} implicit sub-steps a tick for the rear sprocket"),
         ]
     rows += [
         (

@@ -40,7 +40,7 @@ from typing import NamedTuple
 
 from scipy.optimize import brentq
 
-from .dynamics import local_mode_frequency_rad_s, stiffness_at_hub_Nm_per_rad
+from .dynamics import cush_substeps, local_mode_frequency_rad_s, stiffness_at_hub_Nm_per_rad
 from .geometry import kinematic_radius_m
 from .model import BACK_DRIVEN, ChainModel, ChainResult
 
@@ -124,14 +124,6 @@ class CoupledState(NamedTuple):
     """Whether the tight span exceeds the rated tensile load."""
     result: ChainResult
     """The paper's model at (w_p, C_p): efficiencies, T_t, T_s, losses."""
-
-
-MAX_SUBSTEPS = 32
-"""Sub-steps of a cush-drive step at most: beyond, the step stays stable
-and its books close, but the rear sprocket's ringing is no longer resolved."""
-SUBSTEP_PHASE_RAD = 0.5
-"""The local mode's phase per sub-step, rad: its frequency is then right
-to 2 % (the implicit midpoint's error is (w h)^2 / 12)."""
 
 
 class CoupledDrive:
@@ -320,7 +312,7 @@ class CoupledDrive:
         factor = 1.0 / previous.efficiency if previous.flags & BACK_DRIVEN else previous.efficiency
         load_per_N = self.r_p / eta_t
         sprocket_per_N = self.r_c * factor / eta_t
-        steps = min(MAX_SUBSTEPS, max(1, math.ceil(self._local_mode_rad_s * dt_s / SUBSTEP_PHASE_RAD)))
+        steps = cush_substeps(self._local_mode_rad_s, dt_s)
         h = dt_s / steps
         r_c, j_c = self.r_c, q.sprocket_inertia
         k, lash, c = q.chain_stiffness, self.lash_m, q.chain_damping

@@ -86,6 +86,21 @@ def damping_ratio(damping_Nms_per_rad: float, stiffness_Nm_per_rad: float, inert
     return damping_Nms_per_rad / (2.0 * math.sqrt(stiffness_Nm_per_rad * inertia_kg_m2))
 
 
+MAX_SUBSTEPS = 32
+"""Sub-steps of a cush-drive step at most: beyond, the step stays stable
+and its books close, but the rear sprocket's ringing is no longer resolved."""
+SUBSTEP_PHASE_RAD = 0.5
+"""The local mode's phase per sub-step, rad: its frequency is then right
+to 2 % (the implicit midpoint's error is (w h)^2 / 12)."""
+
+
+def cush_substeps(local_mode_rad_s: float, dt_s: float) -> int:
+    """The sub-steps of one coupled step of ``dt_s`` with a cush drive: at
+    most SUBSTEP_PHASE_RAD of the rear sprocket's local mode each, 1 to
+    MAX_SUBSTEPS."""
+    return min(MAX_SUBSTEPS, max(1, math.ceil(local_mode_rad_s * dt_s / SUBSTEP_PHASE_RAD)))
+
+
 def lash_angle_rad(lash_m: float, radius_m: float) -> float:
     """s / r, rad: the turn of one sprocket through the lash, the other held."""
     return lash_m / radius_m
@@ -122,6 +137,8 @@ class CushMode:
     sprocket_frequency_rad_s: float
     sprocket_frequency_Hz: float
     sprocket_damping_ratio: float
+    substeps: int
+    """The coupled drive's sub-steps per tick (``cush_substeps``)."""
 
 
 @dataclass(frozen=True)
@@ -193,6 +210,7 @@ def drive_dynamics(
     c_chain = damping_at_hub_Nms_per_rad(q.chain_damping, r_c)
     omega = two_inertia_frequency_rad_s(k_chain, j_e, j_v)
     zeta = damping_ratio(c_chain, k_chain, j_eq)
+    tick = 1.0 / rate_Hz
     cush = None
     if q.cush_stiffness > 0.0:
         k_eq = series_stiffness_Nm_per_rad(k_chain, q.cush_stiffness)
@@ -213,8 +231,8 @@ def drive_dynamics(
             sprocket_damping_ratio=damping_ratio(
                 c_chain + q.cush_damping, k_chain + q.cush_stiffness, q.sprocket_inertia
             ),
+            substeps=cush_substeps(omega_fast, tick),
         )
-    tick = 1.0 / rate_Hz
     limit, limit_mode = max_stable_step_s(omega, zeta), "chain"
     if q.cush_stiffness > 0.0:
         hub_limit = max_stable_step_s(
