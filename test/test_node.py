@@ -79,8 +79,13 @@ def test_stamped_inputs_on_another_axis(graph: Graph) -> None:
     assert out.wrench.torque.y == pytest.approx(expected.wheel_torque_Nm, rel=1e-9)
     assert out.wrench.torque.z == 0.0
     # Back to z at runtime: the outputs leave y, rather than carry its last value.
+    # The stamped inputs stop first: one still in flight after the switch would
+    # be read on z (999 rad/s and no torque), as any sample of its topic is.
+    graph.drive(None)
+    time.sleep(0.2)
     assert all(r.successful for r in graph.probe.set_parameters(axis="z", wheel_frame_id="wheel_sprocket"))
     graph.settle(expected)
+    graph.wrench.clear()
     out = wait_for(
         lambda: (m := graph.wrench.last()) is not None and m.header.frame_id == "wheel_sprocket" and m,
         what="wrench on wheel_sprocket",

@@ -54,7 +54,7 @@ from .ros_params import (
     descriptor,
     to_ros_value,
 )
-from .runtime import StartupError, run_node, user_args
+from .runtime import StartupError, run_node, shutting_down, user_args
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE)
 RCLError = _rclpy.RCLError
@@ -462,10 +462,10 @@ class ChainDriveNode(Node):
                 self._update_pose()
             self._step(dt, now_ns)
         except RuntimeError:  # rclpy's errors from taking or publishing: the steps raise nothing else
-            if self.context.ok():
-                raise
             # Shut down by a signal within the tick: taking from a subscription
             # then fails with a bare RuntimeError, publishing with RCLError.
+            if not shutting_down(self.context):
+                raise
 
     def _step_kinematic(self, dt: float, now_ns: int) -> None:
         if not (self._speed.received and self._torque.received):
@@ -571,7 +571,7 @@ class ChainDriveNode(Node):
         try:
             self._active = frozenset(p for p in self._outputs if p.get_subscription_count() > 0)
         except RuntimeError:  # as in _tick: a signal shut the context down meanwhile
-            if self.context.ok():
+            if not shutting_down(self.context):
                 raise
             return
         if self._unlogged_changes:
@@ -831,7 +831,7 @@ class ChainDriveNode(Node):
         try:
             self._p_diag.publish(arr)
         except RCLError:
-            if self.context.ok():
+            if not shutting_down(self.context):
                 raise
         self._rejected_since_report = 0
         self._over_rated_peak_N = 0.0

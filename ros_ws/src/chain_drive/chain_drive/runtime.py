@@ -8,9 +8,11 @@ import gc
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Callable, Sequence
 
 import rclpy
+from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -18,6 +20,18 @@ from rclpy.node import Node
 
 class StartupError(Exception):
     """The node cannot start: a parameter or file is invalid.  One line."""
+
+
+def shutting_down(context: Context, wait_s: float = 0.2) -> bool:
+    """Whether ``context`` is shut down, or is within ``wait_s``: rclpy's
+    signal handler shuts contexts down from its own thread, so a callback can
+    fail on an invalid context a moment before the context says so."""
+    deadline = time.monotonic() + wait_s
+    while context.ok():
+        if time.monotonic() >= deadline:
+            return False
+        time.sleep(0.005)
+    return True
 
 
 def user_args(argv: Sequence[str]) -> list[str]:
@@ -30,6 +44,10 @@ def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int
     """Start rclpy and the node from ``factory``, spin it until a signal:
     0 after a clean shutdown, 2 when rclpy refuses the arguments, 1 when the
     node refuses its parameters (StartupError), each said in one line."""
+    # rclpy's own handler shuts the context down on SIGINT and then calls the
+    # handler it found: Python's would raise KeyboardInterrupt inside whatever
+    # callback runs, which the executor logs as a fatal error of that callback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         rclpy.init(args=list(argv))
     except Exception as exc:  # rclpy raises RCLError subclasses for bad --ros-args or parameter files
@@ -56,6 +74,10 @@ def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int
             spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except RuntimeError:
+        # A callback that failed as a signal shut the context down.
+        if not shutting_down(node.context):
+            raise
     finally:
         executor.shutdown()
         node.destroy_node()

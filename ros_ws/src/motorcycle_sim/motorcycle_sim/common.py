@@ -12,7 +12,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from chain_drive.runtime import StartupError, run_node, user_args
+from chain_drive.runtime import StartupError, run_node, shutting_down, user_args
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
@@ -262,7 +262,7 @@ class SimNode(Node):
             self._publish(now_ns)
             self._ticks += 1
         except RuntimeError:  # publishing after a signal shut the context down
-            if self.context.ok():
+            if not shutting_down(self.context):
                 raise
 
     def publish_finite(self, pairs: Sequence[tuple[Any, Any, float]]) -> bool:
@@ -343,7 +343,7 @@ class SimNode(Node):
         try:
             self._p_diag.publish(arr)
         except RuntimeError:
-            if self.context.ok():
+            if not shutting_down(self.context):
                 raise
         self._rejected_since_report = 0
         self._nonfinite_since_report = 0
