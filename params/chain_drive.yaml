@@ -126,7 +126,8 @@ chain_drive:
       # motorcycle chain: 38 kN). Unit: N. Range: 1000 to 1e+06.
       rated_tensile_load: 38000.0
       # Torsional stiffness k_h of the cush drive between rear sprocket and hub (typical rubber cush drive:
-      # 2000-10000); 0: none, the rear sprocket then turns with the hub. Unit: N*m/rad. Range: 0 to 1e+07.
+      # 2000-10000); 0: none, the rear sprocket then turns with the hub; else at least 1. Unit: N*m/rad. Range:
+      # 0 to 1e+07.
       cush_stiffness: 0.0
       # Damping c_h of the cush drive. Unit: N*m*s/rad. Range: 0 to 100000.
       cush_damping: 20.0

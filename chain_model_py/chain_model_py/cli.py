@@ -40,7 +40,7 @@ from .model import ChainModel, ChainResult, tabulate_efficiency
 from .outputs import output_file
 from .parameters import ChainParams
 from .paramfile import DEFAULTS_HEADER, ParameterFileError, load_params, parameter_file_text
-from .specs import DEFAULT_VALUES, ParameterError
+from .specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError
 
 DEFAULT_PARAMS = os.path.join("params", "chain_drive.yaml")
 # Sane bounds for `dynamics`, to catch a slipped exponent: from a bare shaft
@@ -232,6 +232,11 @@ def _swingarm_sweep(args: argparse.Namespace) -> int:
     angles_deg = np.array(args.angles if args.angles is not None else grid(SWINGARM_ANGLES_DEG))
     if angles_deg.size > MAX_SWINGARM_POINTS:
         raise UsageError(f"chain-model geometry: {angles_deg.size} swingarm angles; at most {MAX_SWINGARM_POINTS}")
+    limit_deg = math.degrees(swingarm.MAX_SWINGARM_ANGLE_RAD)
+    if np.any(np.abs(angles_deg) > limit_deg):
+        raise UsageError(
+            f"chain-model geometry: swingarm angles must be within +-{limit_deg:g} deg (the axle behind the pivot)"
+        )
     try:
         layout = swingarm.SwingarmLayout(
             args.countershaft[0],
@@ -638,27 +643,48 @@ def bounded_float(low: float, high: float) -> Callable[[str], float]:
     return parse
 
 
+def _within_spec(name: str, value: float, text: str) -> float:
+    spec = PARAMETER_SPECS[name]
+    low = -math.inf if spec.low is None else spec.low
+    high = math.inf if spec.high is None else spec.high
+    if not low <= value <= high:
+        raise argparse.ArgumentTypeError(f"must be between {low:g} and {high:g} {spec.unit}, as {name} (got {text})")
+    return value
+
+
 def positive_length(text: str) -> float:
+    """A swingarm length, m: positive, at most the node's largest swingarm.length
+    (a shorter one than the node takes may still be drawn, down to the
+    sprockets' overlap)."""
     value = finite_float(text)
     if value <= 0.0:
         raise argparse.ArgumentTypeError(f"must be a positive length in m (got {text})")
+    high = PARAMETER_SPECS["swingarm.length"].high or math.inf
+    if value > high:
+        raise argparse.ArgumentTypeError(f"must be at most {high:g} m, the largest swingarm.length (got {text})")
     return value
 
 
 def tension_type(text: str) -> float:
+    """A span tension, N: not negative, at most the largest rated load taken."""
     value = finite_float(text)
     if value < 0.0:
         raise argparse.ArgumentTypeError(f"must not be negative: a chain cannot push (got {text})")
+    high = PARAMETER_SPECS["drive.rated_tensile_load"].high or math.inf
+    if value > high:
+        raise argparse.ArgumentTypeError(
+            f"must be at most {high:g} N, the largest drive.rated_tensile_load (got {text})"
+        )
     return value
 
 
 def point_xz(text: str) -> tuple[float, float]:
-    """``X,Z``: two finite numbers, m."""
+    """``X,Z``: the countershaft relative to the pivot, m, within the node's ranges."""
     parts = text.split(",")
     if len(parts) != 2:
         raise argparse.ArgumentTypeError(f"{text!r} is not X,Z")
     x, z = (finite_float(part) for part in parts)
-    return x, z
+    return _within_spec("swingarm.countershaft_x", x, text), _within_spec("swingarm.countershaft_z", z, text)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -101,7 +101,8 @@ def grid(text: str) -> tuple[float, ...]:
     # lines of its own; the spread values after, for steps that underflow.
     check(values)
     if len(values) < n:
-        values = tuple(float(x) for x in np.linspace(values[0], values[1], n))
+        with np.errstate(over="ignore", invalid="ignore"):  # a spread beyond float's range: refused below
+            values = tuple(float(x) for x in np.linspace(values[0], values[1], n))
         check(values)
     return values
 

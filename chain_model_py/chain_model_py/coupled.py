@@ -61,6 +61,13 @@ def dead_band_force(stiffness: float, gap: float, x: float) -> float:
     return math.copysign(stiffness * over, x) if over > 0.0 else 0.0
 
 
+def dead_band_spring_damper(stiffness: float, gap: float, damping: float, x: float, v: float) -> float:
+    """That spring with a damper that acts while it is engaged, at
+    deflection ``x`` moving at ``v``."""
+    elastic = dead_band_force(stiffness, gap, x)
+    return elastic + damping * v if elastic != 0.0 else 0.0
+
+
 def dead_band_mean_force(stiffness: float, gap: float, x0: float, x1: float) -> tuple[float, float]:
     """The mean of that spring's force over the travel from ``x0`` to ``x1``,
     and the share of the travel outside the band (0-1).
@@ -130,11 +137,9 @@ class CoupledDrive:
     """Steps the coupled drive for one model and one set of dynamic
     parameters; deterministic for a given input sequence."""
 
-    cush: bool
-    """Whether the rear sprocket is a body on a cush drive (drive.cush_stiffness > 0)."""
-
     def __init__(self, model: ChainModel) -> None:
         self._lash_m: float | None = None
+        self._had_cush = False  # whether the last set_model's drive had a cush drive
         self.reset()
         self.set_model(model)
 
@@ -163,13 +168,12 @@ class CoupledDrive:
         cush drive that comes in starts with the twist that carries the
         chain's present torque."""
         p = model.params
-        cush_before = self.cush
+        cush_before, self._had_cush = self._had_cush, model.params.drive.cush_stiffness > 0.0
         self.model = model
         self.params = p.drive
         self.r_p = kinematic_radius_m(p.driving_teeth, p.pitch_m)
         self.r_c = kinematic_radius_m(p.driven_teeth, p.pitch_m)
         q = p.drive
-        self.cush = q.cush_stiffness > 0.0
         if self.cush:
             k_chain = stiffness_at_hub_Nm_per_rad(q.chain_stiffness, self.r_c)
             self._local_mode_rad_s = local_mode_frequency_rad_s(k_chain, q.cush_stiffness, q.sprocket_inertia)
@@ -178,9 +182,13 @@ class CoupledDrive:
                 self.twist_rad = math.copysign(abs(torque) / q.cush_stiffness + 0.5 * q.cush_free_play, torque)
                 self.hub_torque_Nm = torque
 
+    @property
+    def cush(self) -> bool:
+        """Whether the rear sprocket is a body on a cush drive (drive.cush_stiffness > 0)."""
+        return self.params.cush_stiffness > 0.0
+
     def reset(self) -> None:
         """Back to rest: no stretch, no twist, no energy booked."""
-        self.cush = False
         self.stretch_m = 0.0
         self.twist_rad = 0.0
         self.sprocket_speed_rad_s: float | None = None
@@ -274,8 +282,7 @@ class CoupledDrive:
         (The step's mean force would close the energy books to rounding but
         make the same loop gain energy at every step.)"""
         q = self.params
-        elastic = dead_band_force(q.chain_stiffness, self.lash_m, x)
-        return elastic + (q.chain_damping * v if elastic != 0.0 else 0.0)
+        return dead_band_spring_damper(q.chain_stiffness, self.lash_m, q.chain_damping, x, v)
 
     def _load(self, w_p: float, force: float) -> ChainResult:
         """C_p from F r_p = eta_T(w_p, C_p) C_p (eq. 3-4 with kinematic
@@ -304,10 +311,10 @@ class CoupledDrive:
         over their travel (``dead_band_mean_force``), so that the kinetic
         and spring energies change by exactly the booked work, and no step
         size makes it unstable."""
-        if dt_s == 0.0:  # nothing moves: the torques of the last step
-            return self._result if self._result is not None else self.model.evaluate(w_p, self.load_torque_Nm)
-        q = self.params
         previous = self._result if self._result is not None else self.model.evaluate(w_p, self.load_torque_Nm)
+        if dt_s == 0.0:  # nothing moves: the torques of the last step
+            return previous
+        q = self.params
         eta_t = previous.tension_efficiency
         factor = 1.0 / previous.efficiency if previous.flags & BACK_DRIVEN else previous.efficiency
         load_per_N = self.r_p / eta_t
@@ -319,29 +326,33 @@ class CoupledDrive:
         k_h, play, c_h = q.cush_stiffness, q.cush_free_play, q.cush_damping
         drawn = self.r_p * w_p
         x, twist = self.stretch_m, self.twist_rad
-        w_c = self.sprocket_speed_rad_s if self.sprocket_speed_rad_s is not None else w_w
+        w_c = self.sprocket_speed_rad_s if self.sprocket_speed_rad_s is not None else w_w  # set by step()
         # d(residual)/d(mean speed): the inertia's, and each spring's while engaged.
         inertia_slope = 2.0 * j_c / h
         chain_slope = sprocket_per_N * r_c * (0.5 * k * h + c)
         cush_slope = 0.5 * k_h * h + c_h
         e_in = e_out = e_drv = e_dvn = e_damp = e_cush = 0.0
 
+        def forces(mean: float) -> tuple[float, float, float, float, float, float]:
+            """At a mean speed of the rear sprocket over the sub-step: the
+            stretch rate v and the twist rate, each spring's mean force over
+            its travel, and the share of the travel it is engaged."""
+            v = drawn - r_c * mean
+            rate = mean - w_w
+            elastic, taut = dead_band_mean_force(k, lash, x, x + v * h)
+            cush_elastic, engaged = dead_band_mean_force(k_h, play, twist, twist + rate * h)
+            return v, rate, elastic, taut, cush_elastic, engaged
+
         def residual(mean: float) -> tuple[float, float, float]:
             """The momentum balance's residual at a mean speed, N*m, and the
             shares of the sub-step the chain is taut and the cush engaged."""
-            v = drawn - r_c * mean
-            elastic, taut = dead_band_mean_force(k, lash, x, x + v * h)
-            rate = mean - w_w
-            cush_elastic, engaged = dead_band_mean_force(k_h, play, twist, twist + rate * h)
+            v, rate, elastic, taut, cush_elastic, engaged = forces(mean)
             chain = sprocket_per_N * (elastic + c * v * taut)
             return inertia_slope * (mean - w_c) - chain + cush_elastic + c_h * rate * engaged, taut, engaged
 
         for _ in range(steps):
             mean = self._root(residual, w_c, inertia_slope, chain_slope, cush_slope)
-            v = drawn - r_c * mean
-            elastic, taut = dead_band_mean_force(k, lash, x, x + v * h)
-            rate = mean - w_w
-            cush_elastic, engaged = dead_band_mean_force(k_h, play, twist, twist + rate * h)
+            v, rate, elastic, taut, cush_elastic, engaged = forces(mean)
             damping = c * v * taut
             cush_damping = c_h * rate * engaged
             force = elastic + damping
@@ -361,11 +372,8 @@ class CoupledDrive:
         # The torques that go out are the forces at the step's end, as without
         # a cush drive: the last sub-step's mean lags by half a sub-step,
         # which an explicit engine or vehicle model turns into energy gained.
-        v = drawn - r_c * w_c
-        elastic = dead_band_force(k, lash, x)
-        cush_elastic = dead_band_force(k_h, play, twist)
-        self.chain_force_N = elastic + (c * v if elastic != 0.0 else 0.0)
-        self.hub_torque_Nm = cush_elastic + (c_h * (w_c - w_w) if cush_elastic != 0.0 else 0.0)
+        self.chain_force_N = dead_band_spring_damper(k, lash, c, x, drawn - r_c * w_c)
+        self.hub_torque_Nm = dead_band_spring_damper(k_h, play, c_h, twist, w_c - w_w)
         self.load_torque_Nm = self.chain_force_N * load_per_N
         self.energy_in_J += e_in
         self.energy_out_J += e_out

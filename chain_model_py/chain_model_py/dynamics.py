@@ -117,7 +117,8 @@ def max_stable_step_s(frequency_rad_s: float, ratio: float) -> float:
     matrix has determinant 1 - 2 zeta h and trace 2 - h^2 - 2 zeta h at
     h = omega dt.  Its eigenvalues stay inside the unit circle while
     h^2 + 4 zeta h < 4 (and zeta h < 1, which that implies)."""
-    return 2.0 * (math.sqrt(1.0 + ratio * ratio) - ratio) / frequency_rad_s
+    # sqrt(1 + z^2) - z = 1 / (sqrt(1 + z^2) + z), without the cancellation at large z.
+    return 2.0 / (frequency_rad_s * (math.hypot(1.0, ratio) + ratio))
 
 
 @dataclass(frozen=True)

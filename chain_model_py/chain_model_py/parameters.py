@@ -14,6 +14,9 @@ from .specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParameterVal
 from .sprockets import SprocketSet, resolved_values, sprocket_sets_from, unknown_model_names
 from .swingarm import SwingarmLayout, swingarm_angle_error
 
+MIN_CUSH_STIFFNESS = 1.0
+"""N*m/rad: the softest cush drive taken; below it, 0 (none)."""
+
 
 @dataclass(frozen=True)
 class EfficiencyConstants:
@@ -282,6 +285,12 @@ class ChainParams:
                 raise ParameterError(
                     f"envelope.{which}_teeth_max", f"must not be below envelope.{which}_teeth_min ({lo})", src
                 )
+        if 0.0 < self.drive.cush_stiffness < MIN_CUSH_STIFFNESS:
+            # A vanishing spring would make a vanishing series stiffness and an
+            # unbounded twist for any torque: off, or a real one.
+            raise ParameterError(
+                "drive.cush_stiffness", f"must be 0 (none) or at least {MIN_CUSH_STIFFNESS:g} N*m/rad", src
+            )
         if self.continuation.efficiency_min >= self.continuation.efficiency_max:
             raise ParameterError("continuation.efficiency_max", "must be above continuation.efficiency_min", src)
         if self.model.efficiency_source == "map" and not self.model.efficiency_map_file:

@@ -458,7 +458,7 @@ PARAMETER_SPECS: dict[str, ParamSpec] = dict(
             "float",
             0.0,
             "Torsional stiffness k_h of the cush drive between rear sprocket and hub (typical rubber cush drive: "
-            "2000-10000); 0: none, the rear sprocket then turns with the hub.",
+            "2000-10000); 0: none, the rear sprocket then turns with the hub; else at least 1.",
             "N*m/rad",
             0.0,
             1.0e7,
