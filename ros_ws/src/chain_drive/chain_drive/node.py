@@ -502,7 +502,7 @@ class ChainDriveNode(Node):
             dt = limit
         try:
             state = self._drive.step(dt, self._speed.value, self._hub.value)
-        except ValueError as exc:
+        except (ValueError, ArithmeticError) as exc:  # the second: the cush drive's root, not expected
             self._reject("held input", str(exc))
             return
         self._coupled_state = state
@@ -1061,8 +1061,8 @@ Outputs:
   chain/center_distance, chain/clearance          Float64, m              swingarm.enabled
                                                   (coupled: the lash is the chain's extra length)
 
-Defaults come from the installed params/chain_drive.yaml; --params-file and
--p override them.  Parameters (ros2 param describe shows units and ranges):
+Defaults are the spec table's (params/chain_drive.yaml is a copy of them);
+--params-file and -p override them.  Parameters (ros2 param describe shows units and ranges):
 """
 
 

@@ -129,6 +129,7 @@ class SimNode(Node):
                 raise StartupError(f"{key}: {str(exc).splitlines()[0]}") from exc
             self._values[key] = _plain(value)
         try:
+            self._check_step(self._values)
             self._configure(self._values, startup=True)
         except ValueError as exc:
             raise StartupError(str(exc)) from exc
@@ -286,10 +287,19 @@ class SimNode(Node):
                 return SetParametersResult(successful=False, reason=f"{p.name}: not a parameter of {self.get_name()}")
             values[p.name] = _plain(p.value)
         try:
+            self._check_step(values)
             self._validate(values)
         except (TypeError, ValueError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
         return SetParametersResult(successful=True)
+
+    @staticmethod
+    def _check_step(values: dict[str, Any]) -> None:
+        """A max_step under two periods would make every tick a jump, and the
+        model would never step."""
+        least = 2.0 / float(values["rate_hz"])
+        if float(values["max_step"]) < least:
+            raise ValueError(f"max_step: must be at least two periods, 2/rate_hz = {least:g} s")
 
     def _on_post_set(self, parameters: list[Parameter]) -> None:
         changed = {p.name: _plain(p.value) for p in parameters if p.name in self._specs}
@@ -301,8 +311,7 @@ class SimNode(Node):
             # A timer made for the new time source (see chain_drive's node).
             self.destroy_timer(self._timer)
             self._last_tick_ns = None
-            self._period_ns = round(1e9 / float(self._values["rate_hz"]))
-        self._timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_timer)
+            self._timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_timer)
 
     # -- diagnostics ---------------------------------------------------------
 

@@ -29,7 +29,7 @@ matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt
 import rclpy
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
-from chain_drive.bag import Bag, read_bag
+from chain_drive.bag import Bag, BagError, read_bag
 from chain_drive.compare import series
 from chain_drive.runtime import interrupt_all
 from domain_coordinator import domain_id
@@ -144,16 +144,18 @@ def run_pair(pair: tuple[int, int], record: Path, script: Ride) -> None:
         processes = [
             subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT) for cmd in graph_commands(pair, record)
         ]
-        driver = Driver(domain)
         stop = threading.Event()
+        driver: Driver | None = None
         try:
+            driver = Driver(domain)
             if not driver.wait_for_graph():
                 raise RuntimeError(f"the graph did not come up; see {record.with_suffix('.log')}")
             time.sleep(1.0)  # the recorder's subscriptions to the outputs too
             driver.ride(script, stop)
         finally:
             stop.set()
-            driver.close()
+            if driver is not None:
+                driver.close()
             # The recorder first, so that it holds the whole ride.
             interrupt_all([processes[-1], *processes[:-1]])
             log.close()
@@ -217,14 +219,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--chop-s must be within 2-300 s and --brake-s within 1-60 s")
     script = Ride(RIDE.launch_s, args.chop_s, args.chop_s + args.brake_s)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     results: dict[tuple[int, int], tuple[Traces, RideFigures]] = {}
-    for pair in PAIRS:
-        record = out / f"closed_loop_{pair[0]}_{pair[1]}.mcap"
-        print(f"{pair[0]}/{pair[1]}: riding the graph for {script.end_s:.0f} s ...", flush=True)
-        run_pair(pair, record, script)
-        tr = recorded_traces(read_bag(record))
-        results[pair] = (tr, ride_figures(tr, script))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for pair in PAIRS:
+            record = out / f"closed_loop_{pair[0]}_{pair[1]}.mcap"
+            print(f"{pair[0]}/{pair[1]}: riding the graph for {script.end_s:.0f} s ...", flush=True)
+            run_pair(pair, record, script)
+            tr = recorded_traces(read_bag(record))
+            results[pair] = (tr, ride_figures(tr, script))
+    except (OSError, BagError, RuntimeError) as exc:
+        print(f"motorcycle-demo: {exc}", file=sys.stderr)
+        return 2
     print()
     print(
         f"{'pair':<6} {'0-100 s':>8} {'0-200 s':>8} {'top km/h':>9} {'chain loss kJ':>13} "

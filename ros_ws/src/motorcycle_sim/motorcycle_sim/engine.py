@@ -299,7 +299,8 @@ class EngineModel:
 
     def _kinetic_J(self) -> float:
         p = self._p
-        return 0.5 * (p.crank_inertia_kgm2 * self._w_e**2 + p.gearbox_inertia_kgm2 * self._w_cs**2)
+        # w * w, not w**2: a diverged speed then gives inf, which the node refuses to publish, not OverflowError.
+        return 0.5 * (p.crank_inertia_kgm2 * self._w_e * self._w_e + p.gearbox_inertia_kgm2 * self._w_cs * self._w_cs)
 
     def _state(self, drive: float, engine: float) -> EngineState:
         return EngineState(

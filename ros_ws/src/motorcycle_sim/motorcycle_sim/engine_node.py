@@ -107,8 +107,17 @@ class EngineNode(SimNode):
 
     def _validate(self, values: dict[str, Any]) -> None:
         params = self._params(values)
-        if values["initial_gear"] > params.gears:
+        if values["initial_gear"] > params.gears and not hasattr(self, "_model"):
+            # At start-up only: later, a shorter gearbox takes its top gear (EngineModel.set_params).
             raise ValueError(f"initial_gear: {values['initial_gear']} is more than the {params.gears} gear_ratios")
+        # The drag c w is stepped explicitly: stable while c dt / J < 2 on the
+        # crank alone (the clutch slipping), which also covers it locked.
+        gain = params.engine_braking_Nm_s_per_rad / params.crank_inertia_kgm2
+        if gain >= 2.0 * float(values["rate_hz"]):
+            raise ValueError(
+                f"engine_braking_Nm_s_per_rad / crank_inertia_kgm2 = {gain:.6g} 1/s: must be below 2 rate_hz "
+                f"({2.0 * float(values['rate_hz']):g}), or the step of the engine's drag diverges"
+            )
 
     def _configure(self, values: dict[str, Any], startup: bool) -> None:
         self._validate(values)
