@@ -13,7 +13,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 import pytest
-from chain_model_py.coupled import SLACK, CoupledDrive, CoupledState
+from chain_model_py.coupled import BREAKING_LOAD_FACTOR, SLACK, CoupledDrive, CoupledState
 from chain_model_py.geometry import kinematic_radius_m
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -90,6 +90,7 @@ def books(state: CoupledState, stored_at_start: float) -> float:
         - state.energy_lost_driven_J
         - state.energy_lost_damping_J
         - state.energy_lost_cush_J
+        - state.energy_lost_break_J
         - (state.stored_energy_J - stored_at_start)
     )
 
@@ -191,7 +192,8 @@ def test_a_torque_step_rings_at_the_two_inertia_frequency() -> None:
 
 def test_a_torque_reversal_crosses_a_dead_band_of_the_lash_width() -> None:
     lash = 0.004
-    drive = CoupledDrive(drive_model(lash=lash))
+    # A rating the reverse pull at the end stays under: the chain must not part.
+    drive = CoupledDrive(drive_model(lash=lash, rated_tensile_load=1e6))
     w_w = 300.0 * R_P / R_C
     drive.step(0.0, 300.0, w_w)
     drive.stretch_m = 0.5 * lash + 2e-4  # taut, driving
@@ -213,7 +215,8 @@ def test_a_torque_reversal_crosses_a_dead_band_of_the_lash_width() -> None:
 def test_a_stiff_chain_at_any_step_stays_finite_and_bounded(dt: float) -> None:
     """The step is exact for prescribed speeds: a very stiff chain at 1 kHz
     and at the node's lowest rate (1 Hz) gives the force of the stretch."""
-    drive = CoupledDrive(drive_model(chain_stiffness=1e9, chain_damping=1e4, lash=0.0))
+    # The highest rating: the random walk's pull stays under the breaking load.
+    drive = CoupledDrive(drive_model(chain_stiffness=1e9, chain_damping=1e4, lash=0.0, rated_tensile_load=1e6))
     rng = np.random.default_rng(3)
     for _ in range(200):
         w_p = 300.0 + rng.normal(0.0, 1.0)
@@ -309,3 +312,48 @@ def test_a_cush_drive_switched_on_takes_over_the_torque_smoothly() -> None:
     drive.set_model(drive_model(**CUSH))
     after = drive.step(1e-3, w_p, w_w)
     assert after.hub_torque_Nm == pytest.approx(before, rel=0.01)
+
+
+@pytest.mark.parametrize("cush", [False, True])
+@pytest.mark.parametrize("speeds", [(100.0, 0.0), (0.0, 40.0)], ids=["driving", "braking"])
+def test_partners_that_disagree_break_the_chain_and_nothing_is_transmitted(
+    cush: bool, speeds: tuple[float, float]
+) -> None:
+    """An engine model and a vehicle model that hold speeds the ratio does
+    not join stretch the chain without end; it parts past the breaking load
+    and then carries nothing, whatever they do, until a reset or a new
+    model.  Bound: the torque of the breaking load on the sprocket's
+    kinematic radius through the paper's eta_T (at most 1) and the wheel
+    factor (at most 1/eta back-driven), with the cush drive's overshoot."""
+    model = drive_model(**CUSH) if cush else drive_model()
+    drive = CoupledDrive(model)
+    breaking = BREAKING_LOAD_FACTOR * model.params.drive.rated_tensile_load
+    peak_load = peak_hub = 0.0
+    stored_at_start = drive.step(0.0, *speeds).stored_energy_J  # the rear sprocket's spin, with a cush drive
+    states = [drive.step(1e-3, *speeds) for _ in range(3000)]
+    for state in states:
+        assert all(math.isfinite(v) for v in (state.load_torque_Nm, state.hub_torque_Nm, state.chain_force_N))
+        peak_load = max(peak_load, abs(state.load_torque_Nm))
+        peak_hub = max(peak_hub, abs(state.hub_torque_Nm))
+    assert states[-1].broken and "broke" in drive.broken
+    broke_at = next(i for i, s in enumerate(states) if s.broken)
+    assert not states[broke_at - 1].broken
+    assert states[broke_at - 1].result.tight_tension_N <= breaking  # the last tick it still held
+    assert peak_load <= 1.05 * breaking * R_P / 0.9 and peak_hub <= 2.0 * breaking * R_C
+    for state in states[broke_at:]:
+        assert state.load_torque_Nm == state.hub_torque_Nm == state.chain_force_N == 0.0
+        assert state.result.tight_tension_N == state.result.slack_tension_N == 0.0
+    if cush:  # the cush path's books close to rounding, the break's loss included
+        throughput = max(abs(states[-1].energy_in_J), abs(states[-1].energy_out_J))
+        assert states[-1].energy_lost_break_J > 0.0
+        assert abs(books(states[-1], stored_at_start)) <= 1e-9 * throughput
+    assert states[-1].energy_in_J == states[broke_at].energy_in_J  # nothing flows once it has parted
+    drive.reset()
+    assert drive.broken == "" and drive.step(1e-3, 0.0, 0.0).hub_torque_Nm == 0.0
+    drive.step(1e-3, *speeds)
+    for _ in range(3000):
+        drive.step(1e-3, *speeds)
+    assert drive.broken
+    drive.set_model(model)  # a parameter change repairs it too
+    state = drive.step(1e-3, speeds[0], speeds[0] * 16 / 40)
+    assert drive.broken == "" and not state.broken and math.isfinite(state.hub_torque_Nm)

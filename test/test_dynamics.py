@@ -145,7 +145,8 @@ def amplitude_growth(model: ChainModel, dt: float, steps: int = 600) -> float:
     on the torques it returns (as test_coupled's loop), ringing from a small
     stretch at standstill, where the paper's losses vanish (power under
     continuation.power_threshold): the peak stretch over the last 100 steps
-    over that of the first 100; inf once it runs away."""
+    over that of the first 100; inf once it runs away (or the chain breaks,
+    which stops a runaway stretch)."""
     drive = CoupledDrive(model)
     drive.stretch_m = 1e-6
     w_p = w_w = 0.0
@@ -154,7 +155,7 @@ def amplitude_growth(model: ChainModel, dt: float, steps: int = 600) -> float:
         state = drive.step(dt, w_p, w_w)
         w_p -= state.load_torque_Nm / 0.3 * dt
         w_w += state.hub_torque_Nm / 20.0 * dt
-        if abs(w_p) > 100.0:
+        if abs(w_p) > 100.0 or state.broken:
             return math.inf
         peaks.append(abs(state.stretch_m))
     return max(peaks[-100:]) / max(peaks[:100])

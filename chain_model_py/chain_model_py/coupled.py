@@ -46,6 +46,12 @@ from .model import BACK_DRIVEN, ChainModel, ChainResult
 
 SLACK, TAUT_FORWARD, TAUT_REVERSE = 0, 1, -1
 LASH_STATES = {SLACK: "slack", TAUT_FORWARD: "taut forward", TAUT_REVERSE: "taut reverse"}
+BREAKING_LOAD_FACTOR = 2.0
+"""The chain breaks when its tight span passes this multiple of
+``drive.rated_tensile_load``: a rating sits well below the breaking load,
+and a simulator must still stay bounded when its partners disagree (an
+engine and a vehicle model that hold different speeds stretch the chain
+without end)."""
 
 
 def dead_band_energy_J(stiffness: float, gap: float, x: float) -> float:
@@ -129,6 +135,11 @@ class CoupledState(NamedTuple):
     """The cush drive's damping."""
     over_rated: bool
     """Whether the tight span exceeds the rated tensile load."""
+    broken: bool
+    """Whether the chain has broken (see :attr:`CoupledDrive.broken`): it
+    then carries nothing until :meth:`CoupledDrive.reset` or a new model."""
+    energy_lost_break_J: float
+    """What the springs and the rear sprocket held when the chain broke."""
     result: ChainResult
     """The paper's model at (w_p, C_p): efficiencies, T_t, T_s, losses."""
 
@@ -142,6 +153,10 @@ class CoupledDrive:
         self._had_cush = False  # whether the last set_model's drive had a cush drive
         self.reset()
         self.set_model(model)
+
+    broken: str
+    """Why the chain broke ("" while it is whole): its tight span passed
+    BREAKING_LOAD_FACTOR times the rated tensile load."""
 
     @property
     def lash_m(self) -> float:
@@ -166,7 +181,8 @@ class CoupledDrive:
         stiffness, damping, lash (unless :meth:`set_lash` set one), free
         play, inertia and the rated load.  A
         cush drive that comes in starts with the twist that carries the
-        chain's present torque."""
+        chain's present torque.  A broken chain is whole again, slack."""
+        self.broken = ""
         p = model.params
         cush_before, self._had_cush = self._had_cush, model.params.drive.cush_stiffness > 0.0
         self.model = model
@@ -188,7 +204,9 @@ class CoupledDrive:
         return self.params.cush_stiffness > 0.0
 
     def reset(self) -> None:
-        """Back to rest: no stretch, no twist, no energy booked."""
+        """Back to rest, the chain whole: no stretch, no twist, no energy booked."""
+        self.broken = ""
+        self.energy_lost_break_J = 0.0
         self.stretch_m = 0.0
         self.twist_rad = 0.0
         self.sprocket_speed_rad_s: float | None = None
@@ -205,7 +223,9 @@ class CoupledDrive:
 
     def stored_energy_J(self) -> float:
         """The springs' energy, and with a cush drive the rear sprocket's
-        kinetic energy, J."""
+        kinetic energy, J; nothing once the chain has broken."""
+        if self.broken:
+            return 0.0
         q = self.params
         stored = dead_band_energy_J(q.chain_stiffness, self.lash_m, self.stretch_m)
         if self.cush:
@@ -225,12 +245,20 @@ class CoupledDrive:
             raise ValueError(error)
         if self.sprocket_speed_rad_s is None:
             self.sprocket_speed_rad_s = hub_speed_rad_s
-        if self.cush:
-            result = self._step_cush(dt_s, speed_rad_s, hub_speed_rad_s)
-        else:
-            result = self._step_chain(dt_s, speed_rad_s, hub_speed_rad_s)
-        self._result = result
         q = self.params
+        if self.broken:
+            self.sprocket_speed_rad_s = hub_speed_rad_s
+            result = self._parted(speed_rad_s)
+        else:
+            if self.cush:
+                result = self._step_cush(dt_s, speed_rad_s, hub_speed_rad_s)
+            else:
+                result = self._step_chain(dt_s, speed_rad_s, hub_speed_rad_s)
+            breaking = BREAKING_LOAD_FACTOR * q.rated_tensile_load
+            if result.tight_tension_N > breaking:
+                self._break(result.tight_tension_N, breaking, hub_speed_rad_s)
+                result = self._parted(speed_rad_s)
+        self._result = result
         x, half = self.stretch_m, 0.5 * self.lash_m
         lash = TAUT_FORWARD if x > half else TAUT_REVERSE if x < -half else SLACK
         return CoupledState(
@@ -249,8 +277,28 @@ class CoupledDrive:
             self.energy_lost_damping_J,
             self.energy_lost_cush_J,
             result.tight_tension_N > q.rated_tensile_load,
+            bool(self.broken),
+            self.energy_lost_break_J,
             result,
         )
+
+    def _parted(self, w_p: float) -> ChainResult:
+        """The model at no torque, with no tension in either span: a broken chain."""
+        return self.model.evaluate(w_p, 0.0)._replace(slack_tension_N=0.0, tight_tension_N=0.0)
+
+    def _break(self, tension_N: float, breaking_N: float, hub_speed_rad_s: float) -> None:
+        """The chain parts at the end of this step: it carries nothing from
+        now on, the rear sprocket turns with the hub, and what the springs
+        and the sprocket held is booked as the break's loss."""
+        self.energy_lost_break_J += self.stored_energy_J()
+        self.broken = (
+            f"the chain broke: tight span {tension_N:.6g} N over {BREAKING_LOAD_FACTOR:g} times the rated "
+            f"tensile load ({breaking_N:.6g} N)"
+        )
+        self.stretch_m = 0.0
+        self.twist_rad = 0.0
+        self.sprocket_speed_rad_s = hub_speed_rad_s
+        self.load_torque_Nm = self.hub_torque_Nm = self.chain_force_N = 0.0
 
     def _step_chain(self, dt_s: float, w_p: float, w_w: float) -> ChainResult:
         """The rear sprocket turns with the hub: the stretch exactly, the
