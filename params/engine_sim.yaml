@@ -9,11 +9,14 @@
 #   ros2 run motorcycle_sim engine_sim --ros-args --params-file params/engine_sim.yaml
 engine_sim:
   ros__parameters:
-    rate_hz: 1000.0              # step rate on the node's clock, Hz (read-only)
+    rate_hz: 1000.0              # step rate on the node's clock, Hz (read-only; not used in lockstep)
     max_step: 1.0                # s: a longer (or backward) clock step is a jump, not integrated;
-                                 # a shorter late tick is integrated in sub-steps of at most 1/rate_hz
-    step_on_coupling: true       # step when engine/load_torque arrives (chain_drive_node paces the loop;
-                                 # read-only); false: on the timer alone
+                                 # a shorter late tick on the timer is integrated in sub-steps of at most 1/rate_hz
+    # lockstep (read-only, default false: step once per /clock tick for a conductor) and axis
+    # (default z: the component of engine/load_wrench's torque read, and of the twist published) are
+    # left to the command line or the launch file: this file's values would override their -p.
+    step_on_coupling: true       # paced: step as the stamps of engine/load_wrench say, chain_drive_node's time
+                                 # (read-only); false: on the timer alone
     # Full-load (net, brake) crank torque, linear between points; the first
     # torque is held below the first speed (no idle/stall model), 0 above the
     # last.  rpm: 1000 3000 5000 7000 9000 11000 12000 13000 14000 14500.

@@ -6,11 +6,14 @@
 #   ros2 run motorcycle_sim vehicle_sim --ros-args --params-file params/vehicle_sim.yaml
 vehicle_sim:
   ros__parameters:
-    rate_hz: 1000.0              # step rate on the node's clock, Hz (read-only)
+    rate_hz: 1000.0              # step rate on the node's clock, Hz (read-only; not used in lockstep)
     max_step: 1.0                # s: a longer (or backward) clock step is a jump, not integrated;
-                                 # a shorter late tick is integrated in sub-steps of at most 1/rate_hz
-    step_on_coupling: true       # step when wheel/torque arrives (chain_drive_node paces the loop;
-                                 # read-only); false: on the timer alone
+                                 # a shorter late tick on the timer is integrated in sub-steps of at most 1/rate_hz
+    # lockstep (read-only, default false: step once per /clock tick for a conductor) and axis
+    # (default z: the component of wheel/wrench's torque read, and of the twist published) are
+    # left to the command line or the launch file: this file's values would override their -p.
+    step_on_coupling: true       # paced: step as the stamps of wheel/wrench say, chain_drive_node's time
+                                 # (read-only); false: on the timer alone
     mass_kg: 280.0               # about 200 kg wet (makers publish 190-210 kg) plus an 80 kg rider
     wheel_radius_m: 0.31         # 190/55 ZR17 rear: 0.32 m unloaded, about 0.31 m rolling (typical)
     rear_wheel_inertia_kgm2: 0.8 # with tyre, disc and sprocket (order of textbook values; estimate)

@@ -4,10 +4,7 @@ replay through the model, and through the running node)."""
 
 from __future__ import annotations
 
-import contextlib
-import functools
 import json
-import math
 import re
 import signal
 import subprocess
@@ -17,9 +14,8 @@ from typing import Any
 
 import pytest
 from chain_drive.bag import BagError, BagWriter, message_definition, read_bag
-from chain_drive.compare import RECORDED_WINDOW_S
 from chain_drive.replay import replay
-from chain_drive.scenarios import OUTPUT_TOPICS, SCENARIOS
+from chain_drive.scenarios import SCENARIOS
 from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from mcap_ros2.decoder import DecoderFactory
@@ -33,7 +29,7 @@ from std_msgs.msg import Float64
 from chain_model_py import ChainParams
 
 from .conftest import ROOT
-from .ros_graph import Probe, Process, chain_bag_process, executable, ros_domain, wait_for
+from .ros_graph import Probe, chain_bag_process, executable, ros_domain, wait_for
 
 BAGS = ROOT / "bags"
 
@@ -200,24 +196,23 @@ def test_compare_exits_1_on_a_mismatch() -> None:
 
 
 def test_play_names_the_missing_subscribers_when_the_wait_runs_out(small_bag: Path, tmp_path: Path) -> None:
+    """The probe takes /clock and nobody /wheel/torque: the wait runs out on
+    that topic alone, once the probe's subscription is matched, and the
+    player says so and plays anyway, the clock reaching the probe."""
     with ros_domain() as domain:
         probe = Probe(domain)
-        clock = probe.inbox(Clock, "/clock", QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        clock = probe.inbox(Clock, "/clock", QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE))
         args = ["play", str(small_bag), "--clock", "--rate", "10", "--delay", "0"]
         player = chain_bag_process(
-            domain, tmp_path / "play.log", *args, "--wait-for-subscribers", "2", "--clock-subscribers", "2"
+            domain, tmp_path / "play.log", *args, "--wait-for-subscribers", "5", "--clock-subscribers", "1"
         )
         try:
             assert player.popen.wait(60) == 0, player.output()
         finally:
             player.stop()
             probe.close()
-    # The probe is the only /clock subscriber, so the wait cannot succeed;
-    # the player says so and plays anyway.
-    assert re.search(
-        r"playing anyway after 2 s: /wheel/torque has 0 of 1 subscribers; /clock has [01] of 2", player.output()
-    )
-    assert clock.messages, "nothing was played"
+    assert re.search(r"playing anyway after 5 s: /wheel/torque has 0 of 1 subscribers$", player.output(), re.M)
+    assert len(clock.messages) == 100, "every instant's clock reached the probe"
 
 
 @pytest.mark.parametrize("value", ["0", "-1", "1.5", "two"])
@@ -246,62 +241,3 @@ def test_record_finishes_the_file_on_sigterm(tmp_path: Path) -> None:
             probe.close()
     values = [m.data for _, m in read_bag(path).decoded("/probe/value")]
     assert values == [float(i) for i in range(2000)]  # none lost, in order
-
-
-@pytest.mark.ros
-@pytest.mark.parametrize("name", ["torque_sweep", "sprocket_change"])
-def test_through_the_graph(tmp_path: Path, name: str) -> None:
-    """The running node, chain-bag play into it, chain-bag record of its
-    outputs, chain-bag compare against the expected outputs."""
-    bag = BAGS / f"{name}.mcap"
-    record = tmp_path / "out.mcap"
-    sim = ["--ros-args", "-p", "use_sim_time:=true"]
-    with ros_domain() as domain, contextlib.ExitStack() as stack:
-        # Every process is ended and waited for, whatever fails.
-        node = Process([executable("chain_drive", "chain_drive_node"), *sim], domain, tmp_path / "node.log")
-        stack.callback(node.stop)
-        recorder = chain_bag_process(domain, tmp_path / "rec.log", "record", "-o", str(record), *OUTPUT_TOPICS, *sim)
-        stack.callback(recorder.stop)
-        probe = Probe(domain)
-        stack.callback(probe.close)
-
-        # The recorder listens to the node before anything is played, and
-        # the player waits for the node.
-        def recorder_on(topic: str) -> bool:
-            return bool(probe.node.count_subscribers(topic) >= 1)
-
-        for topic in OUTPUT_TOPICS:
-            wait_for(functools.partial(recorder_on, topic), 30, f"the recorder on {topic}")
-        wait_for(lambda: probe.node.count_subscribers("/clock") >= 2, 30, "node and recorder on /clock")
-        time.sleep(0.5)
-        player = Process(
-            [
-                executable("chain_drive", "chain-bag"),
-                "play",
-                str(bag),
-                "--clock",
-                "--rate",
-                "2",
-                "--wait-for-subscribers",
-                "30",
-                "--clock-subscribers",
-                "2",
-                "--topics",
-                "/engine/speed",
-                "/engine/torque",
-                "/parameter_events",
-            ],
-            domain,
-            tmp_path / "play.log",
-        )
-        stack.callback(player.stop)
-        assert player.popen.wait(120) == 0, player.output()
-        time.sleep(0.5)
-        assert recorder.stop() == 0
-        assert node.stop() == 0
-    # Values must still equal expected ones to 1e-6; only the timing is
-    # allowed the wider window of a recording.
-    out = run_cli("compare", str(bag), str(record), "--window", str(RECORDED_WINDOW_S))
-    assert out.returncode == 0, out.stdout + node.output()
-    assert "7 passed, 0 failed" in out.stdout
-    assert all(math.isfinite(m.data) for _, m in read_bag(record).decoded("/wheel/torque"))

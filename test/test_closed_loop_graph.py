@@ -1,124 +1,286 @@
 """The closed-loop graph over real DDS: chain_drive_node (coupled), engine_sim
-and vehicle_sim in separate processes at 1 kHz, the regression bag's rider
-played into it with chain-bag play, its outputs recorded with chain-bag
-record and compared with the bag's expected outputs (the same graph run in
-one process), then every process stopped with SIGINT."""
+and vehicle_sim in separate processes.
+
+In lockstep, conducted by chain-bag play from the regression bags, the
+graph's recording equals the same models stepped in one process
+(motorcycle_sim.closed_loop, the bags' expected outputs) on every sample.
+In real time, on a clock that stalls, every model integrates the chain's
+tick stamps: the vehicle's distance is the hub speed integrated over them,
+the whole graph's energy books close, and the lost time is in every node's
+diagnostics."""
 
 from __future__ import annotations
 
 import contextlib
 import functools
 import json
+import math
 import signal
+import threading
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from chain_drive.bag import read_bag
-from chain_drive.compare import series
+from chain_drive.conductor import GRAPH_AWAITED
 from chain_drive.scenarios import EXPECTED_PREFIX
-from motorcycle_sim.demo import graph_commands
-from motorcycle_sim.regression import NAME, RIDE, write_regression_bag
+from chain_drive.timing import CLOCK_QOS
+from diagnostic_msgs.msg import DiagnosticArray
+from motorcycle_sim.closed_loop import Ride
+from motorcycle_sim.demo import RECORDED, graph_commands
+from motorcycle_sim.regression import PAIRS, TICK_HZ, bag_name, write_regression_bag
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
 
 from .ros_graph import Probe, Process, executable, ros_domain, wait_for
 
 BAGS = Path(__file__).resolve().parents[1] / "bags"
-BAG = BAGS / f"{NAME}.mcap"
-COMPARED = ("/vehicle/speed", "/hub/speed")
-"""Topics the probe waits for a subscriber on."""
+COMPARED = ("/engine/speed", "/engine/load_torque", "/hub/speed", "/wheel/torque", "/vehicle/speed")
+"""The graph's Float64 outputs the bags expect; the distance is vehicle/odometry's."""
+WHEEL_RADIUS_M = 0.31
 
 
-def subscribed(probe: Probe, topic: str) -> bool:
-    return bool(probe.node.count_subscribers(topic) >= 1)
-
-
-def test_the_regression_bag_is_generated_and_current(tmp_path: Path) -> None:
+@pytest.mark.parametrize("pair", PAIRS)
+def test_the_regression_bags_are_generated_and_current(tmp_path: Path, pair: tuple[int, int]) -> None:
     """bags/ holds what `make bags` writes from the loop today."""
-    fresh = tmp_path / BAG.name
-    summary = write_regression_bag(fresh)
-    assert summary == json.loads((BAGS / f"{NAME}.json").read_text())
+    name = bag_name(pair)
+    fresh = tmp_path / f"{name}.mcap"
+    summary = write_regression_bag(fresh, pair)
+    assert summary == json.loads((BAGS / f"{name}.json").read_text())
     assert [(m.topic, m.log_time_ns, m.decode()) for m in read_bag(fresh).messages] == [
-        (m.topic, m.log_time_ns, m.decode()) for m in read_bag(BAG).messages
+        (m.topic, m.log_time_ns, m.decode()) for m in read_bag(BAGS / f"{name}.mcap").messages
     ]
-    assert BAG.stat().st_size < 300_000
+    assert (BAGS / f"{name}.mcap").stat().st_size < 300_000
+
+
+def subscribed(probe: Probe, topic: str, count: int = 1) -> bool:
+    return bool(probe.node.count_subscribers(topic) >= count)
+
+
+def graph(tmp_path: Path, domain: int, pair: tuple[int, int], record: Path, lockstep: bool) -> list[Process]:
+    names = ("chain", "engine", "vehicle", "recorder")
+    return [
+        Process(cmd, domain, tmp_path / f"{name}.log")
+        for name, cmd in zip(names, graph_commands(pair, record, lockstep), strict=True)
+    ]
 
 
 @pytest.mark.ros
-def test_the_graph_rides_the_regression_bag(tmp_path: Path) -> None:
+@pytest.mark.parametrize("pair", PAIRS, ids=[f"{a}-{b}" for a, b in PAIRS])
+def test_the_lockstep_graph_reproduces_the_one_process_loop(tmp_path: Path, pair: tuple[int, int]) -> None:
+    """Every expected sample of every compared topic, at its tick, to 1e-9
+    relative: the three nodes step once per tick on each other's outputs of
+    the tick before, as the one-process loop does.  Then Ctrl-C ends every
+    node cleanly."""
+    bag = BAGS / f"{bag_name(pair)}.mcap"
     record = tmp_path / "graph.mcap"
     with ros_domain() as domain, contextlib.ExitStack() as stack:
-        chain, engine, vehicle, recorder = (
-            Process(cmd, domain, tmp_path / f"{name}.log")
-            for name, cmd in zip(
-                ("chain", "engine", "vehicle", "recorder"), graph_commands((16, 40), record), strict=True
-            )
-        )
-        nodes = (chain, engine, vehicle)
-        for process in (recorder, *nodes):
+        processes = graph(tmp_path, domain, pair, record, lockstep=True)
+        chain, engine, vehicle, recorder = processes
+        for process in processes:
             stack.callback(process.stop)
         probe = Probe(domain)
         stack.callback(probe.close)
-        for topic in ("/throttle", "/clutch", *COMPARED):
-            wait_for(functools.partial(subscribed, probe, topic), 30, f"a subscriber on {topic}")
-        wait_for(lambda: probe.node.count_subscribers("/throttle") >= 2, 30, "engine_sim and the recorder")
-        time.sleep(0.5)
+        for topic in RECORDED:
+            wait_for(functools.partial(subscribed, probe, topic), 60, f"the recorder on {topic}")
         player = Process(
             [
                 executable("chain_drive", "chain-bag"),
                 "play",
-                str(BAG),
-                "--wait-for-subscribers",
-                "30",
+                str(bag),
+                "--lockstep",
+                "--tick-hz",
+                str(TICK_HZ),
+                "--rate",
+                "1e9",
                 "--topics",
                 "/throttle",
                 "/clutch",
+                "--await",
+                *GRAPH_AWAITED,
+                "--wait-for-subscribers",
+                "60",
+                "--clock-subscribers",
+                "4",  # the three nodes and the recorder
             ],
             domain,
             tmp_path / "play.log",
         )
         stack.callback(player.stop)
-        assert player.popen.wait(60) == 0, player.output()
+        assert player.popen.wait(600) == 0, player.output()
         assert recorder.stop() == 0, recorder.output()
-        # Every node ends cleanly on Ctrl-C while the loop runs.
-        for process in nodes:
+        for process in (chain, engine, vehicle):
             assert process.stop(signal.SIGINT) == 0, process.output()
             assert "Traceback" not in process.output()
-    expected, actual = read_bag(BAG), read_bag(record)
-    # Compared as acceleration against speed under full power once the
-    # clutch has locked: that is the physics alone (power, resistance, the
-    # shifts at their engine speeds), whatever time the graph lost to a
-    # stalled host or to discovery, and whatever speed the launch left (the
-    # slipping clutch against the chain's lash is chaotic: a tick's
-    # difference there changes the speed it leaves by a few percent).
-    e_t = series(expected, EXPECTED_PREFIX + "vehicle/speed")[0]
-    e_x, e_v = (series(expected, EXPECTED_PREFIX + f"vehicle/{q}")[1] for q in ("distance", "speed"))
-    odometry_messages = [m for m in actual.messages if m.topic == "/vehicle/odometry"]
-    odometry = [m.decode() for m in odometry_messages]
-    a_x = np.array([o.pose.pose.position.x for o in odometry])
-    a_v = np.array([o.twist.twist.linear.x for o in odometry])
-    assert len(a_x) > 1000 and np.all(np.diff(a_x) >= 0.0)
-    full_power = (e_t >= e_t[0] + RIDE.launch_s + 1.0) & (e_t <= e_t[0] + RIDE.chop_s - 0.1)
-    bins = np.arange(15.0, e_v[full_power].max() - 2.0, 5.0)
-    assert len(bins) >= 5  # 15 m/s to the chop, through the shifts
+    print(player.output().strip().splitlines()[-1])
+    expected, actual = read_bag(bag), read_bag(record)
+    worst = 0.0
+    for topic in COMPARED:
+        got = {t: m.data for t, m in actual.decoded(topic)}
+        want = expected.decoded(EXPECTED_PREFIX + topic.lstrip("/"))
+        assert len(want) == 751 and all(t in got for t, _ in want), f"{topic}: ticks missing from the recording"
+        for t, m in want:
+            assert got[t] == pytest.approx(m.data, rel=1e-9, abs=1e-12), f"{topic} at {t * 1e-9:.3f} s"
+            worst = max(worst, abs(got[t] - m.data) / max(abs(m.data), 1e-300))
+    odometry = {t: m.pose.pose.position.x for t, m in actual.decoded("/vehicle/odometry")}
+    for t, m in expected.decoded(EXPECTED_PREFIX + "vehicle/distance"):
+        assert odometry[t] == pytest.approx(m.data, rel=1e-9, abs=1e-12)
+    print(f"lockstep graph {pair[0]}/{pair[1]}: worst relative difference from the one-process loop {worst:.3g}")
 
-    def acceleration_by_speed(x: np.ndarray, v: np.ndarray, keep: np.ndarray) -> np.ndarray:
-        """Mean v dv/dx, m/s^2, in each 5 m/s bin of speed."""
-        moving = keep & (np.gradient(x) > 0.0)
-        dv_dx = np.gradient(v[moving], x[moving])
-        a, speed = v[moving] * dv_dx, v[moving]
-        return np.array([a[(speed >= b) & (speed < b + 5.0)].mean() for b in bins])
 
-    expected_a = acceleration_by_speed(e_x, e_v, full_power)
-    # Up to the chop, where the speed peaks.
-    a_keep = (a_v >= 15.0) & (np.arange(len(a_v)) < np.argmax(a_v))
-    graph_a = acceleration_by_speed(a_x, a_v, a_keep)
-    error = np.max(np.abs(graph_a - expected_a) / np.abs(expected_a))
-    print(f"graph: acceleration by speed under full power agrees to {100 * error:.2f} % in {len(bins)} bins")
-    assert error <= 0.03
-    # The loop ran at its rate: the vehicle published every tick but a few.
-    ticks_t = np.array([m.log_time_ns for m in odometry_messages]) * 1e-9
-    rate = (len(ticks_t) - 1) / (ticks_t[-1] - ticks_t[0])
-    print(f"graph: vehicle_sim published at {rate:.0f} Hz over {ticks_t[-1] - ticks_t[0]:.1f} s")
-    assert rate > 800.0
-    assert RIDE.end_s - RIDE.launch_s < ticks_t[-1] - ticks_t[0]
+RIDE = Ride(launch_s=1.0, chop_s=12.0, end_s=15.0)
+"""test_closed_loop's ride, whose books close to 1e-3 in one process."""
+START_NS = 1_000_000_000
+
+
+class SimClock:
+    """A /clock of this process's that advances 1 ms a tick and stalls now
+    and then (5 ms, and once 40 ms), as a loaded host's wall clock does for a
+    graph that cannot keep up; the rider's RIDE on it."""
+
+    def __init__(self, probe: Probe) -> None:
+        self.pub = probe.publisher(Clock, "/clock", CLOCK_QOS)
+        self.throttle = probe.publisher(Float64, "throttle")
+        self.clutch = probe.publisher(Float64, "clutch")
+        self.t_ns = START_NS
+        self.stalls = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    def start(self) -> None:
+        self._thread.start()
+
+    def _run(self) -> None:
+        k = 0
+        last: tuple[float, float] | None = None
+        while not self._stop.is_set() and self.t_ns - START_NS < RIDE.end_s * 1e9:
+            controls = RIDE.controls((self.t_ns - START_NS) / 1e9)
+            if controls != last:
+                self.throttle.publish(Float64(data=controls[0]))
+                self.clutch.publish(Float64(data=controls[1]))
+                last = controls
+            k += 1
+            step = 1_000_000
+            if k % 97 == 0:
+                step, self.stalls = 5_000_000, self.stalls + 1
+            elif k == 1500:
+                step, self.stalls = 40_000_000, self.stalls + 1
+            self.t_ns += step
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = divmod(self.t_ns, 1_000_000_000)
+            self.pub.publish(msg)
+            time.sleep(0.001)
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5)
+
+    def done(self) -> bool:
+        return not self._thread.is_alive()
+
+
+def final_status(diagnostics: Any, name: str) -> dict[str, str]:
+    statuses = [s for m in diagnostics.messages for s in m.status if s.name == name]
+    assert statuses, f"no diagnostics from {name}"
+    return {kv.key: kv.value for kv in statuses[-1].values}
+
+
+@pytest.mark.ros
+def test_the_realtime_graph_integrates_the_chains_stamps_when_its_clock_stalls(tmp_path: Path) -> None:
+    """Out of lockstep, on a clock that stalls: chain_drive_node waits for
+    its partners' answers, steps a late tick as 1.5 periods and loses the
+    rest, and engine_sim and vehicle_sim step as its stamps say.  So the
+    vehicle's distance is the hub speed it published integrated over those
+    stamps (its trapezoidal rule) to 1e-6, the whole graph's books close to
+    1e-3 over the ride whose books close so in one process, the lost time is
+    in every node's diagnostics, and nothing diverges."""
+    sim = ["-p", "use_sim_time:=true"]
+    record = tmp_path / "graph.mcap"
+    with ros_domain() as domain, contextlib.ExitStack() as stack:
+        commands = graph_commands((16, 40), record)
+        processes = [
+            Process([*cmd, *sim] if i < 3 else cmd, domain, tmp_path / f"node{i}.log") for i, cmd in enumerate(commands)
+        ]
+        for process in processes:
+            stack.callback(process.stop)
+        probe = Probe(domain)
+        stack.callback(probe.close)
+        diagnostics = probe.inbox(DiagnosticArray, "/diagnostics")
+        clock = SimClock(probe)
+        for topic in ("/clock", "/throttle", "/hub/twist", "/vehicle/odometry", "/wheel/wrench"):
+            wait_for(functools.partial(subscribed, probe, topic), 60, f"a subscriber on {topic}")
+        wait_for(lambda: subscribed(probe, "/clock", 3), 60, "the three nodes on /clock")
+        wait_for(lambda: subscribed(probe, "/throttle", 2), 60, "engine_sim and the recorder on /throttle")
+        time.sleep(1.0)  # the recorder's subscriptions matched from their side too
+        clock.start()
+        # The ride on the simulated clock, whatever the host's pace.
+        wait_for(clock.done, 300, f"{RIDE.end_s:g} s of simulated time")
+        # The clock stands still: nothing steps; the next reports hold the final state.
+        reports = len(diagnostics.messages)
+        wait_for(lambda: len(diagnostics.messages) >= reports + 6, 30, "two reports of each node after the ride")
+        assert processes[3].stop() == 0
+    chain = final_status(diagnostics, "chain_drive: model")
+    engine = final_status(diagnostics, "engine_sim: engine")
+    vehicle = final_status(diagnostics, "vehicle_sim: vehicle")
+    for values in (chain, engine, vehicle):
+        assert {"lost_s", "behind_clock_s", "sim_time_s"} <= values.keys()
+    assert float(chain["lost_s"]) > 0.0 and int(chain["late_ticks"]) >= clock.stalls
+    # The partners followed the chain's time to the tick: no time of their own.
+    assert engine["sim_time_s"] == vehicle["sim_time_s"] and float(engine["sim_time_s"]) == pytest.approx(
+        float(chain["sim_time_s"]), abs=1e-5
+    )
+
+    bag = read_bag(record)
+    ticks = sorted({t_ns_of(m) for _, m in bag.decoded("/wheel/wrench")})
+    # From the chain's first tick on, the vehicle answers each tick once (the
+    # last sample of a stamp: its own clock's step there came first).
+    paced = set(ticks)
+    hub = dict(sorted((t_ns_of(m), m.twist.angular.z) for _, m in bag.decoded("/hub/twist")))
+    odom = dict(sorted((t_ns_of(m), m.pose.pose.position.x) for _, m in bag.decoded("/vehicle/odometry")))
+    stamps = np.array(sorted(t for t in hub if t in paced), dtype=np.int64)
+    assert len(stamps) > 1000 and list(stamps) == [t for t in ticks if t <= stamps[-1]]
+    w = np.array([hub[t] for t in stamps])
+    x = np.array([odom[t] for t in stamps])
+    travelled = WHEEL_RADIUS_M * float(np.sum(0.5 * (w[1:] + w[:-1]) * np.diff(stamps) / 1e9))
+    assert x[-1] - x[0] > 100.0
+    assert travelled == pytest.approx(x[-1] - x[0], rel=1e-6)
+    assert np.max(np.diff(stamps)) <= 1_500_000  # no step longer than the late limit
+    torques = [m.wrench.torque.z for _, m in bag.decoded("/wheel/wrench")]
+    assert all(math.isfinite(v) and abs(v) < 5000.0 for v in torques) and max(w) < 400.0
+
+    def value(values: dict[str, str], *keys: str) -> float:
+        return sum(float(values[k]) for k in keys)
+
+    chain_losses = value(
+        chain,
+        "energy_lost_driving_J",
+        "energy_lost_driven_J",
+        "energy_lost_damping_J",
+        "energy_lost_cush_J",
+        "energy_lost_break_J",
+    )
+    spent = (
+        chain_losses
+        + value(engine, "clutch_loss_J", "kinetic_energy_J")
+        + value(vehicle, "rolling_loss_J", "aero_loss_J", "brake_loss_J", "grade_energy_J", "kinetic_energy_J")
+        + float(chain["stored_energy_J"])
+    )
+    work = float(engine["engine_work_J"])
+    print("engine", {k: engine[k] for k in ("engine_work_J", "load_work_J", "clutch_loss_J", "kinetic_energy_J")})
+    print(
+        "chain",
+        {k: chain[k] for k in ("energy_in_J", "energy_out_J", "stored_energy_J", "stale_partner_ticks", "ticks")},
+    )
+    print("vehicle", {k: vehicle[k] for k in ("hub_work_J", "kinetic_energy_J", "rolling_loss_J", "aero_loss_J")})
+    print(
+        f"realtime graph: lost {chain['lost_s']} s in {chain['late_ticks']} late ticks, "
+        f"{chain['stale_partner_ticks']} of {chain['ticks']} ticks on an older answer; books {spent / work - 1:.2e}"
+    )
+    assert chain_losses > 0.005 * work
+    assert spent == pytest.approx(work, rel=1e-3)
+
+
+def t_ns_of(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)

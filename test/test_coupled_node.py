@@ -19,6 +19,7 @@ from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
 from chain_model_py import ChainModel, ChainParams
 
@@ -165,13 +166,14 @@ def test_a_cush_drive_at_rest_carries_the_kinematic_wheel_torque(graph: Graph) -
 
 
 def test_over_the_rated_load_is_an_error_and_the_node_runs_on(graph: Graph) -> None:
-    graph.start("-p", "drive.mode:=coupled", "-p", "drive.rated_tensile_load:=1000.0")
+    # 1200 N rated: the chain pulls 1500 N (a tight span near 1750 N), under the 2400 N that breaks it.
+    graph.start("-p", "drive.mode:=coupled", "-p", "drive.rated_tensile_load:=1200.0")
     drive = CoupledGraph(graph)
     drive.stretch_to(1500.0)
     tight = graph.value("chain/tight_span_tension")
-    assert tight is not None and tight > 1000.0
+    assert tight is not None and 1200.0 < tight < 2400.0
     first = graph.status(lambda s: s.level == DiagnosticStatus.ERROR)
-    assert "over the rated tensile load of 1000 N" in first.message
+    assert "over the rated tensile load of 1200 N" in first.message
     later = graph.status(lambda s: float(values(s)["over_rated_s"]) > float(values(first)["over_rated_s"]))
     assert later.level == DiagnosticStatus.ERROR
     assert graph.process is not None and graph.process.alive()
@@ -291,3 +293,40 @@ def test_help_says_which_topics_each_mode_uses() -> None:
     assert out.returncode == 0
     for text in ("hub/speed", "engine/load_torque", "chain/stretch", "drive.mode", "hub_joint", "engine_frame_id"):
         assert text in out.stdout, text
+
+
+def test_partners_that_hold_the_wrong_speed_break_the_chain_and_the_node_stays_bounded(graph: Graph) -> None:
+    """An engine model at 250 rad/s and a vehicle model holding the hub at
+    rest stretch the chain without end: it parts past twice the rated
+    tensile load, the torques stay under the breaking load's and then fall
+    to zero, diagnostics say ERROR with the reason until ~/reset or a
+    parameter change repairs it.  Never a 1e10 N*m."""
+    graph.start("-p", "drive.mode:=coupled")
+    coupled = CoupledGraph(graph)
+    coupled.hub_speed = 0.0
+    graph.drive(coupled.send)
+    broken = graph.status(lambda s: "the chain broke" in s.message, timeout=30)
+    assert broken.level == DiagnosticStatus.ERROR and "~/reset" in broken.message
+    assert values(broken)["broken"].startswith("the chain broke")
+    breaking = 2.0 * PARAMS.drive.rated_tensile_load
+    wait_for(lambda: coupled.value("engine/load_torque") == 0.0, 10, "no load once it has parted")
+    loads = [m.data for m in coupled.outputs["engine/load_torque"].messages]
+    hub = [m.data for m in graph.outputs["wheel/torque"].messages]
+    assert all(math.isfinite(v) for v in loads + hub)
+    # T_t <= breaking: C_p = F r_p / eta_T with F <= T_t and eta_T >= 0.9 here, and the hub at most F r_c.
+    assert max(abs(v) for v in loads) <= breaking * kinematic_radius(16) / 0.9
+    assert max(abs(v) for v in hub) <= breaking * kinematic_radius(40)
+    # Repaired by ~/reset once the partners agree again, and by a parameter change.
+    coupled.hub_speed = W_HUB
+    graph.diagnostics.clear()
+    graph.status(lambda s: float(values(s)["hub_speed_rad_s"]) == W_HUB)  # the node holds the agreeing speed
+    answer = graph.probe.call(Trigger, "/chain_drive/reset", Trigger.Request())
+    assert answer.success and "whole" in answer.message
+    graph.status(lambda s: values(s).get("broken") == "" and "broke" not in s.message)
+    coupled.hub_speed = 0.0
+    graph.status(lambda s: "the chain broke" in s.message, timeout=30)
+    coupled.hub_speed = W_HUB
+    graph.diagnostics.clear()
+    graph.status(lambda s: float(values(s)["hub_speed_rad_s"]) == W_HUB)
+    assert graph.probe.set_parameters(**{"drive.chain_damping": 2100.0})[0].successful
+    graph.status(lambda s: values(s).get("broken") == "" and "broke" not in s.message)

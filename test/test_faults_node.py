@@ -267,9 +267,8 @@ def test_dump_load_dump_and_dump_as_params_file(graph: Graph, tmp_path: Path) ->
     results = load(graph, path)
     failed = {n: reason for n, ok, reason in results if not ok}
     # Read-only parameters cannot be set on any node, rclpy's own included.
-    assert set(failed) == {"rate_hz", "qos_profile", "qos_depth", "drive.mode", "start_type_description_service"}, (
-        failed
-    )
+    read_only = {"rate_hz", "lockstep", "qos_profile", "qos_depth", "drive.mode", "start_type_description_service"}
+    assert set(failed) == read_only, failed
     assert all("read-only" in reason for reason in failed.values())
     assert dump(graph) == first
     assert graph.process is not None

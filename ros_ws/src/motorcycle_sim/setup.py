@@ -13,6 +13,8 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         # params links to the repository's params/: one copy of every file.
         (f"share/{PACKAGE}/params", ["params/engine_sim.yaml", "params/vehicle_sim.yaml"]),
+        # bags links to the repository's bags/: the rider of the lockstep launch.
+        (f"share/{PACKAGE}/bags", glob("bags/closed_loop_launch*.mcap")),
         (f"share/{PACKAGE}/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],

@@ -5,7 +5,8 @@ Exit status: 0 success, 1 a comparison or replay mismatch, 2 bad arguments
 or a file that cannot be read as a bag or cannot be written (one line on
 standard error), 3 the command ran on the readable part of a damaged bag: a
 truncation, a chunk that fails its CRC, a message that does not decode or a
-topic of the wrong type, each left out with a warning line.
+topic of the wrong type, each left out with a warning line, 4 a lockstep
+play whose participant never appeared or did not answer a tick.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import os
 import sys
 from collections.abc import Callable, Sequence
 
-from chain_model_py.cliargs import DAMAGED, OneLineParser, exit_status, finite_float
+from chain_model_py.cliargs import DAMAGED, OneLineParser, UsageError, exit_status, finite_float
 from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from .bag import (
@@ -25,6 +26,7 @@ from .bag import (
 from .bag_damage import Damage
 from .bag_graph import cmd_play, cmd_record
 from .bag_offline import cmd_compare, cmd_duty, cmd_generate, cmd_info, cmd_reindex, cmd_replay
+from .conductor import CHAIN_DRIVE_AWAITED, GRAPH_AWAITED
 
 # Longer waits are a typing error, and time.sleep overflows near 3e11 s.
 MAX_WAIT_S = 86_400.0
@@ -77,6 +79,16 @@ def _topic(text: str) -> str:
     return name
 
 
+def _check_lockstep_options(args: argparse.Namespace, argv: Sequence[str]) -> None:
+    """--await, --tick-hz and --answer-timeout belong to --lockstep, which implies --clock."""
+    if args.lockstep:
+        args.clock = True
+        return
+    given = [o for o in ("--await", "--tick-hz", "--answer-timeout") if any(a.split("=")[0] == o for a in argv)]
+    if given:
+        raise UsageError(f"chain-bag play: {', '.join(given)} needs --lockstep")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="chain-bag",
@@ -124,12 +136,41 @@ def build_parser() -> argparse.ArgumentParser:
         "/parameter_events offers its parameter service",
     )
     play.add_argument(
+        "--lockstep",
+        action="store_true",
+        help="conduct the graph (implies --clock): each tick's messages, then its /clock, then wait until every "
+        "--await topic has a message stamped with the tick; --rate is then an upper bound on the pace",
+    )
+    play.add_argument(
+        "--await",
+        dest="awaited",
+        nargs="+",
+        type=_topic,
+        default=[CHAIN_DRIVE_AWAITED],
+        metavar="TOPIC",
+        help=f"with --lockstep: the stamped topics (a header) each participant answers a tick on (default "
+        f"{CHAIN_DRIVE_AWAITED}, chain_drive_node's; the closed-loop graph: {' '.join(GRAPH_AWAITED)})",
+    )
+    play.add_argument(
+        "--tick-hz",
+        type=_bounded(1e-3, 1e6, low_open=True),
+        metavar="HZ",
+        help="with --lockstep: tick on an even grid at HZ over the bag's span (default: at each played instant)",
+    )
+    play.add_argument(
+        "--answer-timeout",
+        type=_bounded(0.0, MAX_WAIT_S, low_open=True),
+        default=10.0,
+        metavar="S",
+        help="with --lockstep: how long a tick waits for its answers before the play fails, exit 4 (default 10)",
+    )
+    play.add_argument(
         "--clock-subscribers",
         type=_count,
         default=1,
         metavar="N",
-        help="with --clock and --wait-for-subscribers: wait for N subscribers of /clock, one per node on sim time "
-        "(a recorder on sim time counts; default 1)",
+        help="with --clock and --wait-for-subscribers: wait for N nodes subscribed to /clock, one per node on sim "
+        "time (a recorder on sim time counts; default 1)",
     )
     play.set_defaults(func=cmd_play)
 
@@ -163,6 +204,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         metavar="S|auto",
         help="actual minus expected time; auto (default): 0 if the bags overlap, else align their starts",
+    )
+    cmp_.add_argument(
+        "--exact",
+        action="store_true",
+        help="sample for sample (a lockstep recording): every expected sample needs an actual one at the same "
+        "nanosecond, within the tolerances; --window, --min-coverage and --time-offset do not apply",
     )
     cmp_.set_defaults(func=cmd_compare)
 
@@ -207,8 +254,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     damage = Damage()
 
     def run() -> int:
-        args = build_parser().parse_args(argv)
+        parser = build_parser()
+        args = parser.parse_args(argv)
         args.ros_args = ros_args
+        if args.command == "play":
+            _check_lockstep_options(args, argv)
         code = int(args.func(args, damage))
         damage.report()
         return DAMAGED if code == 0 and damage.found else code

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import bisect
 import functools
 import signal
 import sys
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import rclpy
@@ -16,11 +17,12 @@ from chain_model_py.cliargs import UsageError
 from rcl_interfaces.srv import SetParametersAtomically
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
-from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 
 from .bag import (
@@ -33,21 +35,96 @@ from .bag import (
     qos_yaml,
 )
 from .bag_damage import Damage
+from .cdr import stamp_of
+from .conductor import Conductor, LockstepError, lockstep_ticks
 from .replay import PARAMETER_EVENT
+from .timing import CLOCK_QOS
 
 # -- record ---------------------------------------------------------------------
 
 
 RECORD_DEPTH = 100_000
-# How long after Ctrl-C or SIGTERM the recorder goes on taking what DDS has
-# received: a fixed end, since a publisher that never pauses would keep a
-# wait for quiet going for ever.
-DRAIN_S = 0.5
+# After Ctrl-C or SIGTERM the recorder goes on taking what DDS has received
+# until nothing has come for DRAIN_QUIET_S, but for at most DRAIN_S: a
+# publisher that never pauses would keep a wait for quiet going for ever.
+# On sim time each Recorder.take empties every queue, so the first one after
+# the signal takes the whole backlog of a recorder behind a fast graph.
+DRAIN_QUIET_S = 0.25
+DRAIN_S = 2.0
+TAKE_S = 0.005
+"""On sim time, how often the recorder takes what has come."""
+
+
+class SendTimes:
+    """On sim time, the simulated time at which each message was sent: the
+    /clock current when its publisher wrote it, told apart by the DDS
+    source timestamps (one host clock), whatever order /clock and the data
+    are taken in.  In lockstep every output of tick k is sent after clock k
+    and before clock k+1, so it is logged at exactly tick k.
+
+    A message is held until a clock sent after it has been taken (then
+    every clock sent before it has been too), or until no clock has come for
+    ``HOLD_S`` (a clock that stands still, or the end); it then gets the
+    time of the newest clock sent before it, or 0 before the first."""
+
+    HOLD_S = 0.5
+
+    def __init__(self) -> None:
+        self._sent: list[int] = []
+        """Source timestamps of the clocks, ns, increasing."""
+        self._times: list[int] = []
+        """Their simulated times, ns."""
+        self._held: list[tuple[int, str, bytes]] = []
+        """(source ns, topic, data), in the order taken."""
+        self._last_clock_s = time.monotonic()
+
+    @property
+    def held(self) -> int:
+        return len(self._held)
+
+    def on_clock(self, source_ns: int, sim_ns: int) -> None:
+        self._last_clock_s = time.monotonic()
+        if self._sent and source_ns < self._sent[-1]:
+            return  # not after the newest: cannot tell a later message's time
+        self._sent.append(source_ns)
+        self._times.append(sim_ns)
+
+    def hold(self, source_ns: int, topic: str, data: bytes) -> None:
+        self._held.append((source_ns, topic, data))
+
+    def time_of(self, source_ns: int) -> int:
+        i = bisect.bisect_right(self._sent, source_ns)
+        return self._times[i - 1] if i else 0
+
+    def ready(self, flush_all: bool = False) -> list[tuple[int, str, bytes]]:
+        """(sim ns, topic, data) of the messages whose time is known, in the
+        order of their times; the rest stay held."""
+        if not self._held:
+            return []
+        still = time.monotonic() - self._last_clock_s > self.HOLD_S
+        newest = self._sent[-1] if self._sent else None
+        out, kept = [], []
+        for entry in self._held:
+            if flush_all or still or (newest is not None and entry[0] < newest):
+                out.append(entry)
+            else:
+                kept.append(entry)
+        self._held = kept
+        if len(self._sent) > 2000:  # the clocks a held message can still need
+            del self._sent[:-1000], self._times[:-1000]
+        timed = sorted((self.time_of(source), source, topic, data) for source, topic, data in out)
+        return [(t, topic, data) for t, _, topic, data in timed]
 
 
 class Recorder(Node):
-    """Subscribes raw (no decoding) and writes each message as it is taken.
-    A write error stops the recording: ``error`` holds it and ``stop`` is set."""
+    """Subscribes raw (no decoding) and writes each message as it is taken:
+    at its receive time on wall time, at the simulated time it was sent on
+    sim time (SendTimes).  A write error stops the recording: ``error``
+    holds it and ``stop`` is set.
+
+    On sim time the subscriptions are taken by :meth:`take` with their
+    message info (the source timestamps), many at a time, rather than one
+    executor callback each, which costs five times as much."""
 
     def __init__(self, writer: BagWriter, topics: list[str], stop: threading.Event) -> None:
         super().__init__("chain_bag_recorder")
@@ -56,29 +133,70 @@ class Recorder(Node):
         self.stop = stop
         self.error: BagWriteError | None = None
         self.count = 0
-        # On sim time, what arrives before the first /clock is stamped 0.
+        # On sim time, what was sent before the first /clock is stamped 0.
         self.before_clock = 0
         self._subscribed: set[str] = set()
         self.lock = threading.Lock()
         self._time = self.get_clock()
+        self.send_times: SendTimes | None = None
+        self._taken: list[tuple[str, Any]] = []
+        """(topic, subscription) taken by take(), the clock first."""
+        if self.get_parameter("use_sim_time").value:
+            self.send_times = SendTimes()
+            clock = self.create_subscription(Clock, "/clock", _never_called, CLOCK_QOS, raw=True)
+            self._taken.append(("/clock", clock))
         # Steady clock: on sim time, discovery and flushing must not wait for /clock.
         self.create_timer(0.1, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
         self._discover()
 
+    @property
+    def subscriptions(self) -> Iterator[Subscription]:
+        """The ones executors serve: not those take() takes, and on sim time
+        not rclpy's own /clock either (SendTimes keeps the clock here), whose
+        callback at every tick would cost more than the recording."""
+        taken = {id(sub) for _, sub in self._taken}
+        sim = self.send_times is not None
+        return (
+            sub for sub in super().subscriptions if id(sub) not in taken and not (sim and sub.topic_name == "/clock")
+        )
+
     def _tick(self) -> None:
         self._discover()
+        self.write_sent()
         # A topic that falls quiet still reaches the disk within the interval.
         self._guarded(self.writer.flush_if_due)
 
-    def _guarded(self, action: Callable[[], None]) -> None:
-        with self.lock:
-            if self.error is not None:
-                return
-            try:
-                action()
-            except BagWriteError as exc:
-                self.error = exc
-                self.stop.set()
+    def take(self) -> int:
+        """On sim time: take what has come on every subscription, the clock
+        first, and write what can be timed; the number taken."""
+        send_times = self.send_times
+        if send_times is None:
+            return 0
+        count = 0
+        for topic, sub in self._taken:
+            take, msg_type = sub.handle.take_message, sub.msg_type
+            while (taken := take(msg_type, True)) is not None:
+                data, info = taken
+                count += 1
+                if topic == "/clock":
+                    send_times.on_clock(int(info["source_timestamp"]), stamp_of(data, Clock))
+                else:
+                    send_times.hold(int(info["source_timestamp"]), topic, data)
+        if count:
+            self.write_sent()
+        return count
+
+    def write_sent(self, flush_all: bool = False) -> None:
+        """On sim time, write the held messages whose time is known."""
+        if self.send_times is None:
+            return
+        for t, topic, data in self.send_times.ready(flush_all):
+            self._write(topic, data, t)
+
+    @property
+    def held(self) -> int:
+        """Messages taken and not yet written (SendTimes holds them)."""
+        return 0 if self.send_times is None else self.send_times.held
 
     def _discover(self) -> None:
         for name, types in self.get_topic_names_and_types():
@@ -108,22 +226,40 @@ class Recorder(Node):
                     types[0],
                     qos_yaml("reliable" if reliable else "best_effort", "transient_local" if latched else "volatile"),
                 )
-            self.create_subscription(cls, name, functools.partial(self._on_message, name), qos, raw=True)
+            if self.send_times is None:
+                self.create_subscription(cls, name, functools.partial(self._on_message, name), qos, raw=True)
+            else:
+                self._taken.append((name, self.create_subscription(cls, name, _never_called, qos, raw=True)))
             self._subscribed.add(name)
 
     def _on_message(self, topic: str, data: bytes) -> None:
         # publish_time is the receive time too: the events executor, which
         # keeps up with thousands of messages a second, hands callbacks no
         # message info.
-        now = self._time.now().nanoseconds
+        self._write(topic, data, self._time.now().nanoseconds)
 
+    def _write(self, topic: str, data: bytes, t_ns: int) -> None:
         def write() -> None:
-            self.writer.write(topic, data, now)
+            self.writer.write(topic, data, t_ns)
             self.count += 1
-            if now == 0:
+            if t_ns == 0:
                 self.before_clock += 1
 
         self._guarded(write)
+
+    def _guarded(self, action: Callable[[], None]) -> None:
+        with self.lock:
+            if self.error is not None:
+                return
+            try:
+                action()
+            except BagWriteError as exc:
+                self.error = exc
+                self.stop.set()
+
+
+def _never_called(_msg: Any) -> None:
+    """The callback of a subscription that Recorder.take takes itself."""
 
 
 def cmd_record(args: argparse.Namespace, damage: Damage) -> int:
@@ -149,19 +285,29 @@ def cmd_record(args: argparse.Namespace, damage: Damage) -> int:
         raise UsageError(f"chain-bag record: --ros-args: {str(exc).splitlines()[0]}") from None
     node = Recorder(writer, args.topics, stop)
     # The events executor takes messages ten times faster than the default
-    # one, but on sim time it stamps bursts with a clock it has not yet
-    # advanced; the default executor keeps /clock and data in order.
+    # one; it hands callbacks no message info, which SendTimes needs on sim
+    # time, so there the data is taken by Recorder.take.
     sim_time = node.get_parameter("use_sim_time").value
-    executor: Executor = SingleThreadedExecutor() if sim_time else EventsExecutor()
+    executor = EventsExecutor()
     executor.add_node(node)
+    # On sim time the data is taken every TAKE_S (Recorder.take), between
+    # the executor's timer and clock callbacks.
+    wait = TAKE_S if sim_time else 0.1
     try:
         while not stop.is_set():
-            executor.spin_once(timeout_sec=0.1)
-        # Drain: take what DDS delivers until the deadline.
+            executor.spin_once(timeout_sec=wait)
+            node.take()
+        # Drain: take what DDS delivers until it falls quiet, or the deadline.
         deadline = time.monotonic() + DRAIN_S
-        while node.error is None and not hurry.is_set() and (left := deadline - time.monotonic()) > 0:
-            executor.spin_once(timeout_sec=min(left, 0.05))
+        quiet_at = time.monotonic() + DRAIN_QUIET_S
+        while node.error is None and not hurry.is_set() and (now := time.monotonic()) < min(deadline, quiet_at):
+            taken = node.count + node.held
+            executor.spin_once(timeout_sec=min(deadline - now, wait))
+            node.take()
+            if node.count + node.held != taken:
+                quiet_at = time.monotonic() + DRAIN_QUIET_S
     finally:
+        node.write_sent(flush_all=True)
         node._guarded(writer.close)
         node.destroy_node()
         rclpy.try_shutdown()
@@ -169,21 +315,42 @@ def cmd_record(args: argparse.Namespace, damage: Damage) -> int:
         raise node.error
     print(f"wrote {node.count} messages to {args.output}", file=sys.stderr)
     if node.before_clock:
-        print(f"warning: {node.before_clock} arrived before the first /clock and are stamped 0", file=sys.stderr)
+        print(f"warning: {node.before_clock} were sent before the first /clock and are stamped 0", file=sys.stderr)
     return 0
 
 
 # -- play -----------------------------------------------------------------------
 
+LOCKSTEP_FAILED = 4
+"""Exit status of a lockstep play whose participant never appeared or did not answer."""
+LOCKSTEP_DISCOVERY_S = 30.0
+"""How long a lockstep play waits for its participants without --wait-for-subscribers."""
+UNPACED_RATE = 1e6
+"""A --rate at least this fast does not pace a lockstep play at all."""
+
 
 class Player(Node):
-    def __init__(self) -> None:
+    """Publishes a bag's messages.  ``spin_once`` (seconds) is given when the
+    player spins its own executor in the calling thread (lockstep); else a
+    thread spins it."""
+
+    def __init__(self, spin_once: Callable[[float], None] | None = None) -> None:
         super().__init__("chain_bag_player")
+        self.spin_once = spin_once
         self.publishers_by_topic: dict[str, Any] = {}
-        self.clock_pub = self.create_publisher(Clock, "/clock", 10)
+        self.clock_pub: Any = None if spin_once else self.create_publisher(Clock, "/clock", 10)
         self.parameter_clients: dict[str, Any] = {}
         # Nodes whose parameter service was missing, with the changes skipped.
         self.absent: dict[str, int] = {}
+
+    def pause(self, seconds: float) -> None:
+        """Let time pass, spinning the executor if this thread owns it."""
+        if self.spin_once is None:
+            time.sleep(seconds)
+            return
+        end = time.monotonic() + seconds
+        while (left := end - time.monotonic()) > 0:
+            self.spin_once(left)
 
     def publisher_for(self, topic: str, type_name: str) -> Any:
         if topic not in self.publishers_by_topic:
@@ -220,7 +387,7 @@ class Player(Node):
         future = client.call_async(SetParametersAtomically.Request(parameters=list(event.changed_parameters)))
         deadline = time.monotonic() + 5.0
         while not future.done() and time.monotonic() < deadline:
-            time.sleep(0.001)
+            self.pause(0.001)
         result = future.result()
         if result is None or not result.result.successful:
             reason = result.result.reason if result else "no answer"
@@ -253,6 +420,8 @@ def cmd_play(args: argparse.Namespace, damage: Damage) -> int:
         rclpy.init(args=["chain-bag", "--ros-args", *args.ros_args])
     except Exception as exc:  # rclpy's RCLError names the bad argument on its first line
         raise UsageError(f"chain-bag play: --ros-args: {str(exc).splitlines()[0]}") from None
+    if args.lockstep:
+        return _cmd_play_lockstep(args, bag, messages)
     node = Player()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -291,15 +460,22 @@ def _wait_for_subscribers(node: Player, args: argparse.Namespace) -> None:
         needs["/clock"] = (node.clock_pub, args.clock_subscribers)
     clients = node.parameter_clients
 
+    def subscribers(topic: str, publisher: Any) -> int:
+        matched = int(publisher.get_subscription_count())
+        if topic == "/clock":
+            # Nodes, not subscriptions (a lockstep participant has two, rclpy's
+            # and its own), each matched by this player's writer.
+            infos = node.get_subscriptions_info_by_topic("/clock")
+            return min(matched, len({(i.node_namespace, i.node_name) for i in infos}))
+        return matched
+
     def missing() -> list[str]:
         return [
-            f"{topic} has {k} of {n} subscribers"
-            for topic, (p, n) in needs.items()
-            if (k := p.get_subscription_count()) < n
+            f"{topic} has {k} of {n} subscribers" for topic, (p, n) in needs.items() if (k := subscribers(topic, p)) < n
         ] + [f"no {name}/set_parameters_atomically" for name, c in clients.items() if not c.service_is_ready()]
 
     while (waiting := missing()) and time.monotonic() < deadline:
-        time.sleep(0.05)
+        node.pause(0.05)
     if waiting:
         node.get_logger().warning(f"playing anyway after {args.wait_for_subscribers:g} s: {'; '.join(waiting)}")
 
@@ -328,6 +504,81 @@ def _play(node: Player, messages: list[tuple[BagMessage, Any]], rate: float, clo
             tick = Clock()
             tick.clock.sec, tick.clock.nanosec = divmod(m.log_time_ns, 1_000_000_000)
             node.clock_pub.publish(tick)
+
+
+def _cmd_play_lockstep(args: argparse.Namespace, bag: Bag, messages: list[tuple[BagMessage, Any]]) -> int:
+    """Play as a lockstep conductor: each tick's messages, then its clock,
+    then wait for every --await topic stamped with the tick."""
+    executor = EventsExecutor()
+
+    def spin_once(timeout_s: float) -> None:
+        executor.spin_once(timeout_sec=max(timeout_s, 0.0))
+
+    node = Player(spin_once)
+    executor.add_node(node)
+    conductor = Conductor(node, spin_once, args.awaited, args.answer_timeout)
+    node.clock_pub = conductor.clock_pub
+    for topic in bag.topics.values():
+        if topic.count and topic.name != "/parameter_events" and _played(topic.name, args.topics):
+            node.publisher_for(topic.name, topic.type_name)
+    for _, event in messages:
+        if event is not None:
+            node.parameter_client(event.node)
+    instants = sorted({m.log_time_ns for m, _ in messages})
+    ticks = lockstep_ticks(instants, bag.start_ns, bag.end_ns, args.tick_hz)
+    started = time.perf_counter()
+    try:
+        wait = args.wait_for_subscribers or LOCKSTEP_DISCOVERY_S
+        conductor.wait_for_participants(wait)
+        if args.wait_for_subscribers:
+            _wait_for_subscribers(node, args)
+        node.pause(args.delay)
+        started = time.perf_counter()
+        _conduct(node, conductor, messages, ticks, args.rate)
+    except LockstepError as exc:
+        print(f"chain-bag play: lockstep: {exc}", file=sys.stderr)
+        return LOCKSTEP_FAILED
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        elapsed = time.perf_counter() - started
+        rclpy.try_shutdown()
+        node.destroy_node()
+    print(
+        f"chain-bag play: lockstep: {conductor.ticks} of {len(ticks)} ticks in {elapsed:.2f} s "
+        f"({conductor.ticks / max(elapsed, 1e-9):.0f} ticks/s), {conductor.resends} clocks repeated",
+        file=sys.stderr,
+    )
+    for name, skipped in node.absent.items():
+        print(f"chain-bag: warning: skipped {skipped} parameter changes for {name}, which was absent", file=sys.stderr)
+    return 0
+
+
+def _conduct(
+    node: Player, conductor: Conductor, messages: list[tuple[BagMessage, Any]], ticks: list[int], rate: float
+) -> None:
+    """Each tick: the messages up to its time (parameter changes applied
+    and answered first), then its clock and the participants' answers; no
+    tick starts before its time at ``rate`` times real time."""
+    start_wall = time.perf_counter()
+    start = ticks[0] if ticks else 0
+    i = 0
+    for t in ticks:
+        if rate < UNPACED_RATE:
+            while (delay := start_wall + (t - start) * 1e-9 / rate - time.perf_counter()) > 0:
+                node.pause(min(delay, 0.05))
+                if not rclpy.ok():
+                    raise ExternalShutdownException
+        while i < len(messages) and messages[i][0].log_time_ns <= t:
+            m, event = messages[i]
+            if event is not None:
+                node.apply_parameters(event)
+            elif (pub := node.publishers_by_topic.get(m.topic)) is not None:
+                pub.publish(m.data)
+            i += 1
+        if not rclpy.ok():
+            raise ExternalShutdownException
+        conductor.tick(t)
 
 
 def _spin(executor: SingleThreadedExecutor) -> None:

@@ -67,7 +67,9 @@ def cmd_info(args: argparse.Namespace, damage: Damage) -> int:
 
 def cmd_compare(args: argparse.Namespace, damage: Damage) -> int:
     expected, actual = damage.read(args.expected), damage.read(args.actual)
-    reports = compare_bags(expected, actual, args.atol, args.rtol, args.window, args.min_coverage, args.time_offset)
+    reports = compare_bags(
+        expected, actual, args.atol, args.rtol, args.window, args.min_coverage, args.time_offset, args.exact
+    )
     damage.report()
     if not reports:
         raise UsageError(f"chain-bag compare: {args.expected} has no numeric topics to compare")

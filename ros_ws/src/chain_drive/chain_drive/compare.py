@@ -1,4 +1,5 @@
-"""Compare the numeric topics of two bags, allowing for timing.
+"""Compare the numeric topics of two bags, allowing for timing, or sample
+for sample.
 
 Each expected topic (``/expected/X`` compares with ``/X``) is a step
 function: a sample holds until the next.  An actual sample at time t
@@ -6,6 +7,11 @@ matches when it is within ``atol + rtol |e|`` of some expected value held
 during [t - window, t + window]; the window absorbs delivery and tick
 jitter and a tick's lag behind its input.  An actual topic must also cover
 ``min_coverage`` of the expected topic's time span.
+
+``exact`` (a lockstep recording) asks more: every expected sample has an
+actual one at the same nanosecond, within ``atol + rtol |e|``; actual
+samples at other times (a graph that ticks faster than the expectation is
+written) are not compared.
 """
 
 from __future__ import annotations
@@ -88,6 +94,30 @@ def compare_topic(
     return TopicReport(topic, len(a_t), int(bad.sum()), float(max(best[worst], 0.0)), float(a_t[worst]), note)
 
 
+def compare_exact(expected: Bag, e_topic: str, actual: Bag, a_topic: str, atol: float, rtol: float) -> TopicReport:
+    """Sample for sample: each expected sample against the actual one logged
+    at the same nanosecond."""
+    held = {t: float(m.data) for t, m in actual.decoded(a_topic, NUMERIC_TYPES)}
+    compared = bad = missing = 0
+    worst, worst_t = 0.0, 0.0
+    for t, msg in expected.decoded(e_topic, NUMERIC_TYPES):
+        e = float(msg.data)
+        a = held.get(t)
+        if a is None:
+            missing += 1
+            continue
+        compared += 1
+        excess = abs(a - e) - (atol + rtol * abs(e))
+        if not excess <= 0.0:  # a NaN is a mismatch too
+            bad += 1
+            if not excess <= worst:
+                worst, worst_t = excess, t * 1e-9
+    note = f"{missing} expected samples have no actual one at their time" if missing else ""
+    if compared == 0 and not missing:
+        note = "no expected samples"
+    return TopicReport(a_topic, compared, bad, worst, worst_t, note)
+
+
 def compare_bags(
     expected: Bag,
     actual: Bag,
@@ -96,9 +126,11 @@ def compare_bags(
     window_s: float = 0.05,
     min_coverage: float = 0.9,
     time_offset_s: float | None = None,
+    exact: bool = False,
 ) -> list[TopicReport]:
     """Per-topic reports for every numeric expected topic.  ``time_offset_s``
-    None: 0 when the bags overlap in time, else the difference of starts."""
+    None: 0 when the bags overlap in time, else the difference of starts
+    (``exact`` compares at the same times: no offset, no window)."""
     pairs = []
     for topic, info in expected.topics.items():
         if info.type_name not in NUMERIC_TYPES:
@@ -118,6 +150,9 @@ def compare_bags(
         kind = actual.topics[target].type_name
         if kind not in NUMERIC_TYPES:
             reports.append(TopicReport(target, 0, 0, 0.0, 0.0, f"{kind or 'untyped'} in the actual bag, not a number"))
+            continue
+        if exact:
+            reports.append(compare_exact(expected, topic, actual, target, atol, rtol))
             continue
         a_t, a_v = series(actual, target)
         reports.append(compare_topic(e_t, e_v, a_t - time_offset_s, a_v, target, atol, rtol, window_s, min_coverage))

@@ -4,6 +4,11 @@ Starts chain_drive_node with the default parameters on sim time, plays
 bags/ride_cycle.mcap into it with /clock, records the node's outputs with
 chain-bag record, checks them against the bag's expected outputs, prints a
 summary per phase and writes a plot of the ride.
+
+By default in lockstep (chain-bag play --lockstep): the recording then
+equals the expected outputs sample for sample, at any speed and host load.
+``--realtime`` plays the bag at its recorded pace instead, which the node
+follows within the timing window of a recording.
 """
 
 from __future__ import annotations
@@ -23,9 +28,12 @@ import numpy.typing as npt
 
 matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt
+import rclpy
 from ament_index_python.packages import get_package_prefix
 from chain_model_py.design import held
 from domain_coordinator import domain_id
+from rclpy.context import Context
+from rclpy.node import Node
 
 from .bag import Bag, read_bag
 from .compare import RECORDED_WINDOW_S, compare_bags, series
@@ -41,10 +49,11 @@ def _exe(name: str) -> str:
     return str(Path(get_package_prefix("chain_drive")) / "lib" / "chain_drive" / name)
 
 
-def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: float) -> None:
+def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: float, lockstep: bool) -> None:
     sim = ["--ros-args", "-p", "use_sim_time:=true"]
     log = open(record_path.with_suffix(".log"), "w")  # noqa: SIM115 - closed below
-    node = subprocess.Popen([_exe("chain_drive_node"), *sim], env=env, stdout=log, stderr=subprocess.STDOUT)
+    node_args = [*sim, "-p", "lockstep:=true"] if lockstep else sim
+    node = subprocess.Popen([_exe("chain_drive_node"), *node_args], env=env, stdout=log, stderr=subprocess.STDOUT)
     recorder = subprocess.Popen(
         [_exe("chain-bag"), "record", "-o", str(record_path), *OUTPUT_TOPICS, *sim],
         env=env,
@@ -52,13 +61,13 @@ def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: floa
         stderr=subprocess.STDOUT,
     )
     try:
-        time.sleep(2.0)  # discovery
+        wait_for_recorder(env, OUTPUT_TOPICS)
         subprocess.run(
             [
                 _exe("chain-bag"),
                 "play",
                 str(bag_path),
-                "--clock",
+                "--lockstep" if lockstep else "--clock",
                 "--rate",
                 str(rate),
                 "--wait-for-subscribers",
@@ -75,6 +84,23 @@ def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: floa
     finally:
         interrupt_all((recorder, node))
         log.close()
+
+
+def wait_for_recorder(env: dict[str, str], topics: list[str], timeout_s: float = 60.0) -> None:
+    """Until every topic has a subscriber (the recorder): the node publishes
+    only to outputs that have one, and the play must not start before."""
+    context = Context()
+    rclpy.init(context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
+    try:
+        node = Node("chain_drive_demo", context=context)
+        deadline = time.monotonic() + timeout_s
+        while not all(node.count_subscribers(topic) >= 1 for topic in topics):
+            if time.monotonic() > deadline:
+                raise RuntimeError(f"the recorder did not subscribe to {', '.join(topics)} within {timeout_s:g} s")
+            time.sleep(0.05)
+        node.destroy_node()
+    finally:
+        context.try_shutdown()
 
 
 def phase_table(ride: Bag, actual: Bag, outside: tuple[Array, Array]) -> list[dict[str, Any]]:
@@ -171,8 +197,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="chain-drive-demo", description=__doc__.split("\n\n")[0])
     parser.add_argument("--bag", default="bags/ride_cycle.mcap", help="ride bag (default bags/ride_cycle.mcap)")
     parser.add_argument("--out", default="out", help="output folder (default out)")
-    parser.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
+    parser.add_argument(
+        "--rate",
+        type=float,
+        help="playback speed factor (default: as fast as the node goes in lockstep, 1 with --realtime)",
+    )
+    parser.add_argument(
+        "--realtime",
+        action="store_true",
+        help="play at the bag's pace without lockstep: the recording then matches within a timing window",
+    )
     args = parser.parse_args(argv)
+    rate = args.rate if args.rate is not None else (1.0 if args.realtime else 1e9)
+    if not 1e-3 <= rate <= 1e9:
+        parser.error("--rate must be within 1e-3 to 1e9")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     record = out / "ride_record.mcap"
@@ -180,12 +218,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     print(f"ride: {args.bag}, {ride.duration_s:.1f} s; starting chain_drive_node on sim time ...", flush=True)
     with domain_id() as domain:
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-        run_graph(Path(args.bag), record, env, args.rate)
+        try:
+            run_graph(Path(args.bag), record, env, rate, lockstep=not args.realtime)
+        except RuntimeError as exc:
+            print(f"chain-drive-demo: {exc}", file=sys.stderr)
+            return 2
+        except subprocess.CalledProcessError as exc:
+            print(
+                f"chain-drive-demo: chain-bag play failed with exit status {exc.returncode} (see above)",
+                file=sys.stderr,
+            )
+            return 2
     actual = read_bag(record)
     print(f"recorded {len(actual.messages)} output messages to {record}\n")
-    reports = compare_bags(ride, actual, window_s=RECORDED_WINDOW_S)
+    if args.realtime:
+        reports = compare_bags(ride, actual, window_s=RECORDED_WINDOW_S)
+        how = "within a timing window"
+    else:
+        reports = compare_bags(ride, actual, atol=0.0, rtol=1e-12, exact=True)
+        how = "sample for sample"
     failed = [r for r in reports if not r.ok]
-    print(f"node against the bag's expected outputs: {len(reports) - len(failed)} of {len(reports)} topics match")
+    print(
+        f"node against the bag's expected outputs, {how}: {len(reports) - len(failed)} of {len(reports)} topics match"
+    )
     for report in failed:
         note = f"; {report.note}" if report.note else ""
         print(f"  {report.topic}: {report.mismatches} of {report.compared} samples off{note}")

@@ -39,11 +39,14 @@ from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
 from rclpy.serialization import deserialize_message
 from rclpy.subscription import Subscription
+from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
 from chain_model_py import ChainModel, ChainParams, ChainSimulator, ParameterError, ParameterFileError
 
+from .cdr import stamp_of, vector_component
 from .ros_params import (
     ALL_SPECS,
     DEFAULTS,
@@ -55,6 +58,17 @@ from .ros_params import (
     to_ros_value,
 )
 from .runtime import StartupError, run_node, shutting_down, user_args
+from .timing import (
+    CLOCK_QOS,
+    LATE_STEP_PERIODS,
+    LockstepGate,
+    SimulationTime,
+    StampedInput,
+    Step,
+    lockstep_qos,
+    set_stamp,
+    stamp_ns,
+)
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE)
 RCLError = _rclpy.RCLError
@@ -70,18 +84,21 @@ rate."""
 
 
 class HeldSignal:
-    """The latest accepted sample of an input and when it arrived (node clock, ns)."""
+    """The latest accepted sample of an input, when it arrived (node clock,
+    ns) and the header stamp it carried (0 for an unstamped one)."""
 
-    __slots__ = ("received", "stamp_ns", "value")
+    __slots__ = ("header_ns", "received", "stamp_ns", "value")
 
     def __init__(self) -> None:
         self.value = 0.0
         self.stamp_ns = 0
+        self.header_ns = 0
         self.received = False
 
-    def hold(self, value: float, stamp_ns: int) -> None:
+    def hold(self, value: float, stamp_ns: int, header_ns: int = 0) -> None:
         self.value = value
         self.stamp_ns = stamp_ns
+        self.header_ns = header_ns
         self.received = True
 
 
@@ -104,7 +121,9 @@ def _with_depth(qos: QoSProfile | int, depth: int) -> QoSProfile:
 
 
 def _stamp(now_ns: int) -> Time:
-    return Time(sec=now_ns // 1_000_000_000, nanosec=now_ns % 1_000_000_000)
+    t = Time()
+    set_stamp(t, now_ns)
+    return t
 
 
 class PolledInput:
@@ -175,14 +194,16 @@ class ChainDriveNode(Node):
         self._last_rejection = ""
         self._next_warning_s = 0.0
         self._ticks = 0
-        self._clock_jumps_back = 0
-        self._clock_jumps_forward = 0
-        self._jumps_since_report: list[str] = []
-        self._last_tick_ns: int | None = None
+        self._lockstep = config.lockstep
+        self._kept = SimulationTime(config.max_step, self._late_limit_s(config))
+        """The simulation's time: the stamp of every output."""
+        self._stale_partner_ticks = 0
+        """Ticks that waited a whole period for a partner's answer and stepped on its older one."""
+        self._due = False
+        """A tick waits for the partners' answers (coupled mode, own clock)."""
         self._state: ChainState | None = None
         self._coupled_state: CoupledState | None = None
         self._over_rated_s = 0.0
-        self._coupled_lost_s = 0.0
         self._over_rated_peak_N = 0.0
         """The highest tight-span tension over the rated load since the last report (0: none)."""
         self._time: Clock = self.get_clock()
@@ -195,13 +216,30 @@ class ChainDriveNode(Node):
             MAX_INPUT_SAMPLES_PER_TICK,
         )
         self._qos = qos
+        # In lockstep the partners' stamped speeds are awaited: served as they
+        # come, so that their arrival can start the tick.
+        self._engine_stamped = StampedInput("engine/twist or engine/joint_state")
+        self._hub_stamped = StampedInput("hub/twist or hub/joint_state")
+        self._awaits = self._lockstep and self._coupled
         self._make_inputs(_with_depth(qos, self._input_depth))
-        self._make_outputs(qos)
+        self._make_outputs(lockstep_qos(config.qos_depth) if self._lockstep else qos)
         self._apply_swingarm(self._swingarm_pose_for(model.params))
         self.add_pre_set_parameters_callback(self._on_pre_set)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._on_post_set)
-        self._timer = self.create_timer(1.0 / config.rate_hz, self._tick)
+        self.create_service(Trigger, "~/reset", self._on_reset)
+        self._gate: LockstepGate | None = None
+        if self._lockstep:
+            awaited = (self._engine_stamped, self._hub_stamped) if self._coupled else ()
+            # The chain steps its first tick on the partners' initial states, as
+            # the one-process loop does; they publish those without waiting.
+            self._gate = LockstepGate(self._kept, awaited, self._lockstep_tick, self._resend, await_first=True)
+            self.create_subscription(ClockMsg, "/clock", self._on_clock, CLOCK_QOS, raw=True)
+            if not self.get_parameter("use_sim_time").value:
+                self.get_logger().warning("lockstep without use_sim_time: the node's own clock stays wall time")
+            self._timer = None
+        else:
+            self._timer = self.create_timer(1.0 / config.rate_hz, self._tick)
         # Diagnostics keep their 1 Hz on the steady clock even when sim time stands still.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = self.create_timer(1.0, self._publish_diagnostics, clock=steady)
@@ -210,6 +248,7 @@ class ChainDriveNode(Node):
         self.get_logger().info(
             f"{p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)}), {config.rate_hz:g} Hz, "
             f"qos {config.qos_profile}"
+            + (", lockstep" if self._lockstep else "")
             + (", coupled drive" if self._coupled else "")
             + (", swingarm" if self._pose is not None else "")
         )
@@ -283,25 +322,58 @@ class ChainDriveNode(Node):
         # until its size is checked (_joint_index), and DDS holds only the
         # newest one, so that a flood of huge ones holds a single message in
         # memory.
+        def served(
+            msg_type: type, topic: str, handler: Callable[[Any, int], None], depth: QoSProfile | int, raw: bool = False
+        ) -> PolledInput:
+            """A partner's stamped answer (coupled mode): taken as it comes,
+            then a tick waiting for it may go."""
+
+            def on_message(msg: Any) -> None:
+                source.received += 1
+                if self._gate is not None:
+                    handler(msg, self._kept.time_ns)
+                    self._gate.poke()
+                else:
+                    handler(msg, self._time.now().nanoseconds)
+                    if self._due and self._partners_answered():
+                        self._run_tick()
+
+            source = PolledInput(topic, self.create_subscription(msg_type, topic, on_message, depth, raw=raw), handler)
+            return source
+
         self._polled_input = polled
         newest = _with_depth(qos, 1)
         speed = polled(Float64, "engine/speed", lambda m, t: self._on_speed("engine/speed", m.data, t), qos)
-        twist = polled(TwistStamped, "engine/twist", self._on_twist, qos)
+        twist = (TwistStamped, "engine/twist", self._on_engine_twist_bytes, qos)
+        self._served_inputs: tuple[PolledInput, ...] = ()
         if self._coupled:
             # The engine model gives the speed only: the chain gives it its torque back.
-            self._mode_inputs = (
-                speed,
+            # The partners' stamped answers: their arrival lets a tick that waits
+            # for them go.  A partner's next tick can be queued behind the one a
+            # lockstep tick reads.
+            joints = _with_depth(qos, 3) if self._awaits else newest  # a JointState may be huge: few held
+            stamped = (
                 twist,
-                polled(JointState, "engine/joint_state", self._on_engine_velocity_bytes, newest, raw=True),
-                polled(Float64, "hub/speed", lambda m, t: self._on_hub_speed("hub/speed", m.data, t), qos),
-                polled(JointState, "hub/joint_state", self._on_hub_velocity_bytes, newest, raw=True),
+                (JointState, "engine/joint_state", self._on_engine_velocity_bytes, joints),
+                (TwistStamped, "hub/twist", self._on_hub_twist_bytes, qos),
+                (JointState, "hub/joint_state", self._on_hub_velocity_bytes, joints),
+            )
+            self._served_inputs = tuple(served(*s, raw=True) for s in stamped)
+            # Only stamped speeds can say which tick they answer: none else in lockstep.
+            self._mode_inputs: tuple[PolledInput, ...] = (
+                ()
+                if self._awaits
+                else (
+                    speed,
+                    polled(Float64, "hub/speed", lambda m, t: self._on_hub_speed("hub/speed", m.data, t), qos),
+                )
             )
         else:
             self._mode_inputs = (
                 speed,
                 polled(Float64, "engine/torque", lambda m, t: self._on_torque("engine/torque", m.data, t), qos),
-                twist,
-                polled(WrenchStamped, "engine/wrench", self._on_wrench, qos),
+                polled(*twist, raw=True),
+                polled(WrenchStamped, "engine/wrench", self._on_wrench_bytes, qos, raw=True),
                 polled(JointState, "engine/joint_state", self._on_joint_state_bytes, newest, raw=True),
             )
         self._inputs: tuple[PolledInput, ...] = self._mode_inputs
@@ -319,29 +391,61 @@ class ChainDriveNode(Node):
                 source.received += 1
                 source.handler(taken[0], now_ns)
 
-    def _on_twist(self, msg: TwistStamped, now_ns: int) -> None:
-        self._on_speed("engine/twist", getattr(msg.twist.angular, self._config.axis), now_ns)
+    def _stamped_vector(self, topic: str, data: bytes, msg_type: type, vector: int) -> tuple[int, float] | None:
+        """(stamp ns, component ``axis`` of vector ``vector``) of a raw
+        TwistStamped or WrenchStamped (chain_drive.cdr), or None with the
+        message rejected."""
+        if len(data) > MAX_JOINT_STATE_BYTES:
+            self._reject(topic, f"message of {len(data)} bytes is over the limit of {MAX_JOINT_STATE_BYTES}")
+            return None
+        try:
+            return stamp_of(data, msg_type), vector_component(data, msg_type, vector, self._config.axis)
+        except RuntimeError as exc:  # rclpy's RMWError: bytes that are not the type
+            self._reject(topic, f"undecodable message: {brief(str(exc))}")
+            return None
 
-    def _on_wrench(self, msg: WrenchStamped, now_ns: int) -> None:
-        self._on_torque("engine/wrench", getattr(msg.wrench.torque, self._config.axis), now_ns)
+    def _on_engine_twist_bytes(self, data: bytes, now_ns: int) -> None:
+        found = self._stamped_vector("engine/twist", data, TwistStamped, 1)
+        if found is not None:
+            self._on_speed("engine/twist", found[1], now_ns, found[0])
+
+    def _on_hub_twist_bytes(self, data: bytes, now_ns: int) -> None:
+        found = self._stamped_vector("hub/twist", data, TwistStamped, 1)
+        if found is not None:
+            self._on_hub_speed("hub/twist", found[1], now_ns, found[0])
+
+    def _on_wrench_bytes(self, data: bytes, now_ns: int) -> None:
+        found = self._stamped_vector("engine/wrench", data, WrenchStamped, 1)
+        if found is not None:
+            self._on_torque("engine/wrench", found[1], now_ns)
 
     def _accept(
-        self, topic: str, value: float, now_ns: int, signal: HeldSignal, check: Callable[[float], str | None]
+        self,
+        topic: str,
+        value: float,
+        now_ns: int,
+        signal: HeldSignal,
+        check: Callable[[float], str | None],
+        header_ns: int = 0,
+        stamped: StampedInput | None = None,
     ) -> None:
         error = check(value)
         if error is not None:
             self._reject(topic, error)
-            return
-        signal.hold(value, now_ns)
+        if stamped is not None and self._awaits and header_ns:
+            # Awaited: a rejected sample still answers for its tick, holding the value before.
+            stamped.offer(header_ns, None if error is not None else value)
+        elif error is None:
+            signal.hold(value, now_ns, header_ns)
 
-    def _on_speed(self, topic: str, value: float, now_ns: int) -> None:
-        self._accept(topic, value, now_ns, self._speed, self._model.speed_error)
+    def _on_speed(self, topic: str, value: float, now_ns: int, header_ns: int = 0) -> None:
+        self._accept(topic, value, now_ns, self._speed, self._model.speed_error, header_ns, self._engine_stamped)
 
     def _on_torque(self, topic: str, value: float, now_ns: int) -> None:
         self._accept(topic, value, now_ns, self._torque, self._model.torque_error)
 
-    def _on_hub_speed(self, topic: str, value: float, now_ns: int) -> None:
-        self._accept(topic, value, now_ns, self._hub, self._model.speed_error)
+    def _on_hub_speed(self, topic: str, value: float, now_ns: int, header_ns: int = 0) -> None:
+        self._accept(topic, value, now_ns, self._hub, self._model.speed_error, header_ns, self._hub_stamped)
 
     def _on_swingarm_angle(self, topic: str, value: float, now_ns: int) -> None:
         """An angle is checked against the layout (finite, within +/- pi/2,
@@ -387,23 +491,36 @@ class ChainDriveNode(Node):
         return msg, list(msg.name).index(name)
 
     def _on_velocity_bytes(
-        self, topic: str, data: bytes, name: str, on_speed: Callable[[str, float, int], None], now_ns: int
+        self,
+        topic: str,
+        data: bytes,
+        name: str,
+        on_speed: Callable[[str, float, int, int], None],
+        stamped: StampedInput,
+        now_ns: int,
     ) -> None:
         """A JointState of which only the joint's velocity is an input (coupled mode)."""
         found = self._joint_index(topic, data, name)
         if found is None:
             return
         msg, i = found
+        header_ns = stamp_ns(msg.header.stamp)
         if i < len(msg.velocity):
-            on_speed(topic, msg.velocity[i], now_ns)
+            on_speed(topic, msg.velocity[i], now_ns, header_ns)
         else:
             self._reject(topic, "message has no velocity for the joint")
+            if self._awaits and header_ns:
+                stamped.offer(header_ns, None)
 
     def _on_engine_velocity_bytes(self, data: bytes, now_ns: int) -> None:
-        self._on_velocity_bytes("engine/joint_state", data, self._config.engine_joint, self._on_speed, now_ns)
+        self._on_velocity_bytes(
+            "engine/joint_state", data, self._config.engine_joint, self._on_speed, self._engine_stamped, now_ns
+        )
 
     def _on_hub_velocity_bytes(self, data: bytes, now_ns: int) -> None:
-        self._on_velocity_bytes("hub/joint_state", data, self._config.hub_joint, self._on_hub_speed, now_ns)
+        self._on_velocity_bytes(
+            "hub/joint_state", data, self._config.hub_joint, self._on_hub_speed, self._hub_stamped, now_ns
+        )
 
     def _on_joint_state_bytes(self, data: bytes, now_ns: int) -> None:
         topic = "engine/joint_state"
@@ -431,43 +548,85 @@ class ChainDriveNode(Node):
 
     # -- the step ------------------------------------------------------------
 
-    def _step_length_s(self, now_ns: int) -> float:
-        """The step since the last tick, s; 0 across a jump of the clock
-        (back, or forward by more than max_step), which is counted."""
-        last = self._last_tick_ns
-        self._last_tick_ns = now_ns
-        if last is None:
-            return 0.0
-        dt = (now_ns - last) * 1e-9
-        if dt < 0.0:
-            # Sim time restarted (a bag looped).
-            self._clock_jumps_back += 1
-            self._jumps_since_report.append(f"back by {-dt:.3g} s")
-            return 0.0
-        if dt > self._config.max_step:
-            self._clock_jumps_forward += 1
-            self._jumps_since_report.append(f"forward by {dt:.3g} s")
-            return 0.0
-        return dt
+    def _late_limit_s(self, config: NodeConfig) -> float | None:
+        """The longest step a late tick integrates on the node's own clock:
+        the coupled drive is a dynamic element between two explicit models
+        (timing.LATE_STEP_PERIODS); the kinematic mode is static, so it
+        integrates any step.  In lockstep the clock sets every step."""
+        if self._coupled and not config.lockstep:
+            return LATE_STEP_PERIODS / config.rate_hz
+        return None
 
     def _tick(self) -> None:
-        now_ns = self._time.now().nanoseconds
-        if now_ns == 0:
+        """A tick of the timer on the node's clock (not in lockstep).  In
+        coupled mode it waits for the partners' answers to the last tick, up
+        to the next one: then it steps on what they last sent, and counts it."""
+        if self._time.now().nanoseconds == 0:
             # Sim time before the first /clock: there is no time to step in.
             return
-        dt = self._step_length_s(now_ns)
+        if self._coupled:
+            if self._due:
+                self._stale_partner_ticks += 1
+            elif not self._partners_answered():
+                self._due = True
+                return
+        self._run_tick()
+
+    def _partners_answered(self) -> bool:
+        """Whether each speed from a stamped source carries the last tick's
+        stamp or a later one (an unstamped source cannot say: never waited for)."""
+        last = self._kept.time_ns if self._kept.last_ns is not None else 0
+        return all(s.header_ns == 0 or s.header_ns >= last for s in (self._speed, self._hub))
+
+    def _run_tick(self) -> None:
+        self._due = False
+        now_ns = self._time.now().nanoseconds
+        previous_ns = self._kept.time_ns
+        step = self._kept.advance(now_ns)
         try:
             self._take_inputs(now_ns)
             if self._pose is not None:
                 self._update_pose()
-            self._step(dt, now_ns)
+            self._step(step, previous_ns, now_ns)
         except RuntimeError:  # rclpy's errors from taking or publishing: the steps raise nothing else
             # Shut down by a signal within the tick: taking from a subscription
             # then fails with a bare RuntimeError, publishing with RCLError.
             if not shutting_down(self.context):
                 raise
 
-    def _step_kinematic(self, dt: float, now_ns: int) -> None:
+    def _on_clock(self, data: bytes) -> None:
+        assert self._gate is not None
+        self._gate.on_clock(stamp_of(data, ClockMsg))
+
+    def _lockstep_tick(self, t_ns: int, step: Step, previous_ns: int | None) -> None:
+        """A lockstep tick at ``t_ns``: the inputs published for it, and in
+        coupled mode the partners' speeds stamped at the tick before."""
+        try:
+            # Every tick, so that a subscriber matched since the last one gets
+            # this tick (a conductor starts once its participants are matched).
+            self._update_active()
+            self._take_inputs(t_ns)
+            if self._awaits and previous_ns is not None:
+                for signal, stamped in ((self._speed, self._engine_stamped), (self._hub, self._hub_stamped)):
+                    value = stamped.value_at(previous_ns)
+                    if value is not None:
+                        signal.hold(value, t_ns, previous_ns)
+            if self._pose is not None:
+                self._update_pose()
+            self._step(step, previous_ns or t_ns, t_ns)
+        except RuntimeError:
+            if not shutting_down(self.context):
+                raise
+
+    def _resend(self) -> None:
+        """The conductor repeated a tick this node has stepped: its answer again."""
+        try:
+            self._p_wrench.publish(self._m_wrench)
+        except RuntimeError:
+            if not shutting_down(self.context):
+                raise
+
+    def _step_kinematic(self, step: Step, previous_ns: int, now_ns: int) -> None:
         if not (self._speed.received and self._torque.received):
             return
         torque = self._torque.value
@@ -477,45 +636,47 @@ class ChainDriveNode(Node):
             if age > cfg.input_timeout:
                 torque *= max(0.0, 1.0 - (age - cfg.input_timeout) / cfg.stale_fade_time)
         try:
-            state = self._sim.step(dt, self._speed.value, torque)
+            state = self._sim.step(step.dt_s, self._speed.value, torque)
         except ValueError as exc:
             # A held input the current limits no longer allow.
             self._reject("held input", str(exc))
             return
         self._state = state
         self._ticks += 1
-        self._publish(state, now_ns)
+        stamp = _stamp(self._kept.time_ns)
+        self._publish(state, stamp)
         if self._pose is not None:
-            self._publish_swingarm(state.result, now_ns)
+            self._publish_swingarm(state.result, stamp)
+        self._publish_wrench(stamp, state.wheel_torque_Nm)
 
-    def _step_coupled(self, dt: float, now_ns: int) -> None:
-        """Both speeds are held when stale: there is no input torque to fade."""
+    def _step_coupled(self, step: Step, previous_ns: int, now_ns: int) -> None:
+        """Both speeds are held when stale: there is no input torque to fade.
+        On the own clock a late tick (one that waited for the partners, or
+        a stalled host's) is stepped as LATE_STEP_PERIODS periods
+        (timing.SimulationTime), which the paced models follow through the
+        stamps; integrated on the held speeds, a gap would stretch the chain
+        by their last difference times the gap."""
         if not (self._speed.received and self._hub.received):
             return
-        limit = 2.0 / self._config.rate_hz
-        if dt > limit:
-            # A stalled host: the gap is stepped as two periods, as the paced
-            # reference models step it, so that the loop loses the same time
-            # everywhere; integrated on the held speeds, a gap would stretch the
-            # chain by their last difference times the gap.
-            self._coupled_lost_s += dt - limit
-            dt = limit
         try:
-            state = self._drive.step(dt, self._speed.value, self._hub.value)
+            state = self._drive.step(step.dt_s, self._speed.value, self._hub.value)
         except (ValueError, ArithmeticError) as exc:  # the second: the cush drive's root, not expected
             self._reject("held input", str(exc))
             return
         self._coupled_state = state
         self._ticks += 1
         if state.over_rated:
-            # Counted on the node's clock, like the energy: a jump adds nothing.
-            self._over_rated_s += dt
+            # Counted on the simulation's time, like the energy: a jump adds nothing.
+            self._over_rated_s += step.dt_s
             self._over_rated_peak_N = max(self._over_rated_peak_N, state.result.tight_tension_N)
-        self._publish_coupled(state, now_ns)
+        stamp = _stamp(self._kept.time_ns)
+        self._publish_coupled(state, stamp)
         if self._pose is not None:
-            self._publish_swingarm(state.result, now_ns)
+            self._publish_swingarm(state.result, stamp)
+        self._publish_wrench(stamp, state.hub_torque_Nm)
 
     def _make_outputs(self, qos: QoSProfile | int) -> None:
+        self._out_qos = qos
         pub = self.create_publisher
         self._p_torque = pub(Float64, "wheel/torque", qos)
         self._p_speed = pub(Float64, "wheel/speed", qos)
@@ -569,7 +730,7 @@ class ChainDriveNode(Node):
         accepted since the last call in one line: ``ros2 param load`` sets a
         file's parameters one by one."""
         try:
-            self._active = frozenset(p for p in self._outputs if p.get_subscription_count() > 0)
+            self._update_active()
         except RuntimeError:  # as in _tick: a signal shut the context down meanwhile
             if not shutting_down(self.context):
                 raise
@@ -583,15 +744,14 @@ class ChainDriveNode(Node):
                 f"parameters changed: {shown}; now {p.driving_teeth}/{p.driven_teeth} sprockets ({self._set_label(p)})"
             )
 
-    def _publish(self, state: ChainState, now_ns: int) -> None:
+    def _publish(self, state: ChainState, stamp: Time) -> None:
         active = self._active
         if not active:
             return
         self._publish_floats(
             active, ((self._p_torque, state.wheel_torque_Nm), (self._p_speed, state.wheel_speed_rad_s)), state.result
         )
-        stamp = _stamp(now_ns)
-        self._publish_wheel_stamped(active, stamp, state.wheel_torque_Nm, state.wheel_speed_rad_s)
+        self._publish_twist(active, stamp, state.wheel_speed_rad_s)
         if self._p_joint in active:
             j = self._m_joint
             j.header.stamp = stamp
@@ -616,20 +776,22 @@ class ChainDriveNode(Node):
                 m.data = value
                 publisher.publish(m)
 
-    def _publish_wheel_stamped(self, active: frozenset[Any], stamp: Time, torque: float, speed: float) -> None:
-        axis = self._config.axis
-        if self._p_wrench in active:
-            w = self._m_wrench
-            w.header.stamp = stamp
-            setattr(w.wrench.torque, axis, torque)
-            self._p_wrench.publish(w)
+    def _publish_twist(self, active: frozenset[Any], stamp: Time, speed: float) -> None:
         if self._p_twist in active:
             t = self._m_twist
             t.header.stamp = stamp
-            setattr(t.twist.angular, axis, speed)
+            setattr(t.twist.angular, self._config.axis, speed)
             self._p_twist.publish(t)
 
-    def _publish_coupled(self, state: CoupledState, now_ns: int) -> None:
+    def _publish_wrench(self, stamp: Time, torque: float) -> None:
+        """wheel/wrench, the tick's last message: a lockstep conductor awaits it."""
+        if self._p_wrench in self._active:
+            w = self._m_wrench
+            w.header.stamp = stamp
+            setattr(w.wrench.torque, self._config.axis, torque)
+            self._p_wrench.publish(w)
+
+    def _publish_coupled(self, state: CoupledState, stamp: Time) -> None:
         active = self._active
         if not active:
             return
@@ -642,8 +804,7 @@ class ChainDriveNode(Node):
             (self._p_force, state.chain_force_N),
         )
         self._publish_floats(active, own, state.result)
-        stamp = _stamp(now_ns)
-        self._publish_wheel_stamped(active, stamp, state.hub_torque_Nm, hub_speed)
+        self._publish_twist(active, stamp, hub_speed)
         if self._p_load_wrench in active:
             w = self._m_load_wrench
             w.header.stamp = stamp
@@ -662,6 +823,12 @@ class ChainDriveNode(Node):
         angle = held.value if held.received and self._pose is not None else params.swingarm.angle
         return swingarm_pose(params.swingarm_layout(), angle)
 
+    def _update_active(self) -> None:
+        """The outputs to publish: those with subscribers, and in lockstep
+        wheel/wrench, the answer a conductor awaits."""
+        active = frozenset(p for p in self._outputs if p.get_subscription_count() > 0)
+        self._active = active | {self._p_wrench} if self._lockstep else active
+
     def _apply_swingarm(self, pose: SwingarmPose | None) -> None:
         """Switch the swingarm's topics on or off with swingarm.enabled, and
         take the new geometry (and in coupled mode its lash)."""
@@ -679,10 +846,10 @@ class ChainDriveNode(Node):
                     JointState, "swingarm/joint_state", self._on_swingarm_joint_bytes, _with_depth(qos, 1), raw=True
                 ),
             )
-            pub = self.create_publisher
-            self._p_axle_wrench = pub(WrenchStamped, "chain/axle_wrench", qos)
-            self._p_center = pub(Float64, "chain/center_distance", qos)
-            self._p_clearance = pub(Float64, "chain/clearance", qos)
+            pub, out = self.create_publisher, self._out_qos
+            self._p_axle_wrench = pub(WrenchStamped, "chain/axle_wrench", out)
+            self._p_center = pub(Float64, "chain/center_distance", out)
+            self._p_clearance = pub(Float64, "chain/clearance", out)
             self._swingarm_outputs = (self._p_axle_wrench, self._p_center, self._p_clearance)
         elif pose is None and self._swingarm_inputs:
             for source in self._swingarm_inputs:
@@ -697,6 +864,7 @@ class ChainDriveNode(Node):
         self._inputs = (*self._mode_inputs, *self._swingarm_inputs)
         self._polled = frozenset(i.subscription for i in self._inputs)
         self._outputs = (*self._mode_outputs, *self._swingarm_outputs)
+        self._active &= frozenset(self._outputs)
         self._layout = None if pose is None else self._model.params.swingarm_layout()
         self._set_pose(pose)
 
@@ -719,7 +887,7 @@ class ChainDriveNode(Node):
             self._reject("held input", str(exc))
             held.value = pose.swingarm_angle_rad
 
-    def _publish_swingarm(self, r: ChainResult, now_ns: int) -> None:
+    def _publish_swingarm(self, r: ChainResult, stamp: Time) -> None:
         """chain/axle_wrench: the span forces' resultant on the rear axle
         (force.x, force.z) and their moment about the pivot on their own
         lines (torque.y), which is where the frame's origin is, so that the
@@ -731,7 +899,7 @@ class ChainDriveNode(Node):
         if self._p_axle_wrench in active:
             fx, fz, moment, _ = pose.loads(*_span_tensions(r))
             w = self._m_axle_wrench
-            w.header.stamp = _stamp(now_ns)
+            w.header.stamp = stamp
             w.wrench.force.x = fx
             w.wrench.force.z = fz
             w.wrench.torque.y = moment
@@ -787,7 +955,7 @@ class ChainDriveNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_post_set(self, parameters: list[Parameter]) -> None:
-        if any(p.name == "use_sim_time" for p in parameters):
+        if any(p.name == "use_sim_time" for p in parameters) and self._timer is not None:
             self._restart_timer()
         if self._pending is None:
             return
@@ -796,6 +964,7 @@ class ChainDriveNode(Node):
         self._unlogged_changes.update(k for k, v in values.items() if v != self._values[k])
         self._values = values
         self._config = config
+        self._kept.configure(config.max_step, self._late_limit_s(config))
         self._make_stamped(config)
         self._model = model
         if self._coupled:
@@ -812,9 +981,26 @@ class ChainDriveNode(Node):
         start-up with use_sim_time, which ticks.
         The switch is not a jump of the simulated time: nothing is stepped
         across it, and it is not counted as one."""
-        self.destroy_timer(self._timer)
-        self._last_tick_ns = None
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        self._kept.restart()
         self._timer = self.create_timer(1.0 / self._config.rate_hz, self._tick)
+
+    def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        """~/reset: the drive back to rest, the chain whole (a broken chain
+        is repaired), energy totals zero; the parameters stay."""
+        if self._coupled:
+            self._drive.reset()
+            self._coupled_state = None
+        else:
+            self._sim.reset()
+            self._state = None
+        self._over_rated_s = 0.0
+        self._over_rated_peak_N = 0.0
+        response.success = True
+        response.message = "chain drive reset: at rest, the chain whole, energy totals zero"
+        self.get_logger().info(response.message)
+        return response
 
     @staticmethod
     def _set_label(p: ChainParams) -> str:
@@ -835,9 +1021,9 @@ class ChainDriveNode(Node):
                 raise
         self._rejected_since_report = 0
         self._over_rated_peak_N = 0.0
-        self._jumps_since_report.clear()
+        self._kept.jumps_since_report.clear()
         self._report_start_s = time.monotonic()
-        for source in self._inputs:
+        for source in (*self._inputs, *self._served_inputs):
             self._received_at_report[source.topic] = source.received
 
     def _input_rates(self) -> list[tuple[str, str]]:
@@ -845,7 +1031,7 @@ class ChainDriveNode(Node):
         period = max(time.monotonic() - self._report_start_s, 1e-3)
         return [
             (f"input_rate_hz {s.topic}", f"{(s.received - self._received_at_report.get(s.topic, 0)) / period:.1f}")
-            for s in self._inputs
+            for s in (*self._inputs, *self._served_inputs)
         ]
 
     def diagnostic_status(self, now_ns: int) -> DiagnosticStatus:
@@ -861,10 +1047,14 @@ class ChainDriveNode(Node):
             ("rejected_total", str(sum(self._rejected.values()))),
             *((f"rejected {topic}", str(n)) for topic, n in sorted(self._rejected.items())),
             ("last_rejection", self._last_rejection),
-            ("clock_jumps_back", str(self._clock_jumps_back)),
-            ("clock_jumps_forward", str(self._clock_jumps_forward)),
+            *self._kept.diagnostic_values(now_ns),
+            ("lockstep", str(self._lockstep).lower()),
             ("stale_input_action", cfg.stale_input_action),
         ]
+        gate = self._gate
+        lockstep_waits = gate.waiting_for if gate is not None else []
+        if gate is not None:
+            kv += [("lockstep_waiting_for", ", ".join(lockstep_waits)), ("lockstep_resends", str(gate.resends))]
         second = ("hub speed", self._hub) if self._coupled else ("engine torque", self._torque)
         waiting = [name for name, s in (("engine speed", self._speed), second) if not s.received]
         age = 0.0
@@ -881,8 +1071,11 @@ class ChainDriveNode(Node):
                 ("mode", "coupled"),
                 ("rated_tensile_load_N", f"{rated:g}"),
                 ("over_rated_s", f"{self._over_rated_s:.6g}"),
-                ("lost_s", f"{self._coupled_lost_s:.6g}"),
+                ("stale_partner_ticks", str(self._stale_partner_ticks)),
+                ("broken", self._drive.broken),
             ]
+            if self._drive.broken:
+                errors.append(f"{self._drive.broken}; it carries nothing until ~/reset or a parameter change")
             coupled = self._coupled_state
             if coupled is not None:
                 kv.extend(_coupled_values(coupled, self._hub.value))
@@ -913,11 +1106,13 @@ class ChainDriveNode(Node):
                 )
         if result is not None and result.extrapolated:
             warnings.append("outside the fitted envelope: " + "; ".join(result.notes))
-        jumps = self._jumps_since_report
+        jumps = self._kept.jumps_since_report
         if errors:
             level, message = ERROR, "; ".join(errors)
         elif waiting:
             level, message = STALE, "waiting for " + " and ".join(waiting)
+        elif lockstep_waits:
+            level, message = STALE, "lockstep: waiting for " + " and ".join(lockstep_waits)
         elif jumps:
             level = WARN
             message = f"clock jumped {jumps[-1]}: not integrated ({len(jumps)} jump(s) in the last report)"
@@ -1012,6 +1207,7 @@ def _coupled_values(state: CoupledState, hub_speed: float) -> list[tuple[str, st
         ("energy_lost_driven_J", f"{state.energy_lost_driven_J:.6g}"),
         ("energy_lost_damping_J", f"{state.energy_lost_damping_J:.6g}"),
         ("energy_lost_cush_J", f"{state.energy_lost_cush_J:.6g}"),
+        ("energy_lost_break_J", f"{state.energy_lost_break_J:.6g}"),
         ("extrapolated", str(r.extrapolated).lower()),
         ("limited", str(r.limited).lower()),
         ("notes", "; ".join(r.notes)),
@@ -1025,8 +1221,10 @@ def _share_params_dir() -> str:
 HELP = """usage: ros2 run chain_drive chain_drive_node [--ros-args ...]
 
 Simulates a roller-chain final drive, stepped at rate_hz on the node's clock
-(use_sim_time follows /clock).  drive.mode (read-only: fixed at start-up)
-picks the causality:
+(use_sim_time follows /clock), or with lockstep:=true once per /clock tick for
+a conductor (chain-bag play --lockstep).  Outputs are stamped with the
+simulation's time.  drive.mode (read-only: fixed at start-up) picks the
+causality:
   kinematic (default)  engine speed and torque in, the wheel side out
   coupled              engine speed and hub speed in, the compliant chain's
                        torque on each side out (engine load, hub torque)
@@ -1039,6 +1237,7 @@ Inputs (relative names; remap or namespace as usual):      mode
   engine/torque       std_msgs/Float64            N*m                   kinematic
   engine/wrench       geometry_msgs/WrenchStamped torque.<axis>, N*m    kinematic
   hub/speed           std_msgs/Float64            rad/s                 coupled
+  hub/twist           geometry_msgs/TwistStamped  angular.<axis>, rad/s coupled
   hub/joint_state     sensor_msgs/JointState      hub_joint's velocity  coupled
   swingarm/angle      std_msgs/Float64            swingarm angle, rad   swingarm.enabled
   swingarm/joint_state sensor_msgs/JointState     swingarm_joint's      swingarm.enabled
@@ -1060,6 +1259,13 @@ Outputs:
                                                   and its moment about the pivot (torque.y)
   chain/center_distance, chain/clearance          Float64, m              swingarm.enabled
                                                   (coupled: the lash is the chain's extra length)
+Service:
+  ~/reset             std_srvs/Trigger   back to rest, energy totals zero; repairs a broken chain
+                                         (coupled: it breaks above twice drive.rated_tensile_load)
+In lockstep wheel/wrench is each tick's last output (a conductor awaits it); in
+coupled mode the node takes its speeds from the stamped inputs only
+(engine/twist or engine/joint_state, hub/twist or hub/joint_state) and waits
+for those stamped with the tick before.
 
 Defaults are the spec table's (params/chain_drive.yaml is a copy of them);
 --params-file and -p override them.  Parameters (ros2 param describe shows units and ranges):

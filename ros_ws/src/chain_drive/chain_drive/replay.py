@@ -24,6 +24,9 @@ class ReplayReport:
     max_relative_error: float
     tick_times_s: list[float] = field(default_factory=list)
     extrapolated: list[bool] = field(default_factory=list)
+    tick_ns: list[int] = field(default_factory=list)
+    outputs: dict[str, list[float]] = field(default_factory=dict)
+    """Each output topic's value at each tick, as the node publishes it."""
 
     @property
     def ok(self) -> bool:
@@ -71,6 +74,8 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
     worst = 0.0
     compared = failures = 0
     times: list[float] = []
+    ticks: list[int] = []
+    series: dict[str, list[float]] = {}
     outside: list[bool] = []
     for tick_ns in sorted(expected):
         while i < len(inputs) and inputs[i][0] <= tick_ns:
@@ -89,12 +94,16 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
             except ParameterError as exc:
                 bag.warnings.append(f"{bag.path}: parameter change at {changes[c][0] * 1e-9:.3f} s rejected: {exc}")
             c += 1
-        dt = 0.0 if last is None else (tick_ns - last) * 1e-9
+        # The step in whole nanoseconds, divided once: what the node steps by.
+        dt = 0.0 if last is None else (tick_ns - last) / 1e9
         last = tick_ns
         state = sim.step(dt, held["/engine/speed"], held["/engine/torque"])
         times.append(tick_ns * 1e-9)
+        ticks.append(tick_ns)
         outside.append(state.result.extrapolated)
         outputs = output_values(state)
+        for topic, value in outputs.items():
+            series.setdefault(topic, []).append(value)
         for topic, value in expected[tick_ns].items():
             got = outputs[topic]
             compared += 1
@@ -111,4 +120,4 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
             )
     if failures > len(mismatches):
         mismatches.append(f"... {failures - len(mismatches)} more")
-    return ReplayReport(len(expected), compared, mismatches, worst, times, outside)
+    return ReplayReport(len(expected), compared, mismatches, worst, times, outside, ticks, series)

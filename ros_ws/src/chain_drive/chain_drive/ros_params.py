@@ -11,6 +11,8 @@ from ament_index_python.packages import get_package_share_directory
 from chain_model_py.specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParamSpec
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
 
+from .timing import TIMING_SPECS, check_timing
+
 NODE_NAME = "chain_drive"
 
 RCLPY_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
@@ -19,91 +21,84 @@ them, so a dump passed back with --params-file or ``ros2 param load`` must
 find them known.  rclpy's own descriptors and callbacks govern them."""
 
 NODE_SPECS: dict[str, ParamSpec] = {
-    s.name: s
-    for s in (
-        ParamSpec("rate_hz", "float", 1000.0, "Rate of the simulation timer.", "Hz", 1.0, 10000.0, read_only=True),
-        ParamSpec(
-            "input_timeout",
-            "float",
-            0.5,
-            "An input older than this is stale: diagnostics warn and stale_input_action applies.",
-            "s",
-            0.001,
-            3600.0,
-        ),
-        ParamSpec(
-            "stale_input_action",
-            "str",
-            "hold",
-            "'hold': keep stepping with the last samples; 'fade': ramp the engine torque to zero over "
-            "stale_fade_time once the inputs are stale.",
-            choices=("hold", "fade"),
-        ),
-        ParamSpec("stale_fade_time", "float", 0.5, "Time to ramp the torque to zero when fading.", "s", 0.001, 60.0),
-        ParamSpec(
-            "max_step",
-            "float",
-            1.0,
-            "Longest step of the node's clock that is integrated; a longer one (a sim-time jump forward, a "
-            "suspended process) is stepped over like a jump back, counted and reported in diagnostics. At "
-            "least two tick periods (2 / rate_hz).",
-            "s",
-            0.001,
-            3600.0,
-        ),
-        ParamSpec(
-            "axis",
-            "str",
-            "z",
-            "Axis of engine/twist angular velocity, engine/wrench torque and the stamped outputs "
-            "(on a command line quote y, which YAML reads as true: -p \"axis:='y'\").",
-            choices=("x", "y", "z"),
-        ),
-        ParamSpec("engine_joint", "str", "", "Joint read from engine/joint_state; empty takes the first joint."),
-        ParamSpec(
-            "hub_joint",
-            "str",
-            "",
-            "Joint whose velocity is read from hub/joint_state (coupled mode); empty takes the first joint.",
-        ),
-        ParamSpec("wheel_joint", "str", "wheel_sprocket", "Joint name published on wheel/joint_state."),
-        ParamSpec("wheel_frame_id", "str", "wheel_sprocket", "frame_id of wheel/wrench and wheel/twist."),
-        ParamSpec("engine_frame_id", "str", "engine_sprocket", "frame_id of engine/load_wrench (coupled mode)."),
-        ParamSpec(
-            "swingarm_joint",
-            "str",
-            "",
-            "Joint whose position (the swingarm angle, rad) is read from swingarm/joint_state (swingarm.enabled); "
-            "empty takes the first joint.",
-        ),
-        ParamSpec(
-            "swingarm_frame_id",
-            "str",
-            "swingarm_pivot",
-            "frame_id of chain/axle_wrench (swingarm.enabled): a frame at the swingarm pivot, fixed to the "
-            "motorcycle's frame, x forward and z up; the wrench's torque is taken about its origin.",
-        ),
-        ParamSpec(
-            "qos_profile",
-            "str",
-            "reliable",
-            "QoS of the data topics: 'reliable' (reliable, keep last qos_depth) or 'sensor_data' (best effort, "
-            "keep last 5).",
-            choices=("reliable", "sensor_data"),
-            read_only=True,
-        ),
-        ParamSpec(
-            "qos_depth",
-            "int",
-            10,
-            "History depth of the reliable QoS; the engine inputs keep at most 10, since only their newest "
-            "samples matter.",
-            "messages",
-            1,
-            10000,
-            read_only=True,
-        ),
-    )
+    **TIMING_SPECS,
+    **{
+        s.name: s
+        for s in (
+            ParamSpec(
+                "input_timeout",
+                "float",
+                0.5,
+                "An input older than this is stale: diagnostics warn and stale_input_action applies.",
+                "s",
+                0.001,
+                3600.0,
+            ),
+            ParamSpec(
+                "stale_input_action",
+                "str",
+                "hold",
+                "'hold': keep stepping with the last samples; 'fade': ramp the engine torque to zero over "
+                "stale_fade_time once the inputs are stale.",
+                choices=("hold", "fade"),
+            ),
+            ParamSpec(
+                "stale_fade_time", "float", 0.5, "Time to ramp the torque to zero when fading.", "s", 0.001, 60.0
+            ),
+            ParamSpec(
+                "axis",
+                "str",
+                "z",
+                "Axis of engine/twist angular velocity, engine/wrench torque and the stamped outputs "
+                "(on a command line quote y, which YAML reads as true: -p \"axis:='y'\").",
+                choices=("x", "y", "z"),
+            ),
+            ParamSpec("engine_joint", "str", "", "Joint read from engine/joint_state; empty takes the first joint."),
+            ParamSpec(
+                "hub_joint",
+                "str",
+                "",
+                "Joint whose velocity is read from hub/joint_state (coupled mode); empty takes the first joint.",
+            ),
+            ParamSpec("wheel_joint", "str", "wheel_sprocket", "Joint name published on wheel/joint_state."),
+            ParamSpec("wheel_frame_id", "str", "wheel_sprocket", "frame_id of wheel/wrench and wheel/twist."),
+            ParamSpec("engine_frame_id", "str", "engine_sprocket", "frame_id of engine/load_wrench (coupled mode)."),
+            ParamSpec(
+                "swingarm_joint",
+                "str",
+                "",
+                "Joint whose position (the swingarm angle, rad) is read from swingarm/joint_state (swingarm.enabled); "
+                "empty takes the first joint.",
+            ),
+            ParamSpec(
+                "swingarm_frame_id",
+                "str",
+                "swingarm_pivot",
+                "frame_id of chain/axle_wrench (swingarm.enabled): a frame at the swingarm pivot, fixed to the "
+                "motorcycle's frame, x forward and z up; the wrench's torque is taken about its origin.",
+            ),
+            ParamSpec(
+                "qos_profile",
+                "str",
+                "reliable",
+                "QoS of the data topics: 'reliable' (reliable, keep last qos_depth) or 'sensor_data' (best effort, "
+                "keep last 5).",
+                choices=("reliable", "sensor_data"),
+                read_only=True,
+            ),
+            ParamSpec(
+                "qos_depth",
+                "int",
+                10,
+                "History depth of the reliable QoS; the engine inputs keep at most 10, since only their newest "
+                "samples matter.",
+                "messages",
+                1,
+                10000,
+                read_only=True,
+            ),
+        )
+    },
 }
 
 ALL_SPECS: dict[str, ParamSpec] = {**PARAMETER_SPECS, **NODE_SPECS}
@@ -114,10 +109,11 @@ class NodeConfig:
     """The node's own parameters, validated."""
 
     rate_hz: float
+    max_step: float
+    lockstep: bool
     input_timeout: float
     stale_input_action: str
     stale_fade_time: float
-    max_step: float
     axis: str
     engine_joint: str
     hub_joint: str
@@ -133,12 +129,9 @@ class NodeConfig:
     def from_values(cls, values: dict[str, Any]) -> NodeConfig:
         """Raises ParameterError naming the parameter."""
         config = cls(**{name: spec.check(values[name]) for name, spec in NODE_SPECS.items()})  # type: ignore[arg-type]
-        if config.max_step < 2.0 / config.rate_hz:
-            raise ParameterError(
-                "max_step",
-                f"{config.max_step:g} s is under two tick periods ({2.0 / config.rate_hz:g} s at rate_hz "
-                f"{config.rate_hz:g}): every step would be dropped",
-            )
+        check_timing(values)
+        if config.lockstep and config.qos_profile != "reliable":
+            raise ParameterError("lockstep", "needs qos_profile 'reliable': a best-effort output could lose a tick")
         return config
 
 

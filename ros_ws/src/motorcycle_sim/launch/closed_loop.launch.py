@@ -5,7 +5,11 @@ ros2 launch motorcycle_sim closed_loop.launch.py
 ros2 launch motorcycle_sim closed_loop.launch.py driving_teeth:=15 driven_teeth:=36 record:=false
 ros2 topic pub /throttle std_msgs/msg/Float64 "{data: 1.0}"
 
-The rider's inputs (throttle, clutch, gear, brake) are the user's; the
+On the wall clock (lockstep:=false, the default) the rider's inputs
+(throttle, clutch, gear, brake) are the user's.  With lockstep:=true the
+nodes run on sim time in lockstep and chain-bag play conducts the graph
+from rider_bag (default: the installed closed_loop_launch.mcap, a launch
+from rest at 1 kHz): the same answer at any speed and host load.  The
 motorcycle-demo executable rides the same graph by a script.
 """
 
@@ -13,6 +17,7 @@ import math
 import os
 
 from ament_index_python.packages import get_package_share_directory
+from chain_drive.conductor import GRAPH_AWAITED
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess
 from launch.conditions import IfCondition
@@ -20,11 +25,15 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.substitutions import ExecutableInPackage
 from motorcycle_sim.demo import RECORDED
+from motorcycle_sim.regression import TICK_HZ
 
 
 def generate_launch_description() -> LaunchDescription:
-    params = os.path.join(get_package_share_directory("motorcycle_sim"), "params")
+    share = get_package_share_directory("motorcycle_sim")
+    params = os.path.join(share, "params")
     arg = LaunchConfiguration
+    lockstep = arg("lockstep")
+    timing = {"use_sim_time": lockstep, "lockstep": lockstep}
     return LaunchDescription(
         [
             DeclareLaunchArgument("driving_teeth", default_value="16", description="countershaft sprocket teeth"),
@@ -36,6 +45,17 @@ def generate_launch_description() -> LaunchDescription:
                 "upshift_speed_rad_s",
                 default_value=str(13500 * math.pi / 30.0),
                 description="engine_sim's shift schedule: up at this crank speed, rad/s (0: the gear topic rules)",
+            ),
+            DeclareLaunchArgument(
+                "lockstep",
+                default_value="false",
+                choices=["true", "false"],
+                description="true: the nodes on sim time in lockstep, conducted by chain-bag play from rider_bag",
+            ),
+            DeclareLaunchArgument(
+                "rider_bag",
+                default_value=os.path.join(share, "bags", "closed_loop_launch.mcap"),
+                description="with lockstep:=true, the bag whose /throttle and /clutch ride the graph",
             ),
             DeclareLaunchArgument("record", default_value="true", description="record the graph with chain-bag"),
             DeclareLaunchArgument("bag", default_value="closed_loop.mcap", description="the recording, MCAP"),
@@ -50,6 +70,7 @@ def generate_launch_description() -> LaunchDescription:
                         "driven_teeth": arg("driven_teeth"),
                         "drive.mode": "coupled",
                         "drive.cush_stiffness": arg("cush_stiffness"),
+                        **timing,
                     }
                 ],
                 output="screen",
@@ -60,7 +81,7 @@ def generate_launch_description() -> LaunchDescription:
                 name="engine_sim",
                 parameters=[
                     os.path.join(params, "engine_sim.yaml"),
-                    {"upshift_speed_rad_s": arg("upshift_speed_rad_s")},
+                    {"upshift_speed_rad_s": arg("upshift_speed_rad_s"), **timing},
                 ],
                 output="screen",
             ),
@@ -68,12 +89,41 @@ def generate_launch_description() -> LaunchDescription:
                 package="motorcycle_sim",
                 executable="vehicle_sim",
                 name="vehicle_sim",
-                parameters=[os.path.join(params, "vehicle_sim.yaml")],
+                parameters=[os.path.join(params, "vehicle_sim.yaml"), timing],
                 output="screen",
             ),
             ExecuteProcess(
-                cmd=[ExecutableInPackage("chain-bag", "chain_drive"), "record", "-o", arg("bag"), *RECORDED],
+                cmd=[
+                    ExecutableInPackage("chain-bag", "chain_drive"),
+                    "record",
+                    "-o",
+                    arg("bag"),
+                    *RECORDED,
+                    # On sim time in lockstep: it then logs each message at its tick.
+                    "--ros-args",
+                    "-p",
+                    ["use_sim_time:=", lockstep],
+                ],
                 condition=IfCondition(arg("record")),
+                output="screen",
+            ),
+            ExecuteProcess(
+                cmd=[
+                    ExecutableInPackage("chain-bag", "chain_drive"),
+                    "play",
+                    arg("rider_bag"),
+                    "--lockstep",
+                    "--tick-hz",
+                    str(TICK_HZ),
+                    "--topics",
+                    "/throttle",
+                    "/clutch",
+                    "--await",
+                    *GRAPH_AWAITED,
+                    "--wait-for-subscribers",
+                    "30",
+                ],
+                condition=IfCondition(lockstep),
                 output="screen",
             ),
         ]

@@ -95,11 +95,17 @@ class ClosedLoop:
         return self.last
 
 
+def ride_controls(script: Ride, dt_s: float = 1e-3) -> list[tuple[float, float]]:
+    """(throttle, clutch) of each tick k = 0, 1, ... to the script's end: the
+    script at k dt_s, held over the step that ends there (a lockstep
+    conductor publishes them before that tick's clock)."""
+    return [script.controls(k * dt_s) for k in range(round(script.end_s / dt_s) + 1)]
+
+
 def ride(loop: ClosedLoop, script: Ride, dt_s: float = 1e-3) -> list[Sample]:
     """The loop driven by ``script`` from its start to its end, one sample a tick."""
     samples = [loop.last]
-    for k in range(1, round(script.end_s / dt_s) + 1):
-        throttle, clutch = script.controls((k - 1) * dt_s)
+    for throttle, clutch in ride_controls(script, dt_s)[1:]:
         samples.append(loop.step(dt_s, throttle, clutch))
     return samples
 

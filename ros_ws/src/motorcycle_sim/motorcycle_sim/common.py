@@ -1,7 +1,8 @@
 """What engine_sim and vehicle_sim share: parameters with descriptors and
-validation on set, held and checked inputs, the timer on the node's clock,
-diagnostics at 1 Hz and a main() that ends cleanly on SIGINT and SIGTERM
-(the conventions of chain_drive's node).  No physics here."""
+validation on set, held and checked inputs, the clock they step on
+(chain_drive.timing: own timer, paced by the chain, lockstep), diagnostics
+at 1 Hz and a main() that ends cleanly on SIGINT and SIGTERM (the
+conventions of chain_drive's node).  No physics here."""
 
 from __future__ import annotations
 
@@ -12,13 +13,29 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from chain_drive.cdr import stamp_of, vector_component
 from chain_drive.runtime import StartupError, run_node, shutting_down, user_args
+from chain_drive.timing import (
+    CLOCK_QOS,
+    TIMING_SPECS,
+    LockstepGate,
+    SimulationTime,
+    StampedInput,
+    Step,
+    check_timing,
+    lockstep_qos,
+    set_stamp,
+)
+from chain_model_py.specs import ParameterError, ParamSpec
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile
+from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE)
@@ -53,28 +70,26 @@ class Spec:
         return d
 
 
+def _spec(spec: ParamSpec) -> Spec:
+    return Spec(spec.default, spec.description, spec.unit, spec.low, spec.high, spec.read_only)
+
+
 NODE_SPECS: dict[str, Spec] = {
-    "rate_hz": Spec(1000.0, "step rate of the model on the node's clock", "Hz", 1.0, 10000.0, read_only=True),
-    "max_step": Spec(
-        1.0,
-        "a longer step of the clock (or one back) is a jump: nothing is stepped across it; shorter late "
-        "ticks are integrated in sub-steps of at most 1/rate_hz",
-        "s",
-        1e-4,
-        10.0,
-    ),
+    **{name: _spec(spec) for name, spec in TIMING_SPECS.items()},
     "step_on_coupling": Spec(
         True,
-        "step when the chain's torque arrives, so that chain_drive_node's tick paces the loop and each model is "
-        "one tick behind the chain, as in one process; the timer steps only while that input is silent for "
-        "more than 0.1 s (before the chain starts, after it stops). false: the timer alone",
+        "paced: step when the chain's stamped torque arrives, by the time its stamps say, so that every model of "
+        "the graph integrates chain_drive_node's time; the timer steps only until the first one comes (a model "
+        "on its own), and a paced model stands still while the chain does. false: the timer alone. Ignored in "
+        "lockstep",
         read_only=True,
     ),
+    "axis": Spec(
+        "z",
+        "axis of the coupling wrench's torque that is read (chain_drive_node's axis; quote y on a command line)",
+    ),
 }
-
-
-SILENCE_NS = 100_000_000
-"""Paced, the timer steps once the chain's torque has been silent this long (0.1 s)."""
+AXES = ("x", "y", "z")
 
 
 class HeldInput:
@@ -110,13 +125,22 @@ def _plain(value: Any) -> Any:
 
 
 class SimNode(Node):
-    """A model stepped on a timer of the node's clock with held inputs.
+    """A model stepped with held inputs, on one of three clocks
+    (chain_drive.timing): its own timer, paced by the chain's stamped torque
+    (``COUPLING``'s wrench), or in lockstep once per /clock tick.
 
     Subclasses give the parameter table, build the model from the values
     (``_configure``, raising ValueError with the reason), step and publish
-    (``_advance``, ``_publish``) and add their diagnostics values (``_diagnostic_values``)."""
+    (``_advance``, ``_publish``: the awaited output last, through
+    ``publish_finite``) and add their diagnostics values (``_diagnostic_values``)."""
 
     TASK = "model"
+    COUPLING: tuple[str, str] = ("", "")
+    """The chain's torque on this model: its std_msgs/Float64 topic and its
+    geometry_msgs/WrenchStamped one, which paces (and is awaited in lockstep)."""
+    ANSWER = ""
+    """The geometry_msgs/TwistStamped output (angular.<axis>) that the chain
+    reads and a lockstep conductor awaits: each step's last message."""
 
     def __init__(self, name: str, specs: dict[str, Spec]) -> None:
         super().__init__(name)
@@ -138,19 +162,32 @@ class SimNode(Node):
         self._last_rejection = ""
         self._next_warning_s = 0.0
         self._ticks = 0
-        self._clock_jumps = 0
-        self._jumps_since_report = 0
         self._nonfinite_outputs = 0
         self._nonfinite_since_report = 0
-        self._last_tick_ns: int | None = None
-        self._last_coupling_ns = -(2**62)
-        self._late_paced = 0
+        self._lockstep = bool(self._values["lockstep"])
+        self._paced = bool(self._values["step_on_coupling"]) and not self._lockstep
+        self._kept = SimulationTime(float(self._values["max_step"]))
+        """The time the model has integrated: the stamp of its outputs."""
+        self._following = False
+        """Whether the model follows the chain's stamps (paced, from the first one on)."""
+        self._coupling_stamped = StampedInput(self.COUPLING[1])
+        self._awaited: tuple[Any, Any] | None = None
         self._time: Clock = self.get_clock()
+        self._output_qos: QoSProfile | int = lockstep_qos() if self._lockstep else 10
+        self._make_answer()
         self._p_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._on_post_set)
         self._period_ns = round(1e9 / float(self._values["rate_hz"]))
-        self._timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_timer)
+        self._gate: LockstepGate | None = None
+        self._timer = None
+        if self._lockstep:
+            self._gate = LockstepGate(self._kept, (self._coupling_stamped,), self._lockstep_tick, self._resend)
+            self.create_subscription(ClockMsg, "/clock", self._on_clock, CLOCK_QOS, raw=True)
+            if not self.get_parameter("use_sim_time").value:
+                self.get_logger().warning("lockstep without use_sim_time: the node's own clock stays wall time")
+        else:
+            self._timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_timer)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = self.create_timer(1.0, self._publish_diagnostics, clock=steady)
 
@@ -167,20 +204,19 @@ class SimNode(Node):
         """Step the model by dt (s) on the held inputs."""
         raise NotImplementedError
 
-    def _publish(self, now_ns: int) -> None:
-        """Publish the model's state (publish_finite)."""
+    def _publish(self, stamp_ns: int) -> None:
+        """Publish the model's state stamped ``stamp_ns`` (publish_finite, the awaited output last)."""
         raise NotImplementedError
 
     def _diagnostic_values(self) -> list[tuple[str, str]]:
         raise NotImplementedError
 
     def _waiting_for(self) -> list[str]:
-        """Coupling inputs that have not arrived yet (diagnostics STALE)."""
-        return [s.topic for s in self._inputs.values() if s.received == 0 and s.topic in self.COUPLING]
+        """The coupling inputs while none of them has arrived (diagnostics STALE)."""
+        coupling = [s for s in self._inputs.values() if s.topic in self.COUPLING]
+        return [s.topic for s in coupling] if all(s.received == 0 for s in coupling) else []
 
-    COUPLING: tuple[str, ...] = ()
-
-    # -- inputs --------------------------------------------------------------
+    # -- inputs and outputs --------------------------------------------------
 
     def held(self, topic: str, initial: float, check: Callable[[float], str | None]) -> HeldInput:
         """An input held and checked here, counted in diagnostics; its
@@ -193,17 +229,63 @@ class SimNode(Node):
         """A held std_msgs/Float64 input."""
         held = self.held(topic, initial, check)
 
-        coupling = topic in self.COUPLING and bool(self._values["step_on_coupling"])
-
         def on_msg(msg: Float64) -> None:
-            before = held.received
             self.accept(held, msg.data)
-            if coupling and held.received > before:
-                self._last_coupling_ns = self._time.now().nanoseconds
-                self._tick(paced=True)
 
         self.create_subscription(Float64, topic, on_msg, 10)
         return held
+
+    def coupling_input(self, initial: float, check: Callable[[float], str | None]) -> HeldInput:
+        """The chain's torque: from COUPLING's WrenchStamped topic (torque
+        about ``axis``), whose stamps pace the model or, in lockstep, answer
+        for their tick; out of lockstep also from its Float64 topic, held."""
+        topic, stamped = self.COUPLING
+        # In lockstep an unstamped torque cannot say which tick it belongs to.
+        held = self.held(topic, initial, check) if self._lockstep else self.float_input(topic, initial, check)
+        wrench = self.held(stamped, initial, check)
+
+        def on_wrench(data: bytes) -> None:
+            try:
+                t_ns = stamp_of(data, WrenchStamped)
+                value = vector_component(data, WrenchStamped, 1, str(self._values["axis"]))
+            except RuntimeError as exc:  # rclpy's error for bytes that are not a WrenchStamped
+                self.reject(wrench, f"undecodable message: {str(exc).splitlines()[0]}")
+                return
+            before = wrench.received
+            self.accept(wrench, value)
+            accepted = wrench.received > before
+            if self._gate is not None:
+                self._coupling_stamped.offer(t_ns, wrench.value if accepted else None)
+                self._gate.poke()
+            elif accepted:
+                held.value = wrench.value
+                if self._paced:
+                    self._follow(t_ns)
+
+        self.create_subscription(WrenchStamped, stamped, on_wrench, 100, raw=True)
+        self._coupling_held = held
+        return held
+
+    def output(self, msg_type: type, topic: str) -> Any:
+        """A publisher of the model's state: reliable, transient local in lockstep."""
+        return self.create_publisher(msg_type, topic, self._output_qos)
+
+    def float_output(self, topic: str) -> tuple[Any, Float64]:
+        """A std_msgs/Float64 output and its message, filled in place."""
+        return self.output(Float64, topic), Float64()
+
+    def answer(self, speed_rad_s: float, stamp_ns: int) -> tuple[Any, Any, float]:
+        """The ANSWER topic's publisher, message and value for publish_finite:
+        ``speed_rad_s`` about ``axis``, stamped ``stamp_ns``."""
+        msg = self._answer_msg
+        set_stamp(msg.header.stamp, stamp_ns)
+        setattr(msg.twist.angular, str(self._values["axis"]), speed_rad_s)
+        return self._answer_pub, msg, speed_rad_s
+
+    def _make_answer(self) -> None:
+        self._answer_pub = self.output(TwistStamped, self.ANSWER)
+        self._answer_msg = TwistStamped()
+        self._awaited = (self._answer_pub, self._answer_msg)
 
     def accept(self, held: HeldInput, value: float) -> None:
         reason = held.check(value)
@@ -222,58 +304,73 @@ class SimNode(Node):
             self._next_warning_s = now + 1.0
             self.get_logger().warning(f"rejected {self._last_rejection} (holding {held.value:g})")
 
-    # -- the tick ------------------------------------------------------------
-
-    def _step_length_s(self, now_ns: int) -> float:
-        last = self._last_tick_ns
-        self._last_tick_ns = now_ns
-        if last is None:
-            return 0.0
-        dt = (now_ns - last) * 1e-9
-        if dt < 0.0 or dt > float(self._values["max_step"]):
-            self._clock_jumps += 1
-            self._jumps_since_report += 1
-            return 0.0
-        return dt
+    # -- the three clocks ----------------------------------------------------
 
     def _on_timer(self) -> None:
         # Paced, a stalled chain is waited for: stepping on without it would
-        # drift from the stretch it holds.  The timer steps before the chain
-        # starts and once it has been silent for SILENCE_S.
-        if self._time.now().nanoseconds - self._last_coupling_ns > SILENCE_NS:
-            self._tick()
-
-    def _tick(self, paced: bool = False) -> None:
+        # drift from the time it keeps, the graph's one clock.
         now_ns = self._time.now().nanoseconds
-        if now_ns == 0:  # sim time before the first /clock
+        if now_ns == 0 or self._following:
             return
-        dt = self._step_length_s(now_ns)
-        if paced and dt > 2 * self._period_ns * 1e-9:
-            # A stalled host: chain_drive_node in coupled mode steps such a gap as
-            # two periods, and so does the model, so that the loop loses the
-            # same time everywhere instead of integrating it on stale torques.
-            self._late_paced += 1
-            dt = 2 * self._period_ns * 1e-9
+        step = self._kept.advance(now_ns)
         # A late tick is integrated in sub-steps of at most one period, on the
         # held inputs, so that the model follows the clock's elapsed time.
-        n = max(1, math.ceil(dt * float(self._values["rate_hz"]) - 1e-6))
+        self._run(step.dt_s, max(1, math.ceil(step.dt_s * float(self._values["rate_hz"]) - 1e-6)))
+
+    def _follow(self, t_ns: int) -> None:
+        """Paced: a step to the chain's stamp ``t_ns`` on the torque it just sent."""
+        if not self._following:
+            self._following = True
+            self._kept.restart()  # the first stamp: from here on the chain's time, not a jump
+        self._run(self._kept.follow(t_ns).dt_s)
+
+    def _on_clock(self, data: bytes) -> None:
+        assert self._gate is not None
+        self._gate.on_clock(stamp_of(data, ClockMsg))
+
+    def _lockstep_tick(self, t_ns: int, step: Step, previous_ns: int | None) -> None:
+        """At the first tick the initial state, unstepped; then a step on the
+        chain's torque stamped at the tick before."""
+        if previous_ns is None:
+            self._run(0.0)
+            return
+        value = self._coupling_stamped.value_at(previous_ns)
+        if value is not None:
+            self._coupling_held.value = value
+        self._run(step.dt_s)
+
+    def _run(self, dt_s: float, substeps: int = 1) -> None:
+        """Step by ``dt_s`` in ``substeps`` equal parts (none for 0), then publish."""
         try:
-            for _ in range(n):
-                self._advance(dt / n)
-            self._publish(now_ns)
+            for _ in range(substeps if dt_s > 0.0 else 0):
+                self._advance(dt_s / substeps)
+            self._publish(self._kept.time_ns)
             self._ticks += 1
         except RuntimeError:  # publishing after a signal shut the context down
             if not shutting_down(self.context):
                 raise
 
+    def _resend(self) -> None:
+        """The conductor repeated a tick already stepped: the awaited output again."""
+        if self._awaited is not None:
+            try:
+                self._awaited[0].publish(self._awaited[1])
+            except RuntimeError:
+                if not shutting_down(self.context):
+                    raise
+
     def publish_finite(self, pairs: Sequence[tuple[Any, Any, float]]) -> bool:
-        """Publish (publisher, message, value) only if every value is finite."""
+        """Publish (publisher, message, value) in order, only if every value
+        is finite: to the topics with subscribers (a write nobody reads costs
+        about as much as the model's step), and always the answer."""
         if not all(math.isfinite(v) for _, _, v in pairs):
             self._nonfinite_outputs += 1
             self._nonfinite_since_report += 1
             return False
+        answer = self._answer_pub
         for pub, msg, _ in pairs:
-            pub.publish(msg)
+            if pub is answer or pub.get_subscription_count() > 0:
+                pub.publish(msg)
         return True
 
     # -- parameters ----------------------------------------------------------
@@ -295,47 +392,61 @@ class SimNode(Node):
 
     @staticmethod
     def _check_step(values: dict[str, Any]) -> None:
-        """A max_step under two periods would make every tick a jump, and the
-        model would never step."""
-        least = 2.0 / float(values["rate_hz"])
-        if float(values["max_step"]) < least:
-            raise ValueError(f"max_step: must be at least two periods, 2/rate_hz = {least:g} s")
+        """The timing values (chain_drive.timing's rules) and the axis."""
+        try:
+            check_timing(values)
+        except ParameterError as exc:
+            raise ValueError(f"{exc.key}: {exc.message}") from None
+        if values["axis"] not in AXES:
+            raise ValueError(f"axis: {values['axis']!r} is not one of x, y, z")
 
     def _on_post_set(self, parameters: list[Parameter]) -> None:
         changed = {p.name: _plain(p.value) for p in parameters if p.name in self._specs}
         if changed:
             self._values.update(changed)
+            self._kept.configure(float(self._values["max_step"]), None)
+            if "axis" in changed:  # a reused message would keep the value on the axis left behind
+                self._answer_msg = TwistStamped()
+                self._awaited = (self._answer_pub, self._answer_msg)
             self._configure(self._values, startup=False)
             self.get_logger().info("parameters set: " + ", ".join(sorted(changed)))
-        if any(p.name == "use_sim_time" for p in parameters):
+        if any(p.name == "use_sim_time" for p in parameters) and self._timer is not None:
             # A timer made for the new time source (see chain_drive's node).
             self.destroy_timer(self._timer)
-            self._last_tick_ns = None
+            self._kept.restart()
             self._timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_timer)
 
     # -- diagnostics ---------------------------------------------------------
 
     def _publish_diagnostics(self) -> None:
+        now_ns = self._time.now().nanoseconds
+        gate = self._gate
+        lockstep_waits = gate.waiting_for if gate is not None else []
         kv = [
             ("ticks", str(self._ticks)),
-            ("late_chain_ticks", str(self._late_paced)),
+            ("clock", "lockstep" if self._lockstep else "paced by the chain" if self._following else "own timer"),
+            *self._kept.diagnostic_values(now_ns),
             *self._diagnostic_values(),
             ("rejected_total", str(sum(s.rejected for s in self._inputs.values()))),
             *((f"rejected {s.topic}", str(s.rejected)) for s in self._inputs.values()),
             *((f"received {s.topic}", str(s.received)) for s in self._inputs.values()),
             ("last_rejection", self._last_rejection),
-            ("clock_jumps", str(self._clock_jumps)),
             ("nonfinite_outputs", str(self._nonfinite_outputs)),
         ]
+        if gate is not None:
+            kv += [("lockstep_waiting_for", ", ".join(lockstep_waits)), ("lockstep_resends", str(gate.resends))]
         waiting = self._waiting_for()
+        jumps = self._kept.jumps_since_report
         if self._rejected_since_report:
             level, message = ERROR, f"rejected {self._rejected_since_report} inputs: {self._last_rejection}"
         elif self._nonfinite_since_report:
             level, message = ERROR, f"{self._nonfinite_since_report} non-finite states not published"
-        elif self._jumps_since_report:
-            level, message = WARN, f"clock jumped {self._jumps_since_report} time(s): not integrated"
+        elif jumps:
+            level, message = WARN, f"clock jumped {jumps[-1]}: not integrated ({len(jumps)} jump(s) in the last report)"
+        elif lockstep_waits:
+            level, message = STALE, "lockstep: waiting for " + " and ".join(lockstep_waits)
         elif waiting:
-            level, message = STALE, "waiting for " + " and ".join(waiting) + " (stepping with 0)"
+            level, message = STALE, "waiting for " + " or ".join(waiting) + " (stepping with 0)"
         else:
             level, message = OK, "running"
         status = DiagnosticStatus(
@@ -345,9 +456,8 @@ class SimNode(Node):
             hardware_id=self.get_name(),
             values=[KeyValue(key=k, value=v) for k, v in kv],
         )
-        now_ns = self._time.now().nanoseconds
         arr = DiagnosticArray()
-        arr.header.stamp.sec, arr.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
+        set_stamp(arr.header.stamp, now_ns)
         arr.status = [status]
         try:
             self._p_diag.publish(arr)
@@ -356,7 +466,7 @@ class SimNode(Node):
                 raise
         self._rejected_since_report = 0
         self._nonfinite_since_report = 0
-        self._jumps_since_report = 0
+        jumps.clear()
 
 
 def run(name: str, factory: Callable[[], SimNode], help_text: str, args: Sequence[str] | None = None) -> int:

@@ -10,7 +10,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from std_msgs.msg import Float64, Int32
+from std_msgs.msg import Int32
 
 from .common import SimNode, Spec, fmt, run, within
 from .engine import RPM, EngineModel, EngineParams
@@ -55,13 +55,18 @@ HELP = """usage: ros2 run motorcycle_sim engine_sim [--ros-args ...]
 
 Engine, clutch and gearbox up to the driving sprocket, stepped at rate_hz on
 the node's clock (use_sim_time follows /clock).  Topics (relative names):
-  in   engine/load_torque   std_msgs/Float64  the chain's load on the driving sprocket, N*m
+  in   engine/load_wrench   geometry_msgs/WrenchStamped  the chain's load on the driving sprocket,
+                            torque.<axis>, N*m: paces the model (step_on_coupling), awaited in lockstep
+  in   engine/load_torque   std_msgs/Float64  the same load, unstamped (held, never paces; not in lockstep)
   in   throttle             std_msgs/Float64  0..1 (0 until the first message)
   in   gear                 std_msgs/Int32    1..gears (ignored under a shift schedule)
   in   clutch               std_msgs/Float64  engagement 0 (open) .. 1 (engaged, the default)
   out  engine/speed         std_msgs/Float64  driving-sprocket (countershaft) speed, rad/s
   out  engine/drive_torque  std_msgs/Float64  engine-side torque on the countershaft, N*m
   out  engine/crank_speed   std_msgs/Float64  crank speed, rad/s
+  out  engine/twist         geometry_msgs/TwistStamped  angular.<axis>: the countershaft speed, rad/s,
+                            stamped with the step's time: chain_drive_node's input, each step's last
+                            output (a lockstep conductor awaits it)
   out  /diagnostics         1 Hz, 'engine_sim: engine', energy totals in J
 Parameters (ros2 param describe shows units and ranges): see params/engine_sim.yaml
 """
@@ -69,15 +74,15 @@ Parameters (ros2 param describe shows units and ranges): see params/engine_sim.y
 
 class EngineNode(SimNode):
     TASK = "engine"
-    COUPLING = ("engine/load_torque",)
+    COUPLING = ("engine/load_torque", "engine/load_wrench")
+    ANSWER = "engine/twist"
 
     _model: EngineModel
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME, SPECS)
         v = self._values
-        self._load = self.float_input(
-            "engine/load_torque",
+        self._load = self.coupling_input(
             0.0,
             within(
                 lambda: -float(v["limits.max_load_torque_Nm"]), lambda: float(v["limits.max_load_torque_Nm"]), "N*m"
@@ -89,9 +94,9 @@ class EngineNode(SimNode):
             "gear", float(v["initial_gear"]), within(lambda: 1.0, lambda: float(self._model.params.gears), "")
         )
         self.create_subscription(Int32, "gear", self._on_gear, 10)
-        self._p_speed = self.create_publisher(Float64, "engine/speed", 10)
-        self._p_torque = self.create_publisher(Float64, "engine/drive_torque", 10)
-        self._p_crank = self.create_publisher(Float64, "engine/crank_speed", 10)
+        self._p_speed, self._m_speed = self.float_output("engine/speed")
+        self._p_torque, self._m_torque = self.float_output("engine/drive_torque")
+        self._p_crank, self._m_crank = self.float_output("engine/crank_speed")
         p = self._model.params
         self.get_logger().info(
             f"{p.gears} gears, primary {p.primary_ratio:g}, {float(v['rate_hz']):g} Hz"
@@ -133,13 +138,17 @@ class EngineNode(SimNode):
             gear = self._model.params.gears  # a held gear that fewer gear_ratios no longer allow
         self._model.step(dt, self._load.value, self._throttle.value, gear, self._clutch.value)
 
-    def _publish(self, now_ns: int) -> None:
+    def _publish(self, stamp_ns: int) -> None:
         s = self._model.state
+        self._m_speed.data = s.countershaft_speed_rad_s
+        self._m_torque.data = s.drive_torque_Nm
+        self._m_crank.data = s.crank_speed_rad_s
         self.publish_finite(
             (
-                (self._p_speed, Float64(data=s.countershaft_speed_rad_s), s.countershaft_speed_rad_s),
-                (self._p_torque, Float64(data=s.drive_torque_Nm), s.drive_torque_Nm),
-                (self._p_crank, Float64(data=s.crank_speed_rad_s), s.crank_speed_rad_s),
+                (self._p_speed, self._m_speed, s.countershaft_speed_rad_s),
+                (self._p_torque, self._m_torque, s.drive_torque_Nm),
+                (self._p_crank, self._m_crank, s.crank_speed_rad_s),
+                self.answer(s.countershaft_speed_rad_s, stamp_ns),
             )
         )
 

@@ -1,11 +1,13 @@
-"""``motorcycle-bag generate``: the closed-loop regression bag.
+"""``motorcycle-bag generate``: the closed-loop regression bags.
 
-A launch from rest (clutch ramp at full throttle, the shifts up to third,
-a throttle chop) of the reference graph run in one process
-(``closed_loop``), written as an MCAP bag: the rider's inputs on /throttle
-and /clutch, and what the graph should publish under ``/expected/`` at
-100 Hz.  Played into the graph over DDS (``chain-bag play --topics
-/throttle /clutch``), the graph's outputs are compared with it.
+For each sprocket pair of the demo, a launch from rest (clutch ramp at
+full throttle, the shifts up to third, a throttle chop) of the reference
+graph run in one process (``closed_loop``), written as an MCAP bag: the
+rider's inputs on /throttle and /clutch at the 1 kHz ticks where they
+change, and what the graph should publish under ``/expected/`` at 100 Hz.
+Played into the graph by a lockstep conductor (``chain-bag play --lockstep
+--tick-hz 1000 --topics /throttle /clutch --await`` the graph's three
+answers), the graph's recording equals them sample for sample.
 """
 
 from __future__ import annotations
@@ -24,12 +26,15 @@ from std_msgs.msg import Float64
 
 from chain_model_py import ChainModel, ChainParams
 
-from .closed_loop import KMH, ClosedLoop, Ride, Sample, ride, ride_figures, traces
+from .closed_loop import KMH, ClosedLoop, Ride, Sample, ride, ride_controls, ride_figures, traces
 from .engine import EngineParams
 from .vehicle import VehicleParams
 
 NAME = "closed_loop_launch"
+PAIRS = ((16, 40), (15, 36))
 RIDE = Ride(launch_s=1.0, chop_s=6.5, end_s=7.5)
+TICK_HZ = 1000.0
+"""The graph's tick: chain-bag play --tick-hz for these bags."""
 UPSHIFT_RAD_S = 13500 * math.pi / 30.0
 CUSH_STIFFNESS = 5000.0
 START_NS = 1_000_000_000
@@ -48,11 +53,23 @@ EXPECTED = {
 vehicle/odometry's pose.pose.position.x)."""
 
 
-def chain_model() -> ChainModel:
-    """chain_drive_node's model in the graph: 16/40, coupled, a cush drive."""
+def bag_name(pair: tuple[int, int]) -> str:
+    """The bag of a pair: closed_loop_launch for 16/40, closed_loop_launch_15_36 for 15/36."""
+    return NAME if pair == PAIRS[0] else f"{NAME}_{pair[0]}_{pair[1]}"
+
+
+def chain_model(pair: tuple[int, int] = PAIRS[0]) -> ChainModel:
+    """chain_drive_node's model in the graph (motorcycle-demo's parameters):
+    the pair's teeth, coupled, a cush drive."""
     return ChainModel(
         ChainParams.from_values(
-            {"sprocket_set": "16-40", "drive.mode": "coupled", "drive.cush_stiffness": CUSH_STIFFNESS}
+            {
+                "sprocket_set": "",
+                "driving_teeth": pair[0],
+                "driven_teeth": pair[1],
+                "drive.mode": "coupled",
+                "drive.cush_stiffness": CUSH_STIFFNESS,
+            }
         )
     )
 
@@ -62,30 +79,34 @@ def engine_params() -> EngineParams:
     return EngineParams(upshift_speed_rad_s=UPSHIFT_RAD_S)
 
 
-def write_regression_bag(path: Path) -> dict[str, Any]:
-    """Write the bag; return its summary for review."""
-    samples: list[Sample] = ride(ClosedLoop(engine_params(), VehicleParams(), chain_model()), RIDE)
+def write_regression_bag(path: Path, pair: tuple[int, int] = PAIRS[0]) -> dict[str, Any]:
+    """Write the pair's bag; return its summary for review."""
+    samples: list[Sample] = ride(ClosedLoop(engine_params(), VehicleParams(), chain_model(pair)), RIDE)
+    controls = ride_controls(RIDE)
+    last: tuple[float, float] | None = None
     with BagWriter(path) as bag:
         for topic in ("/throttle", "/clutch"):
             bag.add_topic(topic, "std_msgs/msg/Float64")
         for topic in EXPECTED:
             bag.add_topic(EXPECTED_PREFIX + topic.lstrip("/"), "std_msgs/msg/Float64")
-        for k, sample in enumerate(samples):
+        for k, (sample, (throttle, clutch)) in enumerate(zip(samples, controls, strict=True)):
             t_ns = START_NS + k * 1_000_000
-            if k % DECIMATION:
-                continue
-            throttle, clutch = RIDE.controls(sample.time_s)
-            bag.write("/throttle", Float64(data=throttle), t_ns)
-            bag.write("/clutch", Float64(data=clutch), t_ns)
-            for topic, value in EXPECTED.items():
-                bag.write(EXPECTED_PREFIX + topic.lstrip("/"), Float64(data=value(sample)), t_ns)
+            # The rider's inputs where they change: the graph holds them between.
+            if last is None or throttle != last[0]:
+                bag.write("/throttle", Float64(data=throttle), t_ns)
+            if last is None or clutch != last[1]:
+                bag.write("/clutch", Float64(data=clutch), t_ns)
+            last = (throttle, clutch)
+            if k % DECIMATION == 0:
+                for topic, value in EXPECTED.items():
+                    bag.write(EXPECTED_PREFIX + topic.lstrip("/"), Float64(data=value(sample)), t_ns)
     figures = ride_figures(traces(samples), RIDE)
     end = samples[-1]
     return {
         "bag": path.name,
         "description": (
-            "the closed-loop graph (engine_sim, chain_drive_node coupled 16/40 with a cush drive, vehicle_sim): "
-            "clutch launch at full throttle, the shifts up to third, a throttle chop"
+            f"the closed-loop graph (engine_sim, chain_drive_node coupled {pair[0]}/{pair[1]} with a cush drive, "
+            "vehicle_sim) at 1 kHz: clutch launch at full throttle, the shifts, a throttle chop"
         ),
         "duration_s": RIDE.end_s,
         "ticks": len(samples) - 1,
@@ -97,7 +118,8 @@ def write_regression_bag(path: Path) -> dict[str, Any]:
             end.drive.energy_lost_driving_J
             + end.drive.energy_lost_driven_J
             + end.drive.energy_lost_damping_J
-            + end.drive.energy_lost_cush_J,
+            + end.drive.energy_lost_cush_J
+            + end.drive.energy_lost_break_J,
             3,
         ),
         "peak_tight_tension_N": round(figures.peak_tight_tension_N, 3),
@@ -108,19 +130,21 @@ def write_regression_bag(path: Path) -> dict[str, Any]:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="motorcycle-bag", description=(__doc__ or "").split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    gen = sub.add_parser("generate", help=f"write {NAME}.mcap and {NAME}.json into a folder")
+    gen = sub.add_parser("generate", help=f"write {', '.join(bag_name(p) for p in PAIRS)} (.mcap, .json) into a folder")
     gen.add_argument("--out", default="bags", help="folder (default bags)")
     args = parser.parse_args(argv)
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
-        summary = write_regression_bag(out / f"{NAME}.mcap")
-        text = json.dumps(summary, indent=2) + "\n"
-        (out / f"{NAME}.json").write_text(text)
+        for pair in PAIRS:
+            name = bag_name(pair)
+            summary = write_regression_bag(out / f"{name}.mcap", pair)
+            text = json.dumps(summary, indent=2) + "\n"
+            (out / f"{name}.json").write_text(text)
+            print(text, end="")
     except (OSError, BagError) as exc:
         print(f"motorcycle-bag generate: {exc}", file=sys.stderr)
         return 2
-    print(text, end="")
     return 0
 
 

@@ -10,8 +10,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+from chain_drive.timing import set_stamp
 from nav_msgs.msg import Odometry
-from std_msgs.msg import Float64
 
 from .common import SimNode, Spec, fmt, run, within
 from .vehicle import VehicleModel, VehicleParams
@@ -44,12 +44,17 @@ HELP = """usage: ros2 run motorcycle_sim vehicle_sim [--ros-args ...]
 
 Longitudinal motorcycle dynamics at the rear hub, stepped at rate_hz on the
 node's clock (use_sim_time follows /clock).  Topics (relative names):
-  in   wheel/torque      std_msgs/Float64   torque on the rear hub (from chain_drive), N*m
+  in   wheel/wrench      geometry_msgs/WrenchStamped  torque on the rear hub (from chain_drive),
+                         torque.<axis>, N*m: paces the model (step_on_coupling), awaited in lockstep
+  in   wheel/torque      std_msgs/Float64   the same torque, unstamped (held, never paces; not in lockstep)
   in   brake             std_msgs/Float64   rear brake torque, N*m, >= 0 (0 until the first message)
   out  hub/speed         std_msgs/Float64   rear hub speed, rad/s
   out  vehicle/speed     std_msgs/Float64   vehicle speed, m/s
   out  vehicle/odometry  nav_msgs/Odometry  pose.position.x distance along the road (m),
                                             twist.linear.x speed (m/s), frames odom_frame_id/base_frame_id
+  out  hub/twist         geometry_msgs/TwistStamped  angular.<axis>: the hub speed, rad/s, stamped
+                                            with the step's time: chain_drive_node's input, each
+                                            step's last output (a lockstep conductor awaits it)
   out  /diagnostics      1 Hz, 'vehicle_sim: vehicle', energy totals in J
 Parameters (ros2 param describe shows units and ranges): see params/vehicle_sim.yaml
 """
@@ -57,24 +62,24 @@ Parameters (ros2 param describe shows units and ranges): see params/vehicle_sim.
 
 class VehicleNode(SimNode):
     TASK = "vehicle"
-    COUPLING = ("wheel/torque",)
+    COUPLING = ("wheel/torque", "wheel/wrench")
+    ANSWER = "hub/twist"
 
     _model: VehicleModel
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME, SPECS)
         v = self._values
-        self._hub = self.float_input(
-            "wheel/torque",
+        self._hub = self.coupling_input(
             0.0,
             within(lambda: -float(v["limits.max_hub_torque_Nm"]), lambda: float(v["limits.max_hub_torque_Nm"]), "N*m"),
         )
         self._brake = self.float_input(
             "brake", 0.0, within(lambda: 0.0, lambda: float(v["limits.max_brake_torque_Nm"]), "N*m")
         )
-        self._p_hub = self.create_publisher(Float64, "hub/speed", 10)
-        self._p_speed = self.create_publisher(Float64, "vehicle/speed", 10)
-        self._p_odom = self.create_publisher(Odometry, "vehicle/odometry", 10)
+        self._p_hub, self._m_hub = self.float_output("hub/speed")
+        self._p_speed, self._m_speed = self.float_output("vehicle/speed")
+        self._p_odom = self.output(Odometry, "vehicle/odometry")
         self._odom = Odometry()
         self._odom.pose.pose.orientation.w = 1.0
         p = self._model.params
@@ -98,19 +103,22 @@ class VehicleNode(SimNode):
     def _advance(self, dt: float) -> None:
         self._model.step(dt, self._hub.value, self._brake.value)
 
-    def _publish(self, now_ns: int) -> None:
+    def _publish(self, stamp_ns: int) -> None:
         s = self._model.state
         odom = self._odom
-        odom.header.stamp.sec, odom.header.stamp.nanosec = divmod(now_ns, 1_000_000_000)
+        set_stamp(odom.header.stamp, stamp_ns)
         odom.header.frame_id = self._values["odom_frame_id"]
         odom.child_frame_id = self._values["base_frame_id"]
         odom.pose.pose.position.x = s.distance_m
         odom.twist.twist.linear.x = s.speed_m_s
+        self._m_hub.data = s.hub_speed_rad_s
+        self._m_speed.data = s.speed_m_s
         self.publish_finite(
             (
-                (self._p_hub, Float64(data=s.hub_speed_rad_s), s.hub_speed_rad_s),
-                (self._p_speed, Float64(data=s.speed_m_s), s.speed_m_s),
+                (self._p_hub, self._m_hub, s.hub_speed_rad_s),
+                (self._p_speed, self._m_speed, s.speed_m_s),
                 (self._p_odom, odom, s.distance_m),
+                self.answer(s.hub_speed_rad_s, stamp_ns),
             )
         )
 
