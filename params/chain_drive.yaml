@@ -122,8 +122,8 @@ chain_drive:
       # Chain travel between taut driving and taut braking, s (typical: 3 mm, the extra length of a chain with
       # 30 mm of free play at mid span). Unit: m. Range: 0 to 0.1.
       lash: 0.003
-      # The chain's rated tensile load: a tight span above it is an error in diagnostics (typical 5/8 in
-      # motorcycle chain: 38 kN). Unit: N. Range: 1000 to 1e+06.
+      # The chain's rated tensile load: a tight span above it is an error in diagnostics, and above twice it the
+      # coupled chain breaks (typical 5/8 in motorcycle chain: 38 kN). Unit: N. Range: 1000 to 1e+06.
       rated_tensile_load: 38000.0
       # Torsional stiffness k_h of the cush drive between rear sprocket and hub (typical rubber cush drive:
       # 2000-10000); 0: none, the rear sprocket then turns with the hub; else at least 1. Unit: N*m/rad. Range:

@@ -24,13 +24,12 @@ from typing import Any
 import numpy as np
 import pytest
 from chain_drive.bag import read_bag
-from chain_drive.conductor import GRAPH_AWAITED
 from chain_drive.scenarios import EXPECTED_PREFIX
 from chain_drive.timing import CLOCK_QOS
 from diagnostic_msgs.msg import DiagnosticArray
 from motorcycle_sim.closed_loop import Ride
 from motorcycle_sim.demo import RECORDED, graph_commands
-from motorcycle_sim.regression import PAIRS, TICK_HZ, bag_name, write_regression_bag
+from motorcycle_sim.regression import PAIRS, bag_name, lockstep_play_args, write_regression_bag
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
@@ -88,18 +87,9 @@ def test_the_lockstep_graph_reproduces_the_one_process_loop(tmp_path: Path, pair
         player = Process(
             [
                 executable("chain_drive", "chain-bag"),
-                "play",
-                str(bag),
-                "--lockstep",
-                "--tick-hz",
-                str(TICK_HZ),
+                *lockstep_play_args(bag),
                 "--rate",
                 "1e9",
-                "--topics",
-                "/throttle",
-                "/clutch",
-                "--await",
-                *GRAPH_AWAITED,
                 "--wait-for-subscribers",
                 "60",
                 "--clock-subscribers",

@@ -282,6 +282,35 @@ def test_a_lockstep_run_through_the_node_equals_the_offline_replay(tmp_path: Pat
         assert all(math.isfinite(v) for _, v in got)
 
 
+def staggered_bag(path: Path) -> Path:
+    """Speed from 10 s, torque from 5 ms later, a speed the limits refuse at
+    10.1 s, and an expected topic at every instant (what chain-bag replay
+    ticks at; its values are not what is compared)."""
+    with BagWriter(path) as bag:
+        for k in range(40):
+            t = 10_000_000_000 + k * 5 * MS
+            speed = 1e9 if k == 20 else 300.0 + k
+            if k % 2 == 0:
+                bag.write("/engine/speed", Float64(data=speed), t)
+            else:
+                bag.write("/engine/torque", Float64(data=50.0 + k), t)
+            bag.write("/expected/wheel/torque", Float64(data=0.0), t)
+    return path
+
+
+@pytest.mark.ros
+def test_a_tick_with_an_input_missing_or_refused_is_answered_as_the_replay_steps_it(tmp_path: Path) -> None:
+    """The first tick has a speed and no torque yet, and one speed is beyond
+    the limits: the node answers every tick (held inputs, 0 for one not come
+    yet, as chain-bag replay holds them), and its outputs equal the replay's."""
+    bag = staggered_bag(tmp_path / "staggered.mcap")
+    expected = replay(read_bag(bag))
+    recording = read_bag(run_lockstep_ride(tmp_path, bag, "1e9"))
+    for topic in OUTPUT_TOPICS:
+        got = [(t, m.data) for t, m in recording.decoded(topic)]
+        assert got == list(zip(expected.tick_ns, expected.outputs[topic.lstrip("/")], strict=True)), topic
+
+
 @pytest.mark.ros
 def test_a_lockstep_play_names_a_participant_that_never_comes_in_one_line(tmp_path: Path) -> None:
     with ros_domain() as domain:
@@ -337,12 +366,20 @@ def test_a_participant_that_stops_answering_ends_the_play_in_one_line(tmp_path: 
         clock = probe.inbox(Clock, "/clock", CLOCK_QOS)
         # The first ticks answered, then the node is gone (the bag takes 10 s at --rate 1).
         wait_for(lambda: len(clock.messages) >= 3, 60, "the conductor's first ticks")
+        # Bytes on /clock that are not a Clock: refused, the node runs on.
+        garbage = probe.publisher(Clock, "/clock", CLOCK_QOS)
+        wait_for(lambda: garbage.get_subscription_count() >= 1, 30, "the node on /clock")
+        garbage.publish(b"\x00\x01\x00\x00\x07")
+        ticks = len(clock.messages)
+        wait_for(lambda: len(clock.messages) >= ticks + 3, 30, "more ticks after the garbage")
+        assert node.alive()
         node.popen.kill()
         code = player.popen.wait(60)
     assert code == 4, player.output()
     errors = [line for line in player.output().splitlines() if line.startswith("chain-bag play: lockstep: no answer")]
     assert len(errors) == 1 and "/wheel/wrench" in errors[0] and "within 2 s" in errors[0]
     assert "the clock again" in player.output() and "Traceback" not in player.output()
+    assert "Traceback" not in node.output()
 
 
 def test_lockstep_options_without_lockstep_are_refused_in_one_line() -> None:

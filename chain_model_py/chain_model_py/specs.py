@@ -447,8 +447,8 @@ PARAMETER_SPECS: dict[str, ParamSpec] = dict(
             "drive.rated_tensile_load",
             "float",
             38000.0,
-            "The chain's rated tensile load: a tight span above it is an error in diagnostics (typical 5/8 in "
-            "motorcycle chain: 38 kN).",
+            "The chain's rated tensile load: a tight span above it is an error in diagnostics, and above twice it "
+            "the coupled chain breaks (typical 5/8 in motorcycle chain: 38 kN).",
             "N",
             1000.0,
             1.0e6,

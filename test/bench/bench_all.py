@@ -11,7 +11,7 @@ import platform
 import sys
 from pathlib import Path
 
-from . import bench_bags, bench_core, bench_flood, bench_graph, bench_node
+from . import bench_bags, bench_core, bench_flood, bench_graph, bench_lockstep, bench_node
 
 TARGETS = {
     "scalar_step_us": ("<=", 3.0, "us"),
@@ -30,6 +30,14 @@ TARGETS = {
     "coupled_node_cpu_percent": ("<=", 50.0, "% core"),
     "graph_ticks_per_s": ("", 0.0, "ticks/s"),
     "graph_chain_lost_s": ("", 0.0, "s"),
+    "graph_lost_per_s": ("", 0.0, "s/s"),
+    "graph_stale_partner_ticks": ("", 0.0, "ticks"),
+    "graph_late_ticks": ("", 0.0, "ticks"),
+    "lockstep_floor_1_ticks_per_s": ("", 0.0, "ticks/s"),
+    "lockstep_floor_3_ticks_per_s": ("", 0.0, "ticks/s"),
+    "lockstep_node_ticks_per_s": (">=", 1000.0, "ticks/s"),
+    "lockstep_graph_ticks_per_s": (">=", 1000.0, "ticks/s"),
+    "lockstep_graph_recorded_ticks_per_s": (">=", 250.0, "ticks/s"),
     "replay_realtime_factor": (">=", 100.0, "x"),
     "record_messages_per_s": ("", 0.0, "msg/s"),
     "record_loss_on_sigkill_s": ("<=", 1.0, "s"),
@@ -61,6 +69,7 @@ def main() -> int:
     results.update(bench_node.run(out))
     results.update(bench_node.run(out, coupled=True))
     results.update(bench_graph.run(out))
+    results.update(bench_lockstep.run(out))
     results.update(bench_flood.run(out))
     results.update(bench_bags.run())
     os.sched_setaffinity(0, {min(cores)})  # the model's figures are for one core

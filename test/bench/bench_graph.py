@@ -1,9 +1,10 @@
-"""Closed-loop graph benchmark: chain_drive_node (coupled), engine_sim and
-vehicle_sim in separate processes at 1 kHz, the two models paced by the
-chain, at full throttle in first gear from rest with the clutch engaged
-over 1 s.  The loop's tick rate is vehicle_sim's odometry rate seen from
-this process (one message a step), and the chain's lost time is its
-diagnostics' lost_s."""
+"""Closed-loop graph benchmark on the wall clock (not lockstep):
+chain_drive_node (coupled), engine_sim and vehicle_sim in separate
+processes at 1 kHz, the two models paced by the chain, at full throttle in
+first gear from rest with the clutch engaged over 1 s.  The loop's tick
+rate is vehicle_sim's odometry rate seen from this process (one message a
+step); the chain's lost time, late ticks and ticks that stepped on an older
+answer are its diagnostics' lost_s, late_ticks and stale_partner_ticks."""
 
 from __future__ import annotations
 
@@ -40,16 +41,22 @@ def run(out_dir: Path) -> dict[str, float]:
                 time.sleep(0.01)
             assert counted_from is not None
             rate = (len(odometry.messages) - counted_from[1]) / (time.monotonic() - counted_from[0])
-            lost = [
-                float(kv.value)
+            chain = [
+                {kv.key: kv.value for kv in s.values}
                 for d in diagnostics.messages
                 for s in d.status
                 if s.name.startswith("chain_drive")
-                for kv in s.values
-                if kv.key == "lost_s"
             ]
         finally:
             probe.close()
             for process in processes:
                 process.stop()
-    return {"graph_ticks_per_s": rate, "graph_chain_lost_s": max(lost, default=float("nan"))}
+    last = chain[-1] if chain else {}
+    lost = float(last.get("lost_s", "nan"))
+    return {
+        "graph_ticks_per_s": rate,
+        "graph_chain_lost_s": lost,
+        "graph_lost_per_s": lost / (WARMUP_S + WINDOW_S),
+        "graph_late_ticks": float(last.get("late_ticks", "nan")),
+        "graph_stale_partner_ticks": float(last.get("stale_partner_ticks", "nan")),
+    }

@@ -38,7 +38,6 @@ from .bag_damage import Damage
 from .cdr import stamp_of
 from .conductor import Conductor, LockstepError, lockstep_ticks
 from .replay import PARAMETER_EVENT
-from .timing import CLOCK_QOS
 
 # -- record ---------------------------------------------------------------------
 
@@ -65,9 +64,12 @@ class SendTimes:
     A message is held until a clock sent after it has been taken (then
     every clock sent before it has been too), or until no clock has come for
     ``HOLD_S`` (a clock that stands still, or the end); it then gets the
-    time of the newest clock sent before it, or 0 before the first."""
+    time of the newest clock sent before it, or 0 before the first.  A
+    tick's inputs, sent by the conductor before its clock, are logged at the
+    tick before."""
 
-    HOLD_S = 0.5
+    HOLD_S = 5.0
+    """Longer than DDS takes to repeat a clock a paused reader missed."""
 
     def __init__(self) -> None:
         self._sent: list[int] = []
@@ -143,7 +145,12 @@ class Recorder(Node):
         """(topic, subscription) taken by take(), the clock first."""
         if self.get_parameter("use_sim_time").value:
             self.send_times = SendTimes()
-            clock = self.create_subscription(Clock, "/clock", _never_called, CLOCK_QOS, raw=True)
+            # As deep as the data's: a recorder behind a fast graph must still
+            # have every clock its backlog was sent after.
+            deep = QoSProfile(
+                history=HistoryPolicy.KEEP_LAST, depth=RECORD_DEPTH, reliability=ReliabilityPolicy.RELIABLE
+            )
+            clock = self.create_subscription(Clock, "/clock", _never_called, deep, raw=True)
             self._taken.append(("/clock", clock))
         # Steady clock: on sim time, discovery and flushing must not wait for /clock.
         self.create_timer(0.1, self._tick, clock=RosClock(clock_type=ClockType.STEADY_TIME))
@@ -352,6 +359,17 @@ class Player(Node):
         while (left := end - time.monotonic()) > 0:
             self.spin_once(left)
 
+    def prepare(self, bag: Bag, messages: list[tuple[BagMessage, Any]], topics: list[str] | None) -> None:
+        """A publisher for every played topic and a client for every node the
+        bag changes parameters on, before playing, so that their discovery
+        does not stall the playback."""
+        for topic in bag.topics.values():
+            if topic.count and topic.name != "/parameter_events" and _played(topic.name, topics):
+                self.publisher_for(topic.name, topic.type_name)
+        for _, event in messages:
+            if event is not None:
+                self.parameter_client(event.node)
+
     def publisher_for(self, topic: str, type_name: str) -> Any:
         if topic not in self.publishers_by_topic:
             cls = message_class(type_name)
@@ -427,12 +445,7 @@ def cmd_play(args: argparse.Namespace, damage: Damage) -> int:
     executor.add_node(node)
     spinner = threading.Thread(target=lambda: _spin(executor), daemon=True)
     spinner.start()
-    for topic in bag.topics.values():
-        if topic.count and topic.name != "/parameter_events" and _played(topic.name, args.topics):
-            node.publisher_for(topic.name, topic.type_name)
-    for _, event in messages:
-        if event is not None:
-            node.parameter_client(event.node)
+    node.prepare(bag, messages, args.topics)
     try:
         if args.wait_for_subscribers:
             _wait_for_subscribers(node, args)
@@ -518,12 +531,7 @@ def _cmd_play_lockstep(args: argparse.Namespace, bag: Bag, messages: list[tuple[
     executor.add_node(node)
     conductor = Conductor(node, spin_once, args.awaited, args.answer_timeout)
     node.clock_pub = conductor.clock_pub
-    for topic in bag.topics.values():
-        if topic.count and topic.name != "/parameter_events" and _played(topic.name, args.topics):
-            node.publisher_for(topic.name, topic.type_name)
-    for _, event in messages:
-        if event is not None:
-            node.parameter_client(event.node)
+    node.prepare(bag, messages, args.topics)
     instants = sorted({m.log_time_ns for m, _ in messages})
     ticks = lockstep_ticks(instants, bag.start_ns, bag.end_ns, args.tick_hz)
     started = time.perf_counter()

@@ -19,11 +19,12 @@ import time
 from collections.abc import Callable, Sequence
 
 from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from .bag import message_class
 from .cdr import stamp_of
-from .timing import CLOCK_QOS, NS_PER_S, set_stamp
+from .timing import CONDUCTOR_CLOCK_DEPTH, NS_PER_S, awaited_qos, set_stamp
 
 RESEND_S = 0.5
 """A clock unanswered this long is published again."""
@@ -54,7 +55,8 @@ class Conductor:
         self.spin_once = spin_once
         self.awaited = tuple(dict.fromkeys(awaited))
         self.answer_timeout_s = answer_timeout_s
-        self.clock_pub = node.create_publisher(Clock, "/clock", CLOCK_QOS)
+        deep = QoSProfile(depth=CONDUCTOR_CLOCK_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+        self.clock_pub = node.create_publisher(Clock, "/clock", deep)
         self.latest: dict[str, int] = {}
         self.ticks = 0
         self.resends = 0
@@ -88,7 +90,7 @@ class Conductor:
             cls = message_class(type_name)
             if cls is None or "header" not in getattr(cls, "get_fields_and_field_types", dict)():
                 raise LockstepError(f"{topic} is {type_name}, which carries no header stamp to await")
-            self.node.create_subscription(cls, topic, self._on_answer(topic, cls), CLOCK_QOS, raw=True)
+            self.node.create_subscription(cls, topic, self._on_answer(topic, cls), awaited_qos(100), raw=True)
             self._subscribed.add(topic)
         return missing
 

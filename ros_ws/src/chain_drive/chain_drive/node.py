@@ -8,6 +8,7 @@ chain_model_py.  See ``chain_drive_node --help`` for topics and parameters.
 from __future__ import annotations
 
 import array
+import contextlib
 import os
 import sys
 import time
@@ -65,6 +66,7 @@ from .timing import (
     SimulationTime,
     StampedInput,
     Step,
+    awaited_qos,
     lockstep_qos,
     set_stamp,
     stamp_ns,
@@ -201,6 +203,9 @@ class ChainDriveNode(Node):
         """Ticks that waited a whole period for a partner's answer and stepped on its older one."""
         self._due = False
         """A tick waits for the partners' answers (coupled mode, own clock)."""
+        self._answered_ns = 0
+        self._answer_torque = 0.0
+        """The last wheel/wrench: its stamp and torque, to answer a repeated tick."""
         self._state: ChainState | None = None
         self._coupled_state: CoupledState | None = None
         self._over_rated_s = 0.0
@@ -351,11 +356,14 @@ class ChainDriveNode(Node):
             # The partners' stamped answers: their arrival lets a tick that waits
             # for them go.  A partner's next tick can be queued behind the one a
             # lockstep tick reads.
-            joints = _with_depth(qos, 3) if self._awaits else newest  # a JointState may be huge: few held
+            # A JointState may be huge: few held.  In lockstep transient local, so
+            # that a partner's first answers reach a subscription matched late.
+            joints = awaited_qos(3) if self._awaits else newest
+            answers = awaited_qos(self._input_depth) if self._awaits else qos
             stamped = (
-                twist,
+                (TwistStamped, "engine/twist", self._on_engine_twist_bytes, answers),
                 (JointState, "engine/joint_state", self._on_engine_velocity_bytes, joints),
-                (TwistStamped, "hub/twist", self._on_hub_twist_bytes, qos),
+                (TwistStamped, "hub/twist", self._on_hub_twist_bytes, answers),
                 (JointState, "hub/joint_state", self._on_hub_velocity_bytes, joints),
             )
             self._served_inputs = tuple(served(*s, raw=True) for s in stamped)
@@ -391,26 +399,38 @@ class ChainDriveNode(Node):
                 source.received += 1
                 source.handler(taken[0], now_ns)
 
-    def _stamped_vector(self, topic: str, data: bytes, msg_type: type, vector: int) -> tuple[int, float] | None:
+    def _stamped_vector(
+        self, topic: str, data: bytes, msg_type: type, vector: int, stamped: StampedInput | None = None
+    ) -> tuple[int, float] | None:
         """(stamp ns, component ``axis`` of vector ``vector``) of a raw
         TwistStamped or WrenchStamped (chain_drive.cdr), or None with the
-        message rejected."""
+        message rejected (and, awaited, its tick answered with no value)."""
         if len(data) > MAX_JOINT_STATE_BYTES:
             self._reject(topic, f"message of {len(data)} bytes is over the limit of {MAX_JOINT_STATE_BYTES}")
+            self._answered_without_value(data, msg_type, stamped)
             return None
         try:
             return stamp_of(data, msg_type), vector_component(data, msg_type, vector, self._config.axis)
         except RuntimeError as exc:  # rclpy's RMWError: bytes that are not the type
             self._reject(topic, f"undecodable message: {brief(str(exc))}")
+            self._answered_without_value(data, msg_type, stamped)
             return None
 
+    def _answered_without_value(self, data: bytes, msg_type: type, stamped: StampedInput | None) -> None:
+        """A partner's rejected answer still answers its tick, if its stamp
+        can be read: the tick then steps on the value held before."""
+        if stamped is None or not self._awaits:
+            return
+        with contextlib.suppress(RuntimeError):  # not even a stamp: nothing answers
+            stamped.offer(stamp_of(data, msg_type), None)
+
     def _on_engine_twist_bytes(self, data: bytes, now_ns: int) -> None:
-        found = self._stamped_vector("engine/twist", data, TwistStamped, 1)
+        found = self._stamped_vector("engine/twist", data, TwistStamped, 1, self._engine_stamped)
         if found is not None:
             self._on_speed("engine/twist", found[1], now_ns, found[0])
 
     def _on_hub_twist_bytes(self, data: bytes, now_ns: int) -> None:
-        found = self._stamped_vector("hub/twist", data, TwistStamped, 1)
+        found = self._stamped_vector("hub/twist", data, TwistStamped, 1, self._hub_stamped)
         if found is not None:
             self._on_hub_speed("hub/twist", found[1], now_ns, found[0])
 
@@ -502,6 +522,7 @@ class ChainDriveNode(Node):
         """A JointState of which only the joint's velocity is an input (coupled mode)."""
         found = self._joint_index(topic, data, name)
         if found is None:
+            self._answered_without_value(data, JointState, stamped)
             return
         msg, i = found
         header_ns = stamp_ns(msg.header.stamp)
@@ -596,7 +617,12 @@ class ChainDriveNode(Node):
 
     def _on_clock(self, data: bytes) -> None:
         assert self._gate is not None
-        self._gate.on_clock(stamp_of(data, ClockMsg))
+        try:
+            t_ns = stamp_of(data, ClockMsg)
+        except RuntimeError as exc:  # bytes that are not a Clock
+            self._reject("/clock", f"undecodable message: {brief(str(exc))}")
+            return
+        self._gate.on_clock(t_ns)
 
     def _lockstep_tick(self, t_ns: int, step: Step, previous_ns: int | None) -> None:
         """A lockstep tick at ``t_ns``: the inputs published for it, and in
@@ -614,6 +640,10 @@ class ChainDriveNode(Node):
             if self._pose is not None:
                 self._update_pose()
             self._step(step, previous_ns or t_ns, t_ns)
+            if self._answered_ns != t_ns:
+                # Nothing stepped (a held input the limits refuse): the tick is
+                # still answered, with the torque held, or the graph would wait.
+                self._publish_wrench(_stamp(t_ns), self._answer_torque)
         except RuntimeError:
             if not shutting_down(self.context):
                 raise
@@ -621,13 +651,14 @@ class ChainDriveNode(Node):
     def _resend(self) -> None:
         """The conductor repeated a tick this node has stepped: its answer again."""
         try:
-            self._p_wrench.publish(self._m_wrench)
+            self._publish_wrench(_stamp(self._answered_ns), self._answer_torque)
         except RuntimeError:
             if not shutting_down(self.context):
                 raise
 
     def _step_kinematic(self, step: Step, previous_ns: int, now_ns: int) -> None:
-        if not (self._speed.received and self._torque.received):
+        # In lockstep an input that has not come yet is 0, as chain-bag replay holds it.
+        if not (self._lockstep or (self._speed.received and self._torque.received)):
             return
         torque = self._torque.value
         cfg = self._config
@@ -656,7 +687,7 @@ class ChainDriveNode(Node):
         (timing.SimulationTime), which the paced models follow through the
         stamps; integrated on the held speeds, a gap would stretch the chain
         by their last difference times the gap."""
-        if not (self._speed.received and self._hub.received):
+        if not (self._lockstep or (self._speed.received and self._hub.received)):
             return
         try:
             state = self._drive.step(step.dt_s, self._speed.value, self._hub.value)
@@ -703,6 +734,7 @@ class ChainDriveNode(Node):
         else:
             self._mode_outputs = (*wheel, self._p_joint, *chain)
         self._outputs: tuple[Publisher, ...] = self._mode_outputs
+        self._always = frozenset((self._p_wrench, self._p_load_wrench) if self._coupled else (self._p_wrench,))
         self._active: frozenset[Any] = frozenset()
         # Messages are filled in place each tick; publish() serialises at once.
         self._m = Float64()
@@ -785,6 +817,8 @@ class ChainDriveNode(Node):
 
     def _publish_wrench(self, stamp: Time, torque: float) -> None:
         """wheel/wrench, the tick's last message: a lockstep conductor awaits it."""
+        self._answer_torque = torque
+        self._answered_ns = stamp_ns(stamp)
         if self._p_wrench in self._active:
             w = self._m_wrench
             w.header.stamp = stamp
@@ -825,9 +859,11 @@ class ChainDriveNode(Node):
 
     def _update_active(self) -> None:
         """The outputs to publish: those with subscribers, and in lockstep
-        wheel/wrench, the answer a conductor awaits."""
+        the partners' (the answer a conductor awaits, wheel/wrench, and
+        engine/load_wrench), whose first ticks must reach a subscription
+        matched late (transient local)."""
         active = frozenset(p for p in self._outputs if p.get_subscription_count() > 0)
-        self._active = active | {self._p_wrench} if self._lockstep else active
+        self._active = active | self._always if self._lockstep else active
 
     def _apply_swingarm(self, pose: SwingarmPose | None) -> None:
         """Switch the swingarm's topics on or off with swingarm.enabled, and
@@ -1054,7 +1090,12 @@ class ChainDriveNode(Node):
         gate = self._gate
         lockstep_waits = gate.waiting_for if gate is not None else []
         if gate is not None:
-            kv += [("lockstep_waiting_for", ", ".join(lockstep_waits)), ("lockstep_resends", str(gate.resends))]
+            kv += [
+                ("lockstep_waiting_for", ", ".join(lockstep_waits)),
+                ("lockstep_resends", str(gate.resends)),
+                ("lockstep_skipped_ticks", str(gate.skipped)),
+            ]
+
         second = ("hub speed", self._hub) if self._coupled else ("engine torque", self._torque)
         waiting = [name for name, s in (("engine speed", self._speed), second) if not s.received]
         age = 0.0
@@ -1089,6 +1130,11 @@ class ChainDriveNode(Node):
             kv.extend(_state_values(self._state))
             result = self._state.result
         warnings = []
+        if gate is not None and gate.skipped:
+            warnings.append(
+                f"lockstep: {gate.skipped} ticks came before this node had stepped the one before "
+                "(does the conductor await wheel/wrench?)"
+            )
         pose = self._pose
         if pose is not None:
             kv.extend(self._swingarm_values(pose, result))

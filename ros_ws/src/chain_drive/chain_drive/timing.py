@@ -110,6 +110,22 @@ def lockstep_qos(depth: int = LOCKSTEP_HISTORY) -> QoSProfile:
 CLOCK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 """A participant's own /clock subscription: reliable, so that no tick is
 missed (rclpy's own one is best effort with a depth of 1)."""
+CONDUCTOR_CLOCK_DEPTH = 100_000
+"""The conductor's /clock writer keeps this many ticks for a reader that
+lags (a recorder behind a fast graph), which a shallow keep-last history
+would drop for it."""
+
+
+def awaited_qos(depth: int) -> QoSProfile:
+    """An awaited input's subscription in lockstep: reliable, and transient
+    local, so that a partner's first answers reach a reader its writer
+    matched a moment late."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    )
 
 
 def stamp_ns(stamp: Any) -> int:
@@ -273,10 +289,11 @@ class StampedInput:
         del samples[:taken]
         return self._held
 
-    def clear(self) -> None:
-        """Forget the samples (the clock jumped back: a new timeline)."""
-        self._samples.clear()
-        self._newest_ns = None
+    def restart(self, t_ns: int) -> None:
+        """A new timeline from ``t_ns`` (the clock went back): only the
+        samples of its first tick are kept, which may have come first."""
+        self._samples = [s for s in self._samples if s[0] == t_ns]
+        self._newest_ns = t_ns if self._samples else None
 
 
 class LockstepGate:
@@ -305,6 +322,9 @@ class LockstepGate:
         self._await_first = await_first
         self._target: int | None = None
         self.resends = 0
+        self.skipped = 0
+        """Ticks that came before this participant had stepped the last one:
+        a conductor that does not await it."""
 
     @property
     def waiting_for(self) -> list[str]:
@@ -324,7 +344,9 @@ class LockstepGate:
         if last is not None and t_ns < last:
             # A new timeline (a bag played again): its first tick waits for nothing old.
             for a in self.awaited:
-                a.clear()
+                a.restart(t_ns)
+        elif self._target is not None and self._target != last and t_ns > self._target:
+            self.skipped += 1  # the pending tick is stepped over: integrated with this one
         self._target = t_ns
         self.poke()
 

@@ -17,11 +17,13 @@ from chain_drive.cdr import stamp_of, vector_component
 from chain_drive.runtime import StartupError, run_node, shutting_down, user_args
 from chain_drive.timing import (
     CLOCK_QOS,
+    LATE_STEP_PERIODS,
     TIMING_SPECS,
     LockstepGate,
     SimulationTime,
     StampedInput,
     Step,
+    awaited_qos,
     check_timing,
     lockstep_qos,
     set_stamp,
@@ -171,7 +173,7 @@ class SimNode(Node):
         self._following = False
         """Whether the model follows the chain's stamps (paced, from the first one on)."""
         self._coupling_stamped = StampedInput(self.COUPLING[1])
-        self._awaited: tuple[Any, Any] | None = None
+        self._bad_clocks = 0
         self._time: Clock = self.get_clock()
         self._output_qos: QoSProfile | int = lockstep_qos() if self._lockstep else 10
         self._make_answer()
@@ -247,9 +249,16 @@ class SimNode(Node):
         def on_wrench(data: bytes) -> None:
             try:
                 t_ns = stamp_of(data, WrenchStamped)
-                value = vector_component(data, WrenchStamped, 1, str(self._values["axis"]))
             except RuntimeError as exc:  # rclpy's error for bytes that are not a WrenchStamped
                 self.reject(wrench, f"undecodable message: {str(exc).splitlines()[0]}")
+                return
+            try:
+                value = vector_component(data, WrenchStamped, 1, str(self._values["axis"]))
+            except RuntimeError as exc:
+                self.reject(wrench, f"undecodable message: {str(exc).splitlines()[0]}")
+                if self._gate is not None:  # its tick is answered, with the torque held
+                    self._coupling_stamped.offer(t_ns, None)
+                    self._gate.poke()
                 return
             before = wrench.received
             self.accept(wrench, value)
@@ -262,7 +271,10 @@ class SimNode(Node):
                 if self._paced:
                     self._follow(t_ns)
 
-        self.create_subscription(WrenchStamped, stamped, on_wrench, 100, raw=True)
+        # In lockstep transient local: the chain's first ticks reach a subscription matched late.
+        self.create_subscription(
+            WrenchStamped, stamped, on_wrench, awaited_qos(100) if self._lockstep else 100, raw=True
+        )
         self._coupling_held = held
         return held
 
@@ -285,7 +297,8 @@ class SimNode(Node):
     def _make_answer(self) -> None:
         self._answer_pub = self.output(TwistStamped, self.ANSWER)
         self._answer_msg = TwistStamped()
-        self._awaited = (self._answer_pub, self._answer_msg)
+        self._answered: tuple[int, float] | None = None
+        """The last answer published: its stamp and speed, to answer a repeated tick."""
 
     def accept(self, held: HeldInput, value: float) -> None:
         reason = held.check(value)
@@ -318,15 +331,24 @@ class SimNode(Node):
         self._run(step.dt_s, max(1, math.ceil(step.dt_s * float(self._values["rate_hz"]) - 1e-6)))
 
     def _follow(self, t_ns: int) -> None:
-        """Paced: a step to the chain's stamp ``t_ns`` on the torque it just sent."""
+        """Paced: a step to the chain's stamp ``t_ns`` on the torque it just
+        sent; a gap of missed stamps (torques rejected) in sub-steps of at
+        most one period, as on the own timer."""
         if not self._following:
             self._following = True
             self._kept.restart()  # the first stamp: from here on the chain's time, not a jump
-        self._run(self._kept.follow(t_ns).dt_s)
+        dt = self._kept.follow(t_ns).dt_s
+        rate = float(self._values["rate_hz"])
+        self._run(dt, 1 if dt <= LATE_STEP_PERIODS / rate else math.ceil(dt * rate - 1e-6))
 
     def _on_clock(self, data: bytes) -> None:
         assert self._gate is not None
-        self._gate.on_clock(stamp_of(data, ClockMsg))
+        try:
+            t_ns = stamp_of(data, ClockMsg)
+        except RuntimeError:  # bytes that are not a Clock
+            self._bad_clocks += 1
+            return
+        self._gate.on_clock(t_ns)
 
     def _lockstep_tick(self, t_ns: int, step: Step, previous_ns: int | None) -> None:
         """At the first tick the initial state, unstepped; then a step on the
@@ -351,13 +373,15 @@ class SimNode(Node):
                 raise
 
     def _resend(self) -> None:
-        """The conductor repeated a tick already stepped: the awaited output again."""
-        if self._awaited is not None:
-            try:
-                self._awaited[0].publish(self._awaited[1])
-            except RuntimeError:
-                if not shutting_down(self.context):
-                    raise
+        """The conductor repeated a tick already stepped: the answer last
+        published, again."""
+        if self._answered is None:
+            return
+        try:
+            self._answer_pub.publish(self.answer(self._answered[1], self._answered[0])[1])
+        except RuntimeError:
+            if not shutting_down(self.context):
+                raise
 
     def publish_finite(self, pairs: Sequence[tuple[Any, Any, float]]) -> bool:
         """Publish (publisher, message, value) in order, only if every value
@@ -368,8 +392,11 @@ class SimNode(Node):
             self._nonfinite_since_report += 1
             return False
         answer = self._answer_pub
-        for pub, msg, _ in pairs:
-            if pub is answer or pub.get_subscription_count() > 0:
+        for pub, msg, value in pairs:
+            if pub is answer:
+                self._answered = (self._kept.time_ns, value)  # the stamp _run gave it
+                pub.publish(msg)
+            elif pub.get_subscription_count() > 0:
                 pub.publish(msg)
         return True
 
@@ -407,7 +434,6 @@ class SimNode(Node):
             self._kept.configure(float(self._values["max_step"]), None)
             if "axis" in changed:  # a reused message would keep the value on the axis left behind
                 self._answer_msg = TwistStamped()
-                self._awaited = (self._answer_pub, self._answer_msg)
             self._configure(self._values, startup=False)
             self.get_logger().info("parameters set: " + ", ".join(sorted(changed)))
         if any(p.name == "use_sim_time" for p in parameters) and self._timer is not None:
@@ -434,7 +460,12 @@ class SimNode(Node):
             ("nonfinite_outputs", str(self._nonfinite_outputs)),
         ]
         if gate is not None:
-            kv += [("lockstep_waiting_for", ", ".join(lockstep_waits)), ("lockstep_resends", str(gate.resends))]
+            kv += [
+                ("lockstep_waiting_for", ", ".join(lockstep_waits)),
+                ("lockstep_resends", str(gate.resends)),
+                ("lockstep_skipped_ticks", str(gate.skipped)),
+                ("undecodable_clocks", str(self._bad_clocks)),
+            ]
         waiting = self._waiting_for()
         jumps = self._kept.jumps_since_report
         if self._rejected_since_report:

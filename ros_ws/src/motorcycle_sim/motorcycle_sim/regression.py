@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from chain_drive.bag import BagError, BagWriter
+from chain_drive.conductor import GRAPH_AWAITED
 from chain_drive.scenarios import EXPECTED_PREFIX
 from std_msgs.msg import Float64
 
@@ -51,6 +52,23 @@ EXPECTED = {
 }
 """What the graph publishes, from a sample of the loop (the distance is
 vehicle/odometry's pose.pose.position.x)."""
+
+
+def lockstep_play_args(bag: Path | str) -> list[str]:
+    """``chain-bag play``'s arguments that conduct the graph through one of
+    these bags: the rider's topics, the 1 kHz tick, the graph's answers."""
+    return [
+        "play",
+        str(bag),
+        "--lockstep",
+        "--tick-hz",
+        f"{TICK_HZ:g}",
+        "--topics",
+        "/throttle",
+        "/clutch",
+        "--await",
+        *GRAPH_AWAITED,
+    ]
 
 
 def bag_name(pair: tuple[int, int]) -> str:
