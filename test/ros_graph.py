@@ -94,6 +94,10 @@ class Inbox(Generic[M]):
         with self._lock:
             return list(self._messages)
 
+    def count(self) -> int:
+        with self._lock:
+            return len(self._messages)
+
     def last(self) -> M | None:
         with self._lock:
             return self._messages[-1] if self._messages else None

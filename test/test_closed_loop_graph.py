@@ -27,6 +27,7 @@ from chain_drive.bag import read_bag
 from chain_drive.scenarios import EXPECTED_PREFIX
 from chain_drive.timing import CLOCK_QOS
 from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
 from motorcycle_sim.closed_loop import Ride
 from motorcycle_sim.demo import RECORDED, graph_commands
 from motorcycle_sim.regression import PAIRS, bag_name, lockstep_play_args, write_regression_bag
@@ -128,14 +129,20 @@ START_NS = 1_000_000_000
 class SimClock:
     """A /clock of this process's that advances 1 ms a tick and stalls now
     and then (5 ms, and once 40 ms), as a loaded host's wall clock does for a
-    graph that cannot keep up; the rider's RIDE on it."""
+    graph that cannot keep up; the rider's RIDE on it.  It advances once
+    chain_drive_node has ticked on the last advance (or 0.2 s have passed),
+    so that what the graph loses is what the stalls make it lose, on any
+    host, not what a busy host adds."""
 
     def __init__(self, probe: Probe) -> None:
         self.pub = probe.publisher(Clock, "/clock", CLOCK_QOS)
+        self.ticks = probe.inbox(WrenchStamped, "wheel/wrench")
         self.throttle = probe.publisher(Float64, "throttle")
         self.clutch = probe.publisher(Float64, "clutch")
         self.t_ns = START_NS
         self.stalls = 0
+        self.lost_s = 0.0
+        """What the stalls take from a graph that integrates at most 1.5 ms a tick."""
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -157,11 +164,15 @@ class SimClock:
                 step, self.stalls = 5_000_000, self.stalls + 1
             elif k == 1500:
                 step, self.stalls = 40_000_000, self.stalls + 1
+            self.lost_s += max(0.0, (step - 1_500_000) / 1e9)
             self.t_ns += step
             msg = Clock()
             msg.clock.sec, msg.clock.nanosec = divmod(self.t_ns, 1_000_000_000)
+            ticked = self.ticks.count()
             self.pub.publish(msg)
-            time.sleep(0.001)
+            deadline = time.monotonic() + 0.2
+            while self.ticks.count() == ticked and time.monotonic() < deadline:
+                time.sleep(0.0002)
 
     def stop(self) -> None:
         self._stop.set()
@@ -216,7 +227,9 @@ def test_the_realtime_graph_integrates_the_chains_stamps_when_its_clock_stalls(t
     vehicle = final_status(diagnostics, "vehicle_sim: vehicle")
     for values in (chain, engine, vehicle):
         assert {"lost_s", "behind_clock_s", "sim_time_s"} <= values.keys()
-    assert float(chain["lost_s"]) > 0.0 and int(chain["late_ticks"]) >= clock.stalls
+    # What the stalls take, and no more (a tick the busy host made the clock
+    # go on without would add half a period).
+    assert float(chain["lost_s"]) == pytest.approx(clock.lost_s, abs=0.01) and int(chain["late_ticks"]) >= clock.stalls
     # The partners followed the chain's time to the tick: no time of their own.
     assert engine["sim_time_s"] == vehicle["sim_time_s"] and float(engine["sim_time_s"]) == pytest.approx(
         float(chain["sim_time_s"]), abs=1e-5
