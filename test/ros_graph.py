@@ -142,15 +142,23 @@ class Probe:
         return box
 
     def call(self, srv_type: Any, name: str, request: Any, timeout: float = 10.0) -> Any:
+        """One request, sent again every 2 s until answered: a service is
+        ready once its request reader is matched, and a request sent before
+        the server's reply writer has matched this client's reader gets an
+        answer nobody receives (a start-up race of DDS discovery)."""
         client = self.node.create_client(srv_type, name)
         try:
             assert client.wait_for_service(timeout_sec=timeout), f"no service {name}"
-            future = client.call_async(request)
             deadline = time.monotonic() + timeout
-            while not future.done():
+            while True:
+                future = client.call_async(request)
+                resend = min(deadline, time.monotonic() + 2.0)
+                while not future.done() and time.monotonic() < resend:
+                    time.sleep(0.01)
+                if future.done():
+                    return future.result()
+                client.remove_pending_request(future)
                 assert time.monotonic() < deadline, f"{name} did not answer"
-                time.sleep(0.01)
-            return future.result()
         finally:
             self.node.destroy_client(client)
 

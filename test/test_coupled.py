@@ -103,8 +103,10 @@ speed_history = st.lists(
 def run_history(
     drive: CoupledDrive, history: list[tuple[float, float]], dt: float = 1e-3
 ) -> tuple[CoupledState, float]:
-    """The drive over ``history``; its last state and the work that went
-    through it (in and out, as magnitudes), J."""
+    """The drive over ``history``; its last state and the energy that went
+    through it, J: the work in and out at the step's end torques, as
+    magnitudes, or what the drive booked in, out, stored or lost to a break
+    if that is more (a step can carry energy whose end torques are zero)."""
     throughput = 0.0
     state = drive.step(0.0, 0.0, 0.0)
     # Speeds as an engine and a vehicle model give them: continuous, here
@@ -118,7 +120,8 @@ def run_history(
             throughput += (abs(state.load_torque_Nm * w_p) + abs(state.hub_torque_Nm * w_w)) * dt
         last = (w_p1, slip)
     assert all(math.isfinite(x) for x in state[:-1] if isinstance(x, float))
-    return state, throughput
+    booked = (abs(state.energy_in_J), abs(state.energy_out_J), state.stored_energy_J, state.energy_lost_break_J)
+    return state, max(throughput, *booked)
 
 
 @settings(max_examples=40)
