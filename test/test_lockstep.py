@@ -11,6 +11,7 @@ import functools
 import math
 import struct
 import subprocess
+import time
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +20,7 @@ from chain_drive.bag import BagWriter, read_bag
 from chain_drive.bag_graph import SendTimes
 from chain_drive.cdr import stamp_of, vector_component
 from chain_drive.compare import compare_bags
-from chain_drive.conductor import lockstep_ticks
+from chain_drive.conductor import LockstepTicks
 from chain_drive.replay import replay
 from chain_drive.scenarios import OUTPUT_TOPICS
 from chain_drive.timing import CLOCK_QOS, LockstepGate, SimulationTime, StampedInput, Step
@@ -119,10 +120,13 @@ def test_a_participant_that_needs_its_partners_first_state_waits_for_it_and_a_ne
 
 
 def test_lockstep_ticks_are_the_played_instants_or_an_even_grid() -> None:
-    assert lockstep_ticks([1, 5, 9], 0, 20, None) == [1, 5, 9]
-    grid = lockstep_ticks([], 1_000_000_000, 1_010_000_000, 1000.0)
+    assert list(LockstepTicks([1, 5, 9], 0, 20, None)) == [1, 5, 9]
+    grid = list(LockstepTicks([], 1_000_000_000, 1_010_000_000, 1000.0))
     assert grid == [1_000_000_000 + k * MS for k in range(11)]
-    assert lockstep_ticks([], 0, 10 * MS, 300.0) == [0, 3_333_333, 6_666_667, 10_000_000]  # rounded to the ns
+    assert list(LockstepTicks([], 0, 10 * MS, 300.0)) == [0, 3_333_333, 6_666_667, 10_000_000]  # rounded to the ns
+    # A MHz grid over a day is counted, not built: its ticks come as they are taken.
+    day = LockstepTicks([], 0, 86_400 * 1_000_000_000, 1e6)
+    assert len(day) == 86_400_000_001 and next(iter(day)) == 0
 
 
 # -- the fixed-layout reads -----------------------------------------------------
@@ -392,3 +396,41 @@ def test_lockstep_options_without_lockstep_are_refused_in_one_line() -> None:
             check=False,
         )
         assert out.returncode == 2 and out.stderr.strip() == f"chain-bag play: {option[0]} needs --lockstep"
+
+
+@pytest.mark.ros
+def test_a_sim_time_recorder_skips_bytes_on_clock_that_are_not_a_clock(tmp_path: Path) -> None:
+    """Garbage on /clock costs the recorder that message, counted in one
+    warning line: no traceback, and what was sent after a good clock is
+    logged at its time."""
+    path = tmp_path / "rec.mcap"
+    with ros_domain() as domain, contextlib.ExitStack() as stack:
+        recorder = chain_bag_process(
+            domain,
+            tmp_path / "rec.log",
+            "record",
+            "-o",
+            str(path),
+            "/probe/value",
+            "--ros-args",
+            "-p",
+            "use_sim_time:=true",
+        )
+        stack.callback(recorder.stop)
+        probe = Probe(domain)
+        stack.callback(probe.close)
+        clock = probe.publisher(Clock, "/clock", CLOCK_QOS)
+        value = probe.publisher(Float64, "/probe/value", 10)
+        wait_for(
+            lambda: clock.get_subscription_count() >= 1 and value.get_subscription_count() >= 1, 30, "the recorder"
+        )
+        tick = Clock()
+        tick.clock.sec = 7
+        clock.publish(tick)
+        clock.publish(b"\x00\x01\x00\x00\x07")
+        value.publish(Float64(data=1.5))
+        time.sleep(0.5)
+        assert recorder.stop() == 0, recorder.output()
+    assert "1 messages on /clock were not a Clock and were skipped" in recorder.output()
+    assert "Traceback" not in recorder.output()
+    assert [(t, m.data) for t, m in read_bag(path).decoded("/probe/value")] == [(7_000_000_000, 1.5)]

@@ -230,6 +230,8 @@ def test_the_angle_parameter_until_an_input_and_the_warning_outside_the_band(gra
     o = oracle(-0.25)
     drive.settle_at(None, o)
     check_outputs(drive, o)
+    # A status published before the inputs came still says it waits for them.
+    graph.diagnostics.clear()
     status = graph.status(lambda s: "clearance_m" in values(s) and "ticks" in values(s))
     assert values(status)["swingarm_angle_source"] == "swingarm.angle"
     assert status.level == DiagnosticStatus.OK, status.message

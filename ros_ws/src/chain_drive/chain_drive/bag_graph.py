@@ -36,7 +36,7 @@ from .bag import (
 )
 from .bag_damage import Damage
 from .cdr import stamp_of
-from .conductor import Conductor, LockstepError, lockstep_ticks
+from .conductor import Conductor, LockstepError, LockstepTicks
 from .replay import PARAMETER_EVENT
 
 # -- record ---------------------------------------------------------------------
@@ -141,6 +141,7 @@ class Recorder(Node):
         self.lock = threading.Lock()
         self._time = self.get_clock()
         self.send_times: SendTimes | None = None
+        self.bad_clocks = 0
         self._taken: list[tuple[str, Any]] = []
         """(topic, subscription) taken by take(), the clock first."""
         if self.get_parameter("use_sim_time").value:
@@ -186,7 +187,10 @@ class Recorder(Node):
                 data, info = taken
                 count += 1
                 if topic == "/clock":
-                    send_times.on_clock(int(info["source_timestamp"]), stamp_of(data, Clock))
+                    try:
+                        send_times.on_clock(int(info["source_timestamp"]), stamp_of(data, Clock))
+                    except RuntimeError:  # bytes on /clock that are not a Clock: no clock
+                        self.bad_clocks += 1
                 else:
                     send_times.hold(int(info["source_timestamp"]), topic, data)
         if count:
@@ -321,6 +325,8 @@ def cmd_record(args: argparse.Namespace, damage: Damage) -> int:
     if node.error is not None:
         raise node.error
     print(f"wrote {node.count} messages to {args.output}", file=sys.stderr)
+    if node.bad_clocks:
+        print(f"warning: {node.bad_clocks} messages on /clock were not a Clock and were skipped", file=sys.stderr)
     if node.before_clock:
         print(f"warning: {node.before_clock} were sent before the first /clock and are stamped 0", file=sys.stderr)
     return 0
@@ -369,6 +375,14 @@ class Player(Node):
         for _, event in messages:
             if event is not None:
                 self.parameter_client(event.node)
+
+    def send(self, m: BagMessage, event: Any) -> None:
+        """One message of the bag: a parameter event applied to the node it
+        names rather than re-published, anything else published as it is."""
+        if event is not None:
+            self.apply_parameters(event)
+        elif (pub := self.publishers_by_topic.get(m.topic)) is not None:
+            pub.publish(m.data)
 
     def publisher_for(self, topic: str, type_name: str) -> Any:
         if topic not in self.publishers_by_topic:
@@ -505,11 +519,7 @@ def _play(node: Player, messages: list[tuple[BagMessage, Any]], rate: float, clo
             time.sleep(min(delay, 0.05))
             if not rclpy.ok():
                 raise ExternalShutdownException
-        if event is not None:
-            # Applied to the node they name rather than re-published.
-            node.apply_parameters(event)
-        elif (pub := node.publishers_by_topic.get(m.topic)) is not None:
-            pub.publish(m.data)
+        node.send(m, event)
         last_of_instant = i + 1 == len(messages) or messages[i + 1][0].log_time_ns != m.log_time_ns
         if clock and last_of_instant:
             # After the instant's messages, so that a node ticking on the
@@ -533,7 +543,7 @@ def _cmd_play_lockstep(args: argparse.Namespace, bag: Bag, messages: list[tuple[
     node.clock_pub = conductor.clock_pub
     node.prepare(bag, messages, args.topics)
     instants = sorted({m.log_time_ns for m, _ in messages})
-    ticks = lockstep_ticks(instants, bag.start_ns, bag.end_ns, args.tick_hz)
+    ticks = LockstepTicks(instants, bag.start_ns, bag.end_ns, args.tick_hz)
     started = time.perf_counter()
     try:
         wait = args.wait_for_subscribers or LOCKSTEP_DISCOVERY_S
@@ -563,26 +573,23 @@ def _cmd_play_lockstep(args: argparse.Namespace, bag: Bag, messages: list[tuple[
 
 
 def _conduct(
-    node: Player, conductor: Conductor, messages: list[tuple[BagMessage, Any]], ticks: list[int], rate: float
+    node: Player, conductor: Conductor, messages: list[tuple[BagMessage, Any]], ticks: LockstepTicks, rate: float
 ) -> None:
     """Each tick: the messages up to its time (parameter changes applied
     and answered first), then its clock and the participants' answers; no
     tick starts before its time at ``rate`` times real time."""
     start_wall = time.perf_counter()
-    start = ticks[0] if ticks else 0
+    start: int | None = None
     i = 0
     for t in ticks:
+        start = t if start is None else start
         if rate < UNPACED_RATE:
             while (delay := start_wall + (t - start) * 1e-9 / rate - time.perf_counter()) > 0:
                 node.pause(min(delay, 0.05))
                 if not rclpy.ok():
                     raise ExternalShutdownException
         while i < len(messages) and messages[i][0].log_time_ns <= t:
-            m, event = messages[i]
-            if event is not None:
-                node.apply_parameters(event)
-            elif (pub := node.publishers_by_topic.get(m.topic)) is not None:
-                pub.publish(m.data)
+            node.send(*messages[i])
             i += 1
         if not rclpy.ok():
             raise ExternalShutdownException

@@ -16,7 +16,7 @@ with :class:`LockstepError`, naming who did not answer.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -136,12 +136,22 @@ class Conductor:
         self.ticks += 1
 
 
-def lockstep_ticks(instants: Sequence[int], start_ns: int, end_ns: int, tick_hz: float | None) -> list[int]:
+class LockstepTicks:
     """The ticks of a lockstep run, ns: ``instants`` (sorted, unique: the
     times of the played messages) or, with ``tick_hz``, an even grid from
-    ``start_ns`` to ``end_ns``."""
-    if tick_hz is None:
-        return list(instants)
-    period = NS_PER_S / tick_hz
-    count = int((end_ns - start_ns) / period + 1e-9)
-    return [start_ns + round(k * period) for k in range(count + 1)]
+    ``start_ns`` to ``end_ns``, made as they are taken (a fine grid over a
+    long bag would not fit in memory as a list)."""
+
+    def __init__(self, instants: Sequence[int], start_ns: int, end_ns: int, tick_hz: float | None) -> None:
+        self._instants = instants
+        self._start_ns = start_ns
+        self._period = None if tick_hz is None else NS_PER_S / tick_hz
+        self._count = len(instants) if self._period is None else int((end_ns - start_ns) / self._period + 1e-9) + 1
+
+    def __len__(self) -> int:
+        return self._count
+
+    def __iter__(self) -> Iterator[int]:
+        if self._period is None:
+            return iter(self._instants)
+        return (self._start_ns + round(k * self._period) for k in range(self._count))

@@ -602,13 +602,12 @@ class ChainDriveNode(Node):
     def _run_tick(self) -> None:
         self._due = False
         now_ns = self._time.now().nanoseconds
-        previous_ns = self._kept.time_ns
         step = self._kept.advance(now_ns)
         try:
             self._take_inputs(now_ns)
             if self._pose is not None:
                 self._update_pose()
-            self._step(step, previous_ns, now_ns)
+            self._step(step, now_ns)
         except RuntimeError:  # rclpy's errors from taking or publishing: the steps raise nothing else
             # Shut down by a signal within the tick: taking from a subscription
             # then fails with a bare RuntimeError, publishing with RCLError.
@@ -639,7 +638,7 @@ class ChainDriveNode(Node):
                         signal.hold(value, t_ns, previous_ns)
             if self._pose is not None:
                 self._update_pose()
-            self._step(step, previous_ns or t_ns, t_ns)
+            self._step(step, t_ns)
             if self._answered_ns != t_ns:
                 # Nothing stepped (a held input the limits refuse): the tick is
                 # still answered, with the torque held, or the graph would wait.
@@ -656,7 +655,7 @@ class ChainDriveNode(Node):
             if not shutting_down(self.context):
                 raise
 
-    def _step_kinematic(self, step: Step, previous_ns: int, now_ns: int) -> None:
+    def _step_kinematic(self, step: Step, now_ns: int) -> None:
         # In lockstep an input that has not come yet is 0, as chain-bag replay holds it.
         if not (self._lockstep or (self._speed.received and self._torque.received)):
             return
@@ -680,7 +679,7 @@ class ChainDriveNode(Node):
             self._publish_swingarm(state.result, stamp)
         self._publish_wrench(stamp, state.wheel_torque_Nm)
 
-    def _step_coupled(self, step: Step, previous_ns: int, now_ns: int) -> None:
+    def _step_coupled(self, step: Step, now_ns: int) -> None:
         """Both speeds are held when stale: there is no input torque to fade.
         On the own clock a late tick (one that waited for the partners, or
         a stalled host's) is stepped as LATE_STEP_PERIODS periods

@@ -71,9 +71,9 @@ TIMING_SPECS: dict[str, ParamSpec] = {
             "bool",
             False,
             "Step once per new /clock time (set use_sim_time too), on the inputs published for that tick and on "
-            "the partners' stamped outputs of the tick before; publish every output every tick, stamped with the "
-            "tick, the awaited one last, reliable and transient local. For a conductor such as chain-bag play "
-            "--lockstep or motorcycle-demo.",
+            "the partners' stamped outputs of the tick before; publish the outputs stamped with the tick, the "
+            "answer a conductor awaits last, reliable and transient local. For a conductor such as chain-bag "
+            "play --lockstep or motorcycle-demo.",
             read_only=True,
         ),
     )

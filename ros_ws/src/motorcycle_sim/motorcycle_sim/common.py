@@ -180,7 +180,6 @@ class SimNode(Node):
         self._p_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.add_on_set_parameters_callback(self._on_set)
         self.add_post_set_parameters_callback(self._on_post_set)
-        self._period_ns = round(1e9 / float(self._values["rate_hz"]))
         self._gate: LockstepGate | None = None
         self._timer = None
         if self._lockstep:
@@ -252,16 +251,11 @@ class SimNode(Node):
             except RuntimeError as exc:  # rclpy's error for bytes that are not a WrenchStamped
                 self.reject(wrench, f"undecodable message: {str(exc).splitlines()[0]}")
                 return
-            try:
-                value = vector_component(data, WrenchStamped, 1, str(self._values["axis"]))
-            except RuntimeError as exc:
-                self.reject(wrench, f"undecodable message: {str(exc).splitlines()[0]}")
-                if self._gate is not None:  # its tick is answered, with the torque held
-                    self._coupling_stamped.offer(t_ns, None)
-                    self._gate.poke()
-                return
             before = wrench.received
-            self.accept(wrench, value)
+            try:
+                self.accept(wrench, vector_component(data, WrenchStamped, 1, str(self._values["axis"])))
+            except RuntimeError as exc:  # a stamp, but no wrench: its tick is answered, the torque held
+                self.reject(wrench, f"undecodable message: {str(exc).splitlines()[0]}")
             accepted = wrench.received > before
             if self._gate is not None:
                 self._coupling_stamped.offer(t_ns, wrench.value if accepted else None)
@@ -325,10 +319,9 @@ class SimNode(Node):
         now_ns = self._time.now().nanoseconds
         if now_ns == 0 or self._following:
             return
-        step = self._kept.advance(now_ns)
         # A late tick is integrated in sub-steps of at most one period, on the
         # held inputs, so that the model follows the clock's elapsed time.
-        self._run(step.dt_s, max(1, math.ceil(step.dt_s * float(self._values["rate_hz"]) - 1e-6)))
+        self._run(self._kept.advance(now_ns).dt_s, late_limit_periods=1.0)
 
     def _follow(self, t_ns: int) -> None:
         """Paced: a step to the chain's stamp ``t_ns`` on the torque it just
@@ -337,9 +330,7 @@ class SimNode(Node):
         if not self._following:
             self._following = True
             self._kept.restart()  # the first stamp: from here on the chain's time, not a jump
-        dt = self._kept.follow(t_ns).dt_s
-        rate = float(self._values["rate_hz"])
-        self._run(dt, 1 if dt <= LATE_STEP_PERIODS / rate else math.ceil(dt * rate - 1e-6))
+        self._run(self._kept.follow(t_ns).dt_s, late_limit_periods=LATE_STEP_PERIODS)
 
     def _on_clock(self, data: bytes) -> None:
         assert self._gate is not None
@@ -361,8 +352,12 @@ class SimNode(Node):
             self._coupling_held.value = value
         self._run(step.dt_s)
 
-    def _run(self, dt_s: float, substeps: int = 1) -> None:
-        """Step by ``dt_s`` in ``substeps`` equal parts (none for 0), then publish."""
+    def _run(self, dt_s: float, late_limit_periods: float | None = None) -> None:
+        """Step by ``dt_s`` (nothing for 0), then publish; a step over
+        ``late_limit_periods`` periods in sub-steps of at most one period."""
+        rate = float(self._values["rate_hz"])
+        late = late_limit_periods is not None and dt_s > late_limit_periods / rate
+        substeps = math.ceil(dt_s * rate - 1e-6) if late else 1
         try:
             for _ in range(substeps if dt_s > 0.0 else 0):
                 self._advance(dt_s / substeps)
