@@ -79,7 +79,7 @@ def test_wheel_torque_follows_power_direction(n1: int, n2: int, w: float, c: flo
     gets eta times the wheel's power (LossyGear), C_c = C_p / (eta tau)."""
     m = model(n1, n2)
     r = m.evaluate(w, c)
-    ideal = c / m.ratio
+    ideal = c / m.velocity_ratio
     if w * c >= 0:
         assert r.wheel_torque_Nm == pytest.approx(r.efficiency * ideal, rel=1e-12, abs=1e-12)
     else:
@@ -99,7 +99,7 @@ def slope_bounds(m: ChainModel, w: float, c: float) -> tuple[float, float]:
     d_eta_dw = m1 * ce**m2 / 100 + 1.5 * abs(c) / m.power_threshold_W
     c_d_eta_dc = m1 * abs(m2) * ce**m2 * abs(w) / 100 + 1.5
     inv = 1.0 / eta_min**2
-    return (1.0 / eta_min + c_d_eta_dc * inv) / m.ratio, abs(c) * d_eta_dw * inv / m.ratio
+    return (1.0 / eta_min + c_d_eta_dc * inv) / m.velocity_ratio, abs(c) * d_eta_dw * inv / m.velocity_ratio
 
 
 @given(driving, driven, speeds, torques)
@@ -120,7 +120,7 @@ def test_continuous_through_zero_torque(default_model: ChainModel, w: float) -> 
     for h in (1e-3, 1e-6, 1e-9):
         up = default_model.evaluate(w, h).wheel_torque_Nm
         down = default_model.evaluate(w, -h).wheel_torque_Nm
-        assert abs(up - down) <= 2.5 * 2 * h / default_model.ratio + 1e-15
+        assert abs(up - down) <= 2.5 * 2 * h / default_model.velocity_ratio + 1e-15
     assert default_model.evaluate(w, 0.0).wheel_torque_Nm == 0.0
 
 
@@ -129,7 +129,7 @@ def test_continuous_through_zero_speed(default_model: ChainModel, c: float) -> N
     """Standstill and reverse: at w_p = 0 the wheel torque is C_p / tau from
     both sides (the low-power blend), so rolling back is smooth."""
     at_zero = default_model.evaluate(0.0, c).wheel_torque_Nm
-    assert at_zero == pytest.approx(c / default_model.ratio, rel=1e-12)
+    assert at_zero == pytest.approx(c / default_model.velocity_ratio, rel=1e-12)
     for h in (1e-4, 1e-7):
         for side in (h, -h):
             assert default_model.evaluate(side, c).wheel_torque_Nm == pytest.approx(at_zero, rel=1e-2 * h / 1e-4)

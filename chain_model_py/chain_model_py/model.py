@@ -146,7 +146,7 @@ class ChainArrays(NamedTuple):
     loss_power_W: FloatArray
     driving_loss_power_W: FloatArray
     flags: npt.NDArray[np.uint16]
-    ratio: float
+    velocity_ratio: float
     driving_pitch_radius_m: float
 
     @property
@@ -159,7 +159,7 @@ class ChainArrays(NamedTuple):
 
     @property
     def wheel_speed_rad_s(self) -> FloatArray:
-        return self.speed_rad_s * self.ratio
+        return self.speed_rad_s * self.velocity_ratio
 
     @property
     def output_power_W(self) -> FloatArray:
@@ -256,8 +256,8 @@ class ChainModel:
         self.driving_pitch_radius_m = geometry.pitch_radius_m(n1, pitch)
         self.driven_pitch_radius_m = geometry.pitch_radius_m(n2, pitch)
         self.center_distance_m = geometry.center_distance_m(params.chain_links, n1, n2, pitch)
-        self.ratio = geometry.velocity_ratio(n1, n2)
-        self._inv_ratio = 1.0 / self.ratio
+        self.velocity_ratio = geometry.velocity_ratio(n1, n2)
+        self._inv_velocity_ratio = 1.0 / self.velocity_ratio
 
         n1_ref, n2_ref = params.reference_driving_teeth, params.reference_driven_teeth
         eff, options = params.efficiency, params.model
@@ -428,8 +428,8 @@ class ChainModel:
             slack,
             tight_tension_N(slack, tension_efficiency, ideal),
             ideal,
-            torque_factor * torque_Nm * self._inv_ratio,  # eq. 2 (and its mirror when back-driven)
-            speed_rad_s * self.ratio,
+            torque_factor * torque_Nm * self._inv_velocity_ratio,  # eq. 2 (and its mirror when back-driven)
+            speed_rad_s * self.velocity_ratio,
             power_magnitude + lost if power < 0.0 else power_magnitude,
             power_magnitude if power < 0.0 else power_magnitude - lost,
             lost,
@@ -439,7 +439,7 @@ class ChainModel:
             # is zero (a speed of 5e-324 rad/s makes a wheel speed of 0), as
             # friction_torque_Nm_array.
             driving_lost / speed if speed > 0.0 else 0.0,
-            (lost - driving_lost) / wheel_speed if (wheel_speed := speed * self.ratio) > 0.0 else 0.0,
+            (lost - driving_lost) / wheel_speed if (wheel_speed := speed * self.velocity_ratio) > 0.0 else 0.0,
             flags,
             self.note_table,
         )
@@ -471,7 +471,7 @@ class ChainModel:
             loss,
             drv_loss,
             flags.reshape(shape),
-            self.ratio,
+            self.velocity_ratio,
             self.driving_pitch_radius_m,
         )
 
@@ -532,7 +532,7 @@ class ChainModel:
         o_slack[...] = slack_tension_N(
             slack_torque, speed, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth
         )
-        np.multiply(torque_factor * t, self._inv_ratio, out=o_wheel)  # eq. 2 (and its mirror when back-driven)
+        np.multiply(torque_factor * t, self._inv_velocity_ratio, out=o_wheel)  # eq. 2 (and its mirror when back-driven)
         np.add(power_magnitude, back * lost, out=o_in)
 
 
