@@ -102,7 +102,7 @@ def test_geometry_json() -> None:
     out = run("geometry", "--driving-teeth", "16", "--driven-teeth", "40", "--links", "120", "--json")
     data = json.loads(out.stdout)
     assert data["center_distance_m"] * 1000 == pytest.approx(727.6, abs=0.5)
-    assert data["ratio"] == 0.4
+    assert data["velocity_ratio"] == 0.4 and data["final_drive_ratio"] == 2.5
     without = json.loads(run("geometry", "--driving-teeth", "16", "--driven-teeth", "40", "--json").stdout)
     assert "center_distance_m" not in without
 

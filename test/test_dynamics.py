@@ -246,7 +246,8 @@ def test_cli_with_a_cush_drive_and_other_sprockets(tmp_path: Path) -> None:
 
 def test_cli_text_table_and_a_tick_beyond_the_limit() -> None:
     out = run("dynamics", *INERTIAS, "--rate-hz", "100")
-    assert out.returncode == 0, out.stderr
+    assert out.returncode == 1
+    assert out.stderr.count("\n") == 1 and "raise rate_hz to at least 125.07 Hz" in out.stderr
     lines = dict(line.split("  ", 1) for line in out.stdout.splitlines())
     assert "244.09 rad/s, 38.85 Hz" in lines["two-inertia mode"]
     assert "(4.252 deg) at the driving sprocket" in lines["lash"]

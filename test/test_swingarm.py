@@ -392,7 +392,7 @@ def test_cli_sweep_writes_table_csv_and_png(tmp_path: Path) -> None:
     assert out.returncode == 0, out.stderr
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert csv.read_text().startswith("# written by: chain-model geometry")
-    table = np.genfromtxt(csv, delimiter=",", names=True, skip_header=1)
+    table = np.genfromtxt(csv, delimiter=",", names=True, skip_header=2)
     assert list(table["swingarm_angle_deg"]) == [-30.0, -20.0, -10.0, 0.0, 10.0]
     for row in table:
         a = rotated_about_y(np.array([-arm, 0.0, 0.0]), math.radians(row["swingarm_angle_deg"]))
@@ -443,7 +443,7 @@ def test_cli_tensions_default_to_the_papers_model(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("extra", "fragment"),
     [
-        (("--swingarm", "0.7", "--countershaft", "0.08,0.02"), "over-taut (too short to reach) at swingarm angle"),
+        (("--swingarm", "0.7", "--countershaft", "0.08,0.02"), "over-taut (too short to reach) at every angle swept"),
         (("--swingarm", "0.6"), "--swingarm needs --links and --countershaft"),
         (("--png", "x.png"), "--png needs --swingarm"),
         (("--swingarm", "0", "--countershaft", "0.08,0.02"), "--swingarm: must be a positive length in m"),

@@ -226,10 +226,11 @@ def duty(path: Path) -> Path:
 
 
 def test_select_ranks_by_energy_lost(tmp_path: Path) -> None:
-    out = cli("select", "--ratio", "2.3..2.6", "--duty", str(duty(tmp_path / "duty.csv")), "--json")
+    wide = ("--driving", "13..20", "--driven", "30..50")
+    out = cli("select", "--final-drive-ratio", "2.3..2.6", "--duty", str(duty(tmp_path / "duty.csv")), *wide, "--json")
     assert out.returncode == 0, out.stderr
     rows = json.loads(out.stdout)
-    assert rows and all(2.3 <= r["ratio"] <= 2.6 for r in rows)
+    assert rows and all(2.3 <= r["final_drive_ratio"] <= 2.6 for r in rows)
     lost = [r["energy_lost_J"] for r in rows]
     assert lost == sorted(lost)
     # Energy balance of each candidate: lost = in x (1 - mean efficiency).
@@ -240,7 +241,7 @@ def test_select_ranks_by_energy_lost(tmp_path: Path) -> None:
     by_pair = {(r["driving_teeth"], r["driven_teeth"]): r for r in rows}
     assert by_pair[(18, 45)]["energy_lost_J"] < by_pair[(16, 40)]["energy_lost_J"]
     assert by_pair[(16, 40)]["in_envelope"] and not by_pair[(14, 35)]["in_envelope"]
-    text = cli("select", "--ratio", "2.3..2.6", "--duty", str(tmp_path / "duty.csv"))
+    text = cli("select", "--final-drive-ratio", "2.3..2.6", "--duty", str(tmp_path / "duty.csv"))
     assert "16/40" in text.stdout
 
 
@@ -248,7 +249,7 @@ def test_select_ranks_a_bags_engine_topics(tmp_path: Path) -> None:
     """A bag's duty cycle goes through chain-bag duty (the ROS package reads
     bags, the core does not)."""
     bag = ROOT / "bags" / "ride_cycle.mcap"
-    refused = cli("select", "--ratio", "2.3..2.6", "--duty", str(bag))
+    refused = cli("select", "--final-drive-ratio", "2.3..2.6", "--duty", str(bag))
     assert refused.returncode == 2 and "chain-bag duty" in refused.stderr
     written = subprocess.run(
         [executable("chain_drive", "chain-bag"), "duty", str(bag), "-o", str(tmp_path / "ride.csv")],
@@ -260,7 +261,7 @@ def test_select_ranks_a_bags_engine_topics(tmp_path: Path) -> None:
     assert written.returncode == 0, written.stderr
     out = cli(
         "select",
-        "--ratio",
+        "--final-drive-ratio",
         "2.3..2.6",
         "--duty",
         str(tmp_path / "ride.csv"),
@@ -275,9 +276,9 @@ def test_select_ranks_a_bags_engine_topics(tmp_path: Path) -> None:
 
 
 def test_select_bad_input(tmp_path: Path) -> None:
-    assert cli("select", "--ratio", "9..10", "--duty", str(duty(tmp_path / "d.csv"))).returncode == 2
-    assert cli("select", "--ratio", "abc", "--duty", str(tmp_path / "d.csv")).returncode == 2
+    assert cli("select", "--final-drive-ratio", "9..10", "--duty", str(duty(tmp_path / "d.csv"))).returncode == 2
+    assert cli("select", "--final-drive-ratio", "abc", "--duty", str(tmp_path / "d.csv")).returncode == 2
     (tmp_path / "bad.csv").write_text("time_s,speed\n0,1\n")
-    out = cli("select", "--ratio", "2..3", "--duty", str(tmp_path / "bad.csv"))
+    out = cli("select", "--final-drive-ratio", "2..3", "--duty", str(tmp_path / "bad.csv"))
     assert out.returncode == 2 and "missing column(s) speed_rad_s, torque_Nm" in out.stderr
     assert PARAMS_FILE.exists()

@@ -30,6 +30,73 @@ TENSION_EFFICIENCY_KEYS = ("c01", "c1", "c2", "c02", "c3", "c4")
 SLACK_KEYS = ("n", "a", "b", "c", "d")
 
 
+# What each constant multiplies, the data column that must vary for it to be
+# fitted (None: none need), and the data that would pin it down.
+ROLES: dict[str, tuple[str, str | None, str]] = {
+    "efficiency.c": ("the constant term", None, "add points, or measure with less noise"),
+    "efficiency.m1": ("the speed term C_p^m2 w_p", "speed", "add points at other speeds"),
+    "efficiency.m2": ("the torque exponent", "torque", "add points at other torques"),
+    "efficiency.a1": ("the driving-teeth term", "n1", "add points with other driving teeth"),
+    "efficiency.a2": ("the driven-teeth term", "n2", "add points with other driven teeth"),
+    "slack_tension.n": ("the torque exponent", "torque", "add points at other torques"),
+    "slack_tension.a": ("the speed-squared term", "speed", "add points at other speeds"),
+    "slack_tension.b": ("the speed term", "speed", "add points at other speeds"),
+    "slack_tension.c": ("the term at rest", None, "add points at low speed"),
+    "slack_tension.d": ("the driving-teeth factor (N1 - d)", "n1", "add points with other driving teeth"),
+    "tension_efficiency.c01": (
+        "the constant term of k1",
+        None,
+        "add points, or measure the span tensions with less noise",
+    ),
+    "tension_efficiency.c1": ("N1 in k1", "n1", "add points with other driving teeth"),
+    "tension_efficiency.c2": ("N2 in k1", "n2", "add points with other driven teeth"),
+    "tension_efficiency.c02": (
+        "the efficiency in k2",
+        "efficiency",
+        "add points of other efficiency, or measure the span tensions with less noise",
+    ),
+    "tension_efficiency.c3": ("N1 in k2", "n1", "add points with other driving teeth"),
+    "tension_efficiency.c4": ("N2 in k2", "n2", "add points with other driven teeth"),
+}
+COLUMN_NAMES = {
+    "speed": "speed",
+    "torque": "torque",
+    "n1": "driving teeth",
+    "n2": "driven teeth",
+    "efficiency": "efficiency",
+}
+UNDETERMINED_RELATIVE_ERROR = 0.5
+"""A constant whose standard error is at least this share of its value is
+not determined by the data: its sign is within two sigma of chance."""
+
+
+def determination_notes(result: FitResult, data: Data) -> dict[str, str]:
+    """For each fitted constant the data leave undetermined, why and what
+    data would pin it down: the data do not vary what it multiplies, or
+    its standard error is comparable to or larger than its value."""
+    notes: dict[str, str] = {}
+    for name, value in result.values.items():
+        if not isinstance(value, float) or name not in ROLES:
+            continue
+        role, column, remedy = ROLES[name]
+        if name in result.kept:
+            notes[name] = f"{name} kept: the data do not vary the {COLUMN_NAMES[column or '']} ({role})"
+            continue
+        if column is not None and np.ptp(getattr(data, column)) == 0:
+            notes[name] = (
+                f"{name} undetermined: it multiplies {role}, and the data do not vary the {COLUMN_NAMES[column]}: "
+                f"{remedy}"
+            )
+            continue
+        error = result.standard_errors.get(name)
+        if error is not None and error >= UNDETERMINED_RELATIVE_ERROR * abs(value):
+            notes[name] = (
+                f"{name} undetermined: its standard error {error:.3g} is comparable to its value {value:.3g}; "
+                f"it multiplies {role}: {remedy}"
+            )
+    return notes
+
+
 class CalibrationError(ValueError):
     """Data that cannot be fitted, or a fit that failed."""
 
@@ -76,13 +143,21 @@ class FitResult:
     standard_errors: dict[str, float] = field(default_factory=dict)
     """One-sigma uncertainty of each fitted constant, from the residuals and
     the Jacobian at the solution: sigma^2 (J^T J)^-1."""
+    kept: frozenset[str] = frozenset()
+    """Constants held at their start value, since the data cannot fit them."""
 
 
 def _standard_errors(jacobian: FloatArray, residuals: FloatArray, keys: list[str]) -> dict[str, float]:
     dof = max(len(residuals) - len(keys), 1)
     sigma2 = float(residuals @ residuals) / dof
+    # Columns scaled to unit norm first: the constants differ by ten orders
+    # of magnitude, and unscaled, pinv would drop the direction of a
+    # trade-off (eq. 12's scale against d) as rounding, hiding its error.
+    scale = np.linalg.norm(jacobian, axis=0)
+    scale[scale == 0.0] = 1.0
+    scaled = jacobian / scale
     try:
-        cov = np.linalg.pinv(jacobian.T @ jacobian) * sigma2
+        cov = np.linalg.pinv(scaled.T @ scaled) * sigma2 / np.outer(scale, scale)
     except np.linalg.LinAlgError:
         return {}
     return {k: float(math.sqrt(max(cov[i, i], 0.0))) for i, k in enumerate(keys)}
@@ -151,15 +226,14 @@ def _fit_efficiency(data: Data, base: ChainParams) -> FitResult:
             lower[i], upper[i] = x0[i] - 1e-9, x0[i] + 1e-9
     x, jac, res = _solve(lambda p: eq8(p) - eta_pct, x0, lower, upper, "eq. 8", len(data))
     values: dict[str, float | str] = {f"efficiency.{k}": float(v) for k, v in zip(EFFICIENCY_KEYS, x, strict=True)}
-    errors = _standard_errors(jac, res, [f"efficiency.{k}" for k in EFFICIENCY_KEYS])
-    report = [_errors("efficiency (eq. 8)", eq8(x), eta_pct)]
-    if not all(teeth_vary):
-        report.append(
-            "teeth: "
-            + ", ".join(name for name, vary in (("a1", teeth_vary[0]), ("a2", teeth_vary[1])) if not vary)
-            + " kept (the data do not vary those teeth)"
-        )
-    return FitResult(values, report, errors)
+    kept = frozenset(f"efficiency.{name}" for name, vary in (("a1", teeth_vary[0]), ("a2", teeth_vary[1])) if not vary)
+    # A kept constant has no standard error: the fit did not move it.
+    errors = {
+        k: v
+        for k, v in _standard_errors(jac, res, [f"efficiency.{k}" for k in EFFICIENCY_KEYS]).items()
+        if k not in kept
+    }
+    return FitResult(values, [_errors("efficiency (eq. 8)", eq8(x), eta_pct)], errors, kept)
 
 
 def _fit_slack_tension(data: Data, slack: FloatArray, base: ChainParams, result: FitResult) -> None:

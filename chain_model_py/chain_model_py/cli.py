@@ -2,7 +2,8 @@
 
 Exit status: 0 on success, 2 for bad arguments or parameters or a file that
 cannot be read or written (one line on standard error saying what is
-wrong), 1 for other failures.  Every file written appears whole or
+wrong), 1 for other failures and for ``dynamics`` on a loop rate whose
+step is unstable (one line saying the rate or stiffness that is stable).  Every file written appears whole or
 not at all.
 """
 
@@ -18,9 +19,10 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from . import design, dynamics, geometry, swingarm
-from .cases import CASES
+from .cases import CASES, REFERENCES, Reference
 from .cliargs import (
     MAX_GRID_POINTS,
     MAX_TEETH_EVALUATIONS,
@@ -31,6 +33,7 @@ from .cliargs import (
     grid,
     links_type,
     pitch_type,
+    points,
     ratio_range,
     teeth_driven,
     teeth_driving,
@@ -43,6 +46,7 @@ from .paramfile import DEFAULTS_HEADER, ParameterFileError, load_params, paramet
 from .specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError
 
 DEFAULT_PARAMS = os.path.join("params", "chain_drive.yaml")
+FIT_SAMPLE = os.path.join("params", "fit_sample.csv")
 # Sane bounds for `dynamics`, to catch a slipped exponent: from a bare shaft
 # (1e-6 kg*m^2) to a truck on a roller dyno; the rate is the node's rate_hz
 # (default and range as in chain_drive's ros_params, which the core cannot import).
@@ -136,7 +140,8 @@ def cmd_geometry(args: argparse.Namespace) -> int:
     out: dict[str, Any] = {
         "driving_pitch_radius_m": geometry.pitch_radius_m(n1, p),
         "driven_pitch_radius_m": geometry.pitch_radius_m(n2, p),
-        "ratio": geometry.velocity_ratio(n1, n2),
+        "final_drive_ratio": geometry.final_drive_ratio(n1, n2),
+        "velocity_ratio": geometry.velocity_ratio(n1, n2),
         "driving_pitch_polygon_angle_rad": geometry.pitch_polygon_angle_rad(n1),
         "driven_pitch_polygon_angle_rad": geometry.pitch_polygon_angle_rad(n2),
         "driving_chordal_speed_variation": geometry.chordal_speed_variation(n1),
@@ -226,7 +231,9 @@ def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout
 
 def _swingarm_sweep(args: argparse.Namespace) -> int:
     """Centre distance, slack, clearance and the chain force against the
-    swingarm angle: the chain-growth plot."""
+    swingarm angle: the chain-growth plot.  Angles where the chain is
+    over-taut are marked and get no slack or force (a chain that does not
+    reach has no sag, and its tension is not the model's)."""
     if args.links is None or args.countershaft is None:
         raise UsageError("chain-model geometry: --swingarm needs --links and --countershaft X,Z")
     angles_deg = np.array(args.angles if args.angles is not None else grid(SWINGARM_ANGLES_DEG))
@@ -237,6 +244,7 @@ def _swingarm_sweep(args: argparse.Namespace) -> int:
         raise UsageError(
             f"chain-model geometry: swingarm angles must be within +-{limit_deg:g} deg (the axle behind the pivot)"
         )
+    theta = np.radians(angles_deg)
     try:
         layout = swingarm.SwingarmLayout(
             args.countershaft[0],
@@ -248,50 +256,78 @@ def _swingarm_sweep(args: argparse.Namespace) -> int:
             args.pitch,
         )
         tight, slack, source = _swingarm_tensions(args, layout)
-        g = swingarm.swingarm_geometry(layout, np.radians(angles_deg), tight, slack)
+        over = swingarm.over_taut(layout, theta)
+        band = swingarm.over_taut_angles_rad(layout)
+        if np.all(over):
+            assert band is not None  # over-taut somewhere means a band
+            raise UsageError(
+                f"chain-model geometry: the chain of {layout.links} links is over-taut (too short to reach) at every "
+                f"angle swept; it is over-taut from {math.degrees(band[0]):.2f} to {math.degrees(band[1]):.2f} deg: "
+                "sweep other angles, or give more --links"
+            )
+        g = swingarm.swingarm_geometry(layout, theta[~over], tight, slack)
     except ValueError as exc:
         raise UsageError(f"chain-model geometry: {exc}") from None
-    force_x, force_z = np.asarray(g.force_x_N), np.asarray(g.force_z_N)
-    moment = np.asarray(g.moment_about_pivot_Nm)
+
+    def swept(values: Any) -> npt.NDArray[np.float64]:
+        """Values of the angles where the chain reaches, NaN where it is over-taut."""
+        full = np.full(angles_deg.shape, np.nan)
+        full[~over] = np.asarray(values)
+        return full
+
+    axle_x, axle_z = swingarm.rear_axle_position_m(layout.swingarm_length_m, theta)
+    center = np.asarray(swingarm.swingarm_center_distance_m(layout, theta))
+    force_x, force_z = swept(g.force_x_N), swept(g.force_z_N)
+    moment = swept(g.moment_about_pivot_Nm)
     columns: dict[str, Any] = {
         "swingarm_angle_deg": angles_deg,
-        "axle_x_m": np.asarray(g.axle_x_m),
-        "axle_z_m": np.asarray(g.axle_z_m),
-        "center_distance_m": np.asarray(g.center_distance_m),
-        "extra_length_m": np.asarray(g.extra_length_m),
-        "sag_m": np.asarray(g.sag_m),
-        "clearance_m": np.asarray(g.clearance_m),
+        "axle_x_m": np.asarray(axle_x),
+        "axle_z_m": np.asarray(axle_z),
+        "center_distance_m": center,
+        "extra_length_m": np.asarray(swingarm.chain_extra_length_m(layout, center)),
+        "sag_m": swept(g.sag_m),
+        "clearance_m": swept(g.clearance_m),
         "force_x_N": force_x,
         "force_z_N": force_z,
         "force_line_angle_deg": np.degrees(np.arctan2(force_z, force_x)),
         # Signed distance of the resultant's line of action from the pivot: M_y = arm * |F|.
         "force_line_arm_m": moment / np.hypot(force_x, force_z),
         "moment_about_pivot_Nm": moment,
-        "axle_force_moment_about_pivot_Nm": np.asarray(g.axle_force_moment_about_pivot_Nm),
+        "axle_force_moment_about_pivot_Nm": swept(g.axle_force_moment_about_pivot_Nm),
+        "over_taut": over.astype(np.float64),
     }
-    taut_point = swingarm.max_center_distance_angle_rad(layout)
-    band = swingarm.over_taut_angles_rad(layout)
+    tightest = swingarm.max_center_distance_angle_rad(layout)
     taut_c = geometry.center_distance_m(layout.links, layout.driving_teeth, layout.driven_teeth, layout.pitch_m)
+    max_c = swingarm.max_center_distance_m(layout)
     summary: dict[str, Any] = {
         "tight_tension_N": tight,
         "slack_tension_N": slack,
         "tensions_from": source,
         "taut_center_distance_m": taut_c,
-        "max_center_distance_m": swingarm.max_center_distance_m(layout),
-        "max_center_distance_angle_deg": math.degrees(taut_point),
+        "max_center_distance_m": max_c,
+        "max_center_distance_angle_deg": math.degrees(tightest),
         "over_taut_angles_deg": None if band is None else [math.degrees(a) for a in band],
+        "over_taut_count": int(np.count_nonzero(over)),
     }
     if args.csv:
         with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
             f.write(f"# written by: chain-model {' '.join(args.argv)}\n")
+            f.write("# over_taut 1: the chain is too short to reach there; its slack and force columns are nan\n")
             f.write(",".join(columns) + "\n")
             for i in range(angles_deg.size):
                 f.write(",".join(f"{float(v[i]):.9g}" for v in columns.values()) + "\n")
     if args.png:
+        from .plots import swingarm_figure, written_png
+
+        title = (
+            f"{layout.driving_teeth}/{layout.driven_teeth}, {layout.links} links; T_t {tight:.0f} N, T_s {slack:.0f} N"
+        )
         with output_file(args.png) as path:
-            _swingarm_png(path, columns, summary, layout)
+            written_png(swingarm_figure(columns, summary, title), path)
     if args.json:
-        print(json.dumps({**summary, **{k: [float(x) for x in v] for k, v in columns.items()}}, indent=2))
+        finite = {k: [float(x) if math.isfinite(x) else None for x in v] for k, v in columns.items()}
+        finite["over_taut"] = [bool(x) for x in over]
+        print(json.dumps({**summary, **finite}, indent=2))
         return 0
     print(
         f"{layout.driving_teeth}/{layout.driven_teeth} sprockets, {layout.links} links of "
@@ -299,67 +335,49 @@ def _swingarm_sweep(args: argparse.Namespace) -> int:
         f"from the pivot, swingarm {layout.swingarm_length_m:g} m"
     )
     print(f"span tensions: T_t {tight:.2f} N (upper), T_s {slack:.2f} N (lower), from {source}")
-    print(
-        f"taut point: swingarm angle {math.degrees(taut_point):.2f} deg, centre distance "
-        f"{summary['max_center_distance_m'] * 1000:.2f} mm; the chain is taut at {taut_c * 1000:.2f} mm, "
-        + (
-            "so it never goes taut"
-            if band is None
-            else f"over-taut from {math.degrees(band[0]):.2f} to {math.degrees(band[1]):.2f} deg"
-        )
-    )
+    print(_tightest_point_line(layout, tightest, max_c, taut_c, band))
     print("  ".join(f"{label:>{int(fmt.split('.')[0])}}" for _, label, _, fmt in SWINGARM_COLUMNS))
     for i in range(angles_deg.size):
-        print("  ".join(f"{float(columns[key][i]) * scale:{fmt}}" for key, _, scale, fmt in SWINGARM_COLUMNS))
+        row = "  ".join(
+            f"{value * scale:{fmt}}"
+            if math.isfinite(value := float(columns[key][i]))
+            else f"{'-':>{fmt.split('.')[0]}}"
+            for key, _, scale, fmt in SWINGARM_COLUMNS
+        )
+        print(row + ("  over-taut" if over[i] else ""))
+    if np.any(over):
+        print(f"over-taut: {np.count_nonzero(over)} of {over.size} angles (no slack, no force there)")
     for path in (args.csv, args.png):
         if path:
             print(f"wrote {path}")
     return 0
 
 
-def _swingarm_png(path: str, columns: dict[str, Any], summary: dict[str, Any], layout: swingarm.SwingarmLayout) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")  # files only, no display
-    import matplotlib.pyplot as plt
-
-    theta = columns["swingarm_angle_deg"]
-    fig, axes = plt.subplots(4, 1, figsize=(8, 10), sharex=True)
-    a, b, c, d = axes
-    a.plot(theta, 1000 * columns["center_distance_m"], label="centre distance C")
-    a.axhline(1000 * summary["taut_center_distance_m"], color="r", ls="--", label="taut chain")
-    a.set_ylabel("C, mm")
-    b.plot(theta, 1000 * columns["clearance_m"], label="clearance 2h")
-    b.plot(theta, 1000 * columns["sag_m"], label="mid-span sag h")
-    b.axhline(20.0, color="0.5", ls=":", label="paper's fit: 20 mm")
-    b.set_ylabel("slack span, mm")
-    c.plot(theta, 1000 * columns["force_line_arm_m"], label="line of action from pivot")
-    c.set_ylabel("arm, mm")
-    c2 = c.twinx()
-    c2.plot(theta, columns["force_line_angle_deg"], color="C1", label="line angle above x")
-    c2.set_ylabel("line angle, deg")
-    c2.legend(fontsize=8, loc="upper center")
-    d.plot(theta, columns["moment_about_pivot_Nm"], label="span forces on their lines")
-    d.plot(theta, columns["axle_force_moment_about_pivot_Nm"], ls="--", label="force moved to the axle")
-    d.set_ylabel("M_y about pivot, N·m")
-    d.set_xlabel("swingarm angle θ, deg (about +y; positive raises the axle)")
-    for ax in axes:
-        ax.axvline(summary["max_center_distance_angle_deg"], color="r", lw=0.6)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8, loc="lower center" if ax is c else "upper left")
-    a.text(summary["max_center_distance_angle_deg"], a.get_ylim()[0], " taut point", color="r", va="bottom", fontsize=8)
-    a.set_title(
-        f"{layout.driving_teeth}/{layout.driven_teeth}, {layout.links} links; T_t {summary['tight_tension_N']:.0f} N, "
-        f"T_s {summary['slack_tension_N']:.0f} N"
+def _tightest_point_line(
+    layout: swingarm.SwingarmLayout,
+    tightest_rad: float,
+    max_center_m: float,
+    taut_center_m: float,
+    band: tuple[float, float] | None,
+) -> str:
+    """Where the chain is tightest, and whether it is ever taut there."""
+    where = f"swingarm angle {math.degrees(tightest_rad):.2f} deg, centre distance {max_center_m * 1000:.2f} mm"
+    if band is None:
+        spare = float(swingarm.chain_extra_length_m(layout, max_center_m))
+        return (
+            f"tightest point: {where}; a taut chain needs {taut_center_m * 1000:.2f} mm, so the chain is slack at "
+            f"every angle ({spare * 1000:.3f} mm of chain to spare at the tightest point)"
+        )
+    return (
+        f"taut point: {where}; a taut chain needs {taut_center_m * 1000:.2f} mm, so the chain is over-taut from "
+        f"{math.degrees(band[0]):.2f} to {math.degrees(band[1]):.2f} deg"
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def cmd_cases(args: argparse.Namespace) -> int:
     """The paper's validation cases and the operating points a simulator
-    meets outside the fitted envelope, in one table."""
+    meets outside the fitted envelope, in one table; under each case that
+    has published values, those values and the computed minus them."""
     base = params_from_args(args)
     print(
         f"{'case':<24} {'set':>6} {'w_p':>7} {'C_p':>7} {'eta %':>7} {'eta_T':>8} {'T_s N':>8} {'T_t N':>8} "
@@ -374,7 +392,26 @@ def cmd_cases(args: argparse.Namespace) -> int:
             f"{r.slack_tension_N:8.2f} {r.tight_tension_N:8.2f} {r.wheel_torque_Nm:8.2f} {r.loss_power_W:8.1f}  "
             f"{flag.strip() or 'in envelope'}"
         )
+        computed = (100 * r.efficiency, r.tension_efficiency, r.slack_tension_N, r.tight_tension_N)
+        for ref in REFERENCES.get((name, speed, torque), ()):
+            print(f"  {ref.source:<45} " + _against(ref, computed))
+    print("under a case: its published values, and the computed minus them")
     return 0
+
+
+def _against(ref: Reference, computed: tuple[float, float, float, float]) -> str:
+    """The reference's values under the table's columns, then computed - published."""
+    published, differences = [], []
+    for value, mine, fmt, width in zip(
+        (ref.efficiency_percent, ref.tension_efficiency, ref.slack_tension_N, ref.tight_tension_N),
+        computed,
+        (".3f", ".5f", ".2f", ".2f"),
+        (7, 8, 8, 8),
+        strict=True,
+    ):
+        published.append(f"{'-':>{width}}" if value is None else f"{value:{width}{fmt}}")
+        differences.append(f"{'-':>{width}}" if value is None else f"{mine - value:+{width}{fmt}}")
+    return " ".join(published) + "  difference " + " ".join(differences)
 
 
 def cmd_map(args: argparse.Namespace) -> int:
@@ -420,6 +457,9 @@ def _check_map_size(args: argparse.Namespace, driving: int, driven: int) -> None
 
 def _efficiency_map(args: argparse.Namespace, model: ChainModel) -> None:
     p = model.params
+    if len(args.speeds) == 1 or len(args.torques) == 1:
+        _efficiency_line(args, model)
+        return
     table = tabulate_efficiency(model, args.speeds, args.torques)
     if args.csv:
         comment = (
@@ -429,16 +469,56 @@ def _efficiency_map(args: argparse.Namespace, model: ChainModel) -> None:
         with output_file(args.csv) as path:
             table.to_csv(path, comment)
     if args.png:
-        from .plots import efficiency_map_png
+        from .plots import efficiency_map_figure, written_png
 
         with output_file(args.png) as path:
-            efficiency_map_png(
-                path,
+            figure = efficiency_map_figure(
                 np.array(args.speeds),
                 np.array(args.torques),
                 np.array(table.efficiency),
                 f"efficiency, {p.driving_teeth}/{p.driven_teeth} sprockets (eq. 8)",
+                p.envelope,
             )
+            written_png(figure, path)
+
+
+def _efficiency_line(args: argparse.Namespace, model: ChainModel) -> None:
+    """The efficiency against speed at one torque, or against torque at one
+    speed: a map with one row or column is a line."""
+    p, envelope = model.params, model.params.envelope
+    speeds, torques = np.array(args.speeds), np.array(args.torques)
+    w, c = np.meshgrid(speeds, torques, indexing="ij")
+    eta = model.fitted_efficiency_array(w.ravel(), c.ravel())
+    if args.csv:
+        with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
+            f.write(
+                f"# efficiency of the {p.driving_teeth}/{p.driven_teeth} pair (fraction) along a line: one speed or "
+                "torque (a map the model reads needs two of each)\n"
+                f"# written by: chain-model {' '.join(args.argv)}\nspeed_rad_s,torque_Nm,efficiency\n"
+            )
+            f.writelines(f"{a:g},{b:g},{e:.9f}\n" for a, b, e in zip(w.ravel(), c.ravel(), eta, strict=True))
+    if args.png:
+        from .plots import efficiency_line_figure, written_png
+
+        pair = f"{p.driving_teeth}/{p.driven_teeth} sprockets"
+        if len(torques) == 1:
+            figure = efficiency_line_figure(
+                speeds,
+                eta,
+                "driving-sprocket speed, rad/s",
+                (0.0, envelope.speed_max),
+                f"efficiency at {torques[0]:g} N·m, {pair} (eq. 8)",
+            )
+        else:
+            figure = efficiency_line_figure(
+                torques,
+                eta,
+                "driving-sprocket torque, N·m",
+                (envelope.torque_min, max(float(torques[-1]), envelope.torque_min)),
+                f"efficiency at {speeds[0]:g} rad/s, {pair} (eq. 8)",
+            )
+        with output_file(args.png) as path:
+            written_png(figure, path)
 
 
 def _teeth_map(args: argparse.Namespace, params: ChainParams, driving: range, driven: range) -> None:
@@ -446,16 +526,24 @@ def _teeth_map(args: argparse.Namespace, params: ChainParams, driving: range, dr
     by_n1, by_n2 = design.efficiency_against_teeth(params, pairs, driving, driven)
     if args.csv:
         with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
-            f.write("speed_rad_s,torque_Nm,axis,teeth,efficiency\n")
+            f.write(
+                f"# axis driving: N1 varied, N2 held at {params.reference_driven_teeth}; "
+                f"axis driven: N2 varied, N1 held at {params.reference_driving_teeth}\n"
+                "speed_rad_s,torque_Nm,axis,teeth,efficiency\n"
+            )
             for (w, c), r1, r2 in zip(pairs, by_n1, by_n2, strict=True):
                 f.writelines(f"{w:g},{c:g},driving,{n},{e:.9f}\n" for n, e in zip(driving, r1, strict=True))
                 f.writelines(f"{w:g},{c:g},driven,{n},{e:.9f}\n" for n, e in zip(driven, r2, strict=True))
     if args.png:
-        from .plots import teeth_png
+        from .plots import teeth_figure, written_png
 
         labels = [f"{w:g} rad/s, {c:g} N*m" for w, c in pairs]
+        held = (params.reference_driving_teeth, params.reference_driven_teeth)
         with output_file(args.png) as path:
-            teeth_png(path, list(driving), list(driven), by_n1, by_n2, labels)
+            written_png(
+                teeth_figure(list(driving), list(driven), by_n1, by_n2, labels, held, params.envelope),
+                path,
+            )
 
 
 def _slack_map(args: argparse.Namespace, params: ChainParams, driving: range) -> None:
@@ -463,14 +551,15 @@ def _slack_map(args: argparse.Namespace, params: ChainParams, driving: range) ->
     slack = design.slack_against_speed(params, np.array(args.speeds), driving, torque)
     if args.csv:
         with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
+            f.write(f"# slack-span tension, N, at {torque:g} N*m (eq. 12), N2 = {params.reference_driven_teeth}\n")
             f.write("speed_rad_s," + ",".join(f"N1={n}" for n in driving) + "\n")
             for i, w in enumerate(args.speeds):
                 f.write(f"{w:g}," + ",".join(f"{slack[j, i]:.6f}" for j in range(len(driving))) + "\n")
     if args.png:
-        from .plots import slack_png
+        from .plots import slack_figure, written_png
 
         with output_file(args.png) as path:
-            slack_png(path, np.array(args.speeds), list(driving), slack, torque)
+            written_png(slack_figure(np.array(args.speeds), list(driving), slack, torque, params.envelope), path)
 
 
 def cmd_fit(args: argparse.Namespace) -> int:
@@ -498,9 +587,13 @@ def cmd_fit(args: argparse.Namespace) -> int:
         load_params(path)  # the file must load as it is written
     for line in result.report:
         print(line)
+    notes = calibration.determination_notes(result, data)
     for name, value in result.values.items():
         error = result.standard_errors.get(name)
-        print(f"  {name} = {value!r}" + (f"  (± {error:.3g})" if error is not None else ""))
+        mark = "  UNDETERMINED" if name in notes and name not in result.kept else ""
+        print(f"  {name} = {value!r}" + (f"  (± {error:.3g})" if error is not None else "") + mark)
+    for note in notes.values():
+        print(f"note: {note}")
     print(f"wrote {args.output} (every other parameter keeps its default)")
     return 0
 
@@ -527,21 +620,40 @@ def cmd_select(args: argparse.Namespace) -> int:
             f"chain-model select: {args.duty} is a bag; write its duty cycle first with "
             f"`chain-bag duty {args.duty} -o duty.csv`"
         )
+    e = base.envelope
+    fitted = f"{e.driving_teeth_min}..{e.driving_teeth_max} x {e.driven_teeth_min}..{e.driven_teeth_max}"
+    driving = (e.driving_teeth_min, e.driving_teeth_max) if args.driving is None else args.driving
+    driven = (e.driven_teeth_min, e.driven_teeth_max) if args.driven is None else args.driven
     duty = design.read_duty_csv(args.duty)
-    results = design.select_pairs(base, duty, args.ratio, args.driving, args.driven)
+    results = design.select_pairs(base, duty, args.final_drive_ratio, driving, driven)
+    if args.fitted_only:
+        results = [r for r in results if r.in_envelope]
+        if not results:
+            raise UsageError(
+                f"chain-model select: no pair with final-drive ratio in {args.final_drive_ratio[0]:g}.."
+                f"{args.final_drive_ratio[1]:g} lies in the fitted range ({fitted} teeth); "
+                "drop --fitted-only to rank extrapolated pairs"
+            )
     if args.json:
         print(json.dumps([r.__dict__ for r in results], indent=2))
         return 0
-    print(f"duty: {args.duty}, {duty.time_s[-1] - duty.time_s[0]:.1f} s; ratio = N2/N1")
     print(
-        f"{'pair':>7} {'ratio':>7} {'mean eff %':>10} {'lost kJ':>9} {'peak T_t N':>10} {'fitted range':>12} "
+        f"duty: {args.duty}, {duty.time_s[-1] - duty.time_s[0]:.1f} s; final-drive ratio N2/N1; teeth "
+        f"{driving[0]}..{driving[1]} x {driven[0]}..{driven[1]}; fitted range {fitted}"
+    )
+    print(
+        f"{'pair':>7} {'ratio':>7} {'mean eff %':>10} {'lost kJ':>9} {'peak T_t N':>10} {'sprockets':>12} "
         f"{'outside s':>9}"
     )
     for r in results:
         print(
-            f"{r.driving_teeth:>3}/{r.driven_teeth:<3} {r.ratio:7.3f} {100 * r.mean_efficiency:10.3f} "
-            f"{r.energy_lost_J / 1e3:9.3f} {r.peak_tight_tension_N:10.1f} {'yes' if r.in_envelope else 'no':>12} "
-            f"{r.outside_time_s:9.2f}"
+            f"{r.driving_teeth:>3}/{r.driven_teeth:<3} {r.final_drive_ratio:7.3f} {100 * r.mean_efficiency:10.3f} "
+            f"{r.energy_lost_J / 1e3:9.3f} {r.peak_tight_tension_N:10.1f} "
+            f"{'fitted' if r.in_envelope else 'EXTRAPOLATED':>12} {r.outside_time_s:9.2f}"
+        )
+    if any(not r.in_envelope for r in results):
+        print(
+            "EXTRAPOLATED: teeth outside the fitted range, where eq. 8 is not backed by data (--fitted-only drops them)"
         )
     return 0
 
@@ -553,7 +665,7 @@ def cmd_dynamics(args: argparse.Namespace) -> int:
     d = dynamics.drive_dynamics(params, args.engine_inertia, args.vehicle_inertia, args.rate_hz)
     if args.json:
         print(json.dumps(dataclasses.asdict(d), indent=2))
-        return 0
+        return _step_verdict(params, d, args.rate_hz)
     lash_mm = 1e3 * params.drive.lash
     rows = [
         (
@@ -624,7 +736,36 @@ def cmd_dynamics(args: argparse.Namespace) -> int:
     width = max(len(k) for k, _ in rows)
     for key, value in rows:
         print(f"{key:<{width}}  {value}")
-    return 0
+    return _step_verdict(params, d, args.rate_hz)
+
+
+def _step_verdict(params: ChainParams, d: dynamics.DriveDynamics, rate_Hz: float) -> int:
+    """0 when the tick is stable; else one line on what would make it so, and 1."""
+    if d.tick_is_stable:
+        return 0
+    fix = dynamics.step_fix(params, d)
+    unit = PARAMETER_SPECS[fix.parameter].unit
+    # Rounded outwards, so that the figure printed is itself a fix.
+    rate = _rounded(fix.min_stable_rate_Hz * (1.0 + 1e-9), math.ceil)
+    stiffness = (
+        f", or lower {fix.parameter} to below {_rounded(fix.max_stable_stiffness, math.floor):.5g} {unit}"
+        if fix.max_stable_stiffness is not None
+        else f" (no {fix.parameter} would do at this rate: {fix.damping_parameter} alone is too much for it)"
+    )
+    print(
+        f"chain-model dynamics: UNSTABLE: the {1e3 * d.tick_s:.4g} ms tick at {rate_Hz:g} Hz is beyond the largest "
+        f"stable step, {1e3 * d.max_stable_step_s:.4g} ms (set by the {d.step_limit_mode} mode): raise rate_hz to at "
+        f"least {rate:.5g} Hz{stiffness}",
+        file=sys.stderr,
+    )
+    return 1
+
+
+def _rounded(value: float, direction: Callable[[float], int]) -> float:
+    """``value`` to five significant digits, rounded by ``direction``
+    (math.ceil or math.floor)."""
+    scale = 10.0 ** (4 - math.floor(math.log10(abs(value))))
+    return direction(value * scale) / scale
 
 
 def _mode(rad_s: float, hz: float, ratio: float) -> str:
@@ -716,7 +857,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--json", action="store_true", help="print one JSON object")
     ev.set_defaults(func=cmd_eval)
 
-    geo = sub.add_parser("geometry", help="pitch radii, ratio and centre distance of a sprocket pair")
+    geometry_help = (
+        "pitch radii, final-drive ratio N2/N1 (and the paper's velocity ratio tau = N1/N2) and centre distance "
+        "of a sprocket pair"
+    )
+    geo = sub.add_parser("geometry", help=geometry_help, description=geometry_help[0].upper() + geometry_help[1:] + ".")
     geo.add_argument("--driving-teeth", type=teeth_driving, required=True, metavar="N")
     geo.add_argument("--driven-teeth", type=teeth_driven, required=True, metavar="N")
     geo.add_argument("--links", type=links_type, metavar="L", help="chain links, for the centre distance")
@@ -790,17 +935,17 @@ def build_parser() -> argparse.ArgumentParser:
     sprocket_options(mp)
     mp.add_argument(
         "--speeds",
-        type=grid,
+        type=points,
         default=grid("50:1000:20"),
         metavar="GRID",
-        help="speeds, rad/s: START:STOP:COUNT or A,B,C (default 50:1000:20)",
+        help="speeds, rad/s: START:STOP:COUNT, A,B,C or A (default 50:1000:20)",
     )
     mp.add_argument(
         "--torques",
-        type=grid,
+        type=points,
         default=grid("20:200:10"),
         metavar="GRID",
-        help="torques, N*m (default 20:200:10; slack: the first)",
+        help="torques, N*m (default 20:200:10; slack: the first). One speed or one torque gives a line",
     )
     mp.add_argument(
         "--driving-range",
@@ -820,7 +965,14 @@ def build_parser() -> argparse.ArgumentParser:
     mp.add_argument("--png", metavar="FILE", help="the figure")
     mp.set_defaults(func=cmd_map)
 
-    ft = sub.add_parser("fit", help="fit eq. 8, 11 and 12 to data and write a parameter file")
+    ft = sub.add_parser(
+        "fit",
+        help="fit eq. 8, 11 and 12 to data and write a parameter file",
+        description="Fit eq. 8, 11 and 12 to data and write a parameter file; constants the data do not "
+        "determine are marked, with the data that would.",
+        epilog=f"example: chain-model fit {FIT_SAMPLE} -o mine.yaml ({FIT_SAMPLE}: the paper's equations on "
+        "its envelope plus stated noise, see its header)",
+    )
     params_option(ft)
     ft.add_argument(
         "data",
@@ -837,7 +989,13 @@ def build_parser() -> argparse.ArgumentParser:
 
     sel = sub.add_parser("select", help="rank sprocket pairs by the energy lost over a duty cycle")
     params_option(sel)
-    sel.add_argument("--ratio", type=ratio_range, required=True, metavar="LO..HI", help="ratio N2/N1, e.g. 2.3..2.6")
+    sel.add_argument(
+        "--final-drive-ratio",
+        type=ratio_range,
+        required=True,
+        metavar="LO..HI",
+        help="final-drive ratio N2/N1, e.g. 2.3..2.6 (2.5 for 16/40)",
+    )
     sel.add_argument(
         "--duty",
         required=True,
@@ -847,17 +1005,16 @@ def build_parser() -> argparse.ArgumentParser:
     sel.add_argument(
         "--driving",
         type=teeth_range("driving_teeth"),
-        default=(13, 20),
         metavar="A..B",
-        help="driving teeth to try (default 13..20)",
+        help="driving teeth to try (default: the fitted range, envelope.driving_teeth_min..max, 16..18)",
     )
     sel.add_argument(
         "--driven",
         type=teeth_range("driven_teeth"),
-        default=(30, 50),
         metavar="C..D",
-        help="driven teeth to try (default 30..50)",
+        help="driven teeth to try (default: the fitted range, envelope.driven_teeth_min..max, 38..45)",
     )
+    sel.add_argument("--fitted-only", action="store_true", help="drop the pairs with teeth outside the fitted range")
     sel.add_argument("--json", action="store_true")
     sel.set_defaults(func=cmd_select)
 

@@ -7,8 +7,9 @@ from __future__ import annotations
 import argparse
 import itertools
 import math
+import re
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, NoReturn
 
 import numpy as np
@@ -28,11 +29,37 @@ class UsageError(Exception):
     """Bad command-line input: reported on one line, exit status 2."""
 
 
+# A value that starts with a minus and a digit: argparse takes "-30:10:9"
+# for an option, since it is not a plain negative number.
+_NEGATIVE_VALUE = re.compile(r"^-\.?[0-9]")
+
+
 class OneLineParser(argparse.ArgumentParser):
-    """Reports bad arguments as a UsageError, for one line and exit 2."""
+    """Reports bad arguments as a UsageError, for one line and exit 2, and
+    takes ``--angles -30:10:9`` as ``--angles=-30:10:9``."""
 
     def error(self, message: str) -> NoReturn:
         raise UsageError(f"{self.prog}: {message}")
+
+    def parse_known_args(  # type: ignore[override]
+        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
+    ) -> tuple[argparse.Namespace, list[str]]:
+        return super().parse_known_args(self.joined_negative_values(sys.argv[1:] if args is None else args), namespace)
+
+    def joined_negative_values(self, args: Sequence[str]) -> list[str]:
+        """``args`` with each option that takes one value joined by ``=`` to a
+        following value that starts with a minus and a digit."""
+        joined: list[str] = []
+        pending = False
+        for arg in args:
+            if pending and _NEGATIVE_VALUE.match(arg):
+                joined[-1] = f"{joined[-1]}={arg}"
+                pending = False
+                continue
+            action = self._option_string_actions.get(arg)
+            pending = action is not None and action.nargs is None
+            joined.append(arg)
+        return joined
 
 
 def finite_float(text: str) -> float:
@@ -73,7 +100,19 @@ pitch_type = ranged("pitch", finite_float)
 
 
 def grid(text: str) -> tuple[float, ...]:
-    """``START:STOP:COUNT`` (inclusive, evenly spaced) or ``A,B,C``."""
+    """``START:STOP:COUNT`` (inclusive, evenly spaced) or ``A,B,C``: at least
+    two values, increasing."""
+    return _values(text, 2)
+
+
+def points(text: str) -> tuple[float, ...]:
+    """As :func:`grid`, or a single value ``A``: for a map that may be a
+    line across the other axis."""
+    return _values(text, 1)
+
+
+def _values(text: str, minimum: int) -> tuple[float, ...]:
+    form = "START:STOP:COUNT (COUNT >= 2) or A,B,C" + (" or A" if minimum == 1 else "")
     values: tuple[float, ...]
     try:
         if ":" in text:
@@ -85,17 +124,17 @@ def grid(text: str) -> tuple[float, ...]:
             values = tuple(float(x) for x in text.split(","))
             n = len(values)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not START:STOP:COUNT (COUNT >= 2) or A,B,C") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is not {form}") from None
     if n > MAX_GRID_POINTS:
         raise argparse.ArgumentTypeError(f"{text!r}: at most {MAX_GRID_POINTS} values")
 
     def check(values: tuple[float, ...]) -> None:
-        if (
-            len(values) < 2
-            or not all(math.isfinite(v) for v in values)
-            or any(b <= a for a, b in itertools.pairwise(values))
-        ):
-            raise argparse.ArgumentTypeError(f"{text!r}: need at least two finite, increasing values")
+        if not all(math.isfinite(v) for v in values) or any(b <= a for a, b in itertools.pairwise(values)):
+            raise argparse.ArgumentTypeError(f"{text!r}: the values must be finite and increasing")
+        if len(values) < minimum:
+            raise argparse.ArgumentTypeError(
+                f"{text!r}: need at least two values, as START:STOP:COUNT or A,B (e.g. -20:20:41)"
+            )
 
     # The ends are checked before linspace, which would warn about inf on
     # lines of its own; the spread values after, for steps that underflow.

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from .geometry import DEFAULT_PITCH_M, chain_length_links
+from .geometry import DEFAULT_PITCH_M, chain_length_links, final_drive_ratio
 from .model import ChainModel
 from .parameters import ChainParams
 from .tables import read_columns
@@ -71,7 +71,7 @@ def write_duty_csv(duty: Duty, path: str) -> None:
 class PairResult:
     driving_teeth: int
     driven_teeth: int
-    ratio: float  # N2 / N1
+    final_drive_ratio: float  # N2 / N1
     mean_efficiency: float  # energy out / energy in
     energy_lost_J: float
     energy_in_J: float
@@ -89,7 +89,7 @@ def evaluate_pair(base: ChainParams, driving_teeth: int, driven_teeth: int, duty
     return PairResult(
         driving_teeth,
         driven_teeth,
-        driven_teeth / driving_teeth,
+        final_drive_ratio(driving_teeth, driven_teeth),
         (e_in - e_lost) / e_in if e_in > 0 else 1.0,
         e_lost,
         e_in,
@@ -113,7 +113,7 @@ def select_pairs(
     driving: tuple[int, int],
     driven: tuple[int, int],
 ) -> list[PairResult]:
-    """Every pair with N2/N1 in ``ratio``, ranked by energy lost."""
+    """Every pair with a final-drive ratio N2/N1 in ``ratio``, ranked by energy lost."""
     pairs = [
         (n1, n2)
         for n1 in range(driving[0], driving[1] + 1)
@@ -121,7 +121,10 @@ def select_pairs(
         if ratio[0] <= n2 / n1 <= ratio[1]
     ]
     if not pairs:
-        raise DesignError(f"no sprocket pair has a ratio N2/N1 in {ratio[0]:g}..{ratio[1]:g}")
+        raise DesignError(
+            f"no sprocket pair of {driving[0]}..{driving[1]} x {driven[0]}..{driven[1]} teeth has a final-drive "
+            f"ratio N2/N1 in {ratio[0]:g}..{ratio[1]:g} (--driving and --driven widen the teeth)"
+        )
     return sorted((evaluate_pair(base, n1, n2, duty) for n1, n2 in pairs), key=lambda p: p.energy_lost_J)
 
 

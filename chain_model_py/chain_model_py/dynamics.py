@@ -121,6 +121,50 @@ def max_stable_step_s(frequency_rad_s: float, ratio: float) -> float:
     return 2.0 / (frequency_rad_s * (math.hypot(1.0, ratio) + ratio))
 
 
+def max_stable_stiffness_Nm_per_rad(inertia_kg_m2: float, damping_Nms_per_rad: float, step_s: float) -> float:
+    """The largest stiffness k, N*m/rad, of a mode of inertia J and damping c
+    whose explicit loop is stable at ``step_s``: the bound of
+    :func:`max_stable_step_s`, h^2 + 4 zeta h < 4 with h = omega dt, where
+    omega^2 = k / J and zeta omega = c / (2 J) does not depend on k, so
+    k dt^2 / J + 2 c dt / J < 4.  Not positive when the damping alone makes
+    the step unstable."""
+    return (4.0 * inertia_kg_m2 - 2.0 * damping_Nms_per_rad * step_s) / (step_s * step_s)
+
+
+@dataclass(frozen=True)
+class StepFix:
+    """What makes an unstable tick stable: the lowest stable rate, Hz, and
+    the largest stiffness of the limiting element at the given rate (its
+    parameter's unit), or None when no stiffness would do."""
+
+    min_stable_rate_Hz: float
+    parameter: str
+    """``drive.chain_stiffness`` (N/m) or ``drive.cush_stiffness`` (N*m/rad)."""
+    max_stable_stiffness: float | None
+    damping_parameter: str
+    """The limiting element's damping, ``drive.chain_damping`` or ``drive.cush_damping``."""
+
+
+def step_fix(params: ChainParams, d: DriveDynamics) -> StepFix:
+    """For the dynamics ``d`` of ``params``: the rate and the stiffness at
+    which the explicit loop's step limit is met."""
+    q = params.drive
+    if d.step_limit_mode == "chain":
+        k_hub = max_stable_stiffness_Nm_per_rad(
+            d.equivalent_inertia_kg_m2, d.chain_damping_at_hub_Nms_per_rad, d.tick_s
+        )
+        name, stiffness = "drive.chain_stiffness", k_hub / d.driven_kinematic_radius_m**2
+    else:
+        name = "drive.cush_stiffness"
+        stiffness = max_stable_stiffness_Nm_per_rad(d.vehicle_inertia_kg_m2, q.cush_damping, d.tick_s)
+    return StepFix(
+        1.0 / d.max_stable_step_s,
+        name,
+        stiffness if stiffness > 0.0 else None,
+        name.replace("stiffness", "damping"),
+    )
+
+
 @dataclass(frozen=True)
 class CushMode:
     """The drive with a cush drive: the slow two-inertia mode through chain

@@ -38,6 +38,12 @@ def velocity_ratio(driving_teeth: float, driven_teeth: float) -> float:
     return driving_teeth / driven_teeth
 
 
+def final_drive_ratio(driving_teeth: float, driven_teeth: float) -> float:
+    """Final-drive ratio N2 / N1 (dimensionless), the motorcycle's name for
+    the reduction: 2.5 for 16/40; the reciprocal of :func:`velocity_ratio`."""
+    return driven_teeth / driving_teeth
+
+
 def pitch_polygon_angle_rad(teeth: float) -> float:
     """Interior angle alpha of the sprocket's pitch polygon, rad (eq. 7).
 

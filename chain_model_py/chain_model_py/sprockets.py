@@ -76,7 +76,8 @@ def resolved_values(
     sets = sprocket_sets_from(values, source)
     match = next((s for s in sets if s.name == name), None)
     if match is None:
-        known = brief(tuple(s.name for s in sets)) if sets else "none"
+        # Every name, not a brief: the list is what the user picks the right one from.
+        known = ", ".join(repr(s.name) for s in sets) if sets else "none"
         raise ParameterError("sprocket_set", f"no set named {brief(name)} (known: {known})", source)
     for key, value in explicit.items():
         if value != getattr(match, key):

@@ -174,6 +174,13 @@ def chain_extra_length_m(layout: SwingarmLayout, center_distance_m: npt.ArrayLik
     return _real(layout.pitch_m * (layout.links - _array(needed)))
 
 
+def over_taut(layout: SwingarmLayout, swingarm_angle_rad: npt.ArrayLike) -> npt.NDArray[np.bool_]:
+    """Whether the chain is over-taut (too short to reach, beyond rounding)
+    at each swingarm angle (rad)."""
+    extra = _array(chain_extra_length_m(layout, swingarm_center_distance_m(layout, swingarm_angle_rad)))
+    return np.asarray(extra < -_TAUT_TOLERANCE_M)
+
+
 def over_taut_angles_rad(layout: SwingarmLayout) -> tuple[float, float] | None:
     """The band of swingarm angles (low, high) where the chain is too short,
     rad, centred on :func:`max_center_distance_angle_rad`; None when it
