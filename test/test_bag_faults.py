@@ -460,8 +460,8 @@ def test_chain_bag_refuses_bad_option_values(
         (["map", "--speeds", "0:1000:5000", "--torques", "1:200:5000", "--csv", "m.csv"], "at most"),
         (["map", "--kind", "teeth", "--speeds", "1:1000:500", "--csv", "m.csv"], "more than"),
         (["map", "--driving-range", "3..100000", "--csv", "m.csv"], "<= 120"),
-        (["select", "--ratio", "2..inf", "--duty", "d.csv"], "finite"),
-        (["select", "--ratio", "2..3", "--driven", "8..1000000000", "--duty", "d.csv"], "<= 150"),
+        (["select", "--final-drive-ratio", "2..inf", "--duty", "d.csv"], "finite"),
+        (["select", "--final-drive-ratio", "2..3", "--driven", "8..1000000000", "--duty", "d.csv"], "<= 150"),
     ],
 )
 def test_chain_model_refuses_grids_that_cannot_fit(
