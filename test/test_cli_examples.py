@@ -140,6 +140,32 @@ def test_dynamics_at_an_unstable_rate_fails_with_the_rate_and_stiffness_that_are
         assert run("dynamics", *argv).returncode == status
 
 
+def test_dynamics_limited_by_the_cush_drive_names_its_stiffness(tmp_path: Path) -> None:
+    # A stiff cush drive under a light vehicle: the vehicle's mode on the cush
+    # drive, sqrt(k_h / J_V), is faster than the chain's.
+    params = tmp_path / "cush.yaml"
+    params.write_text("chain_drive:\n  ros__parameters:\n    drive.cush_stiffness: 1000000.0\n")
+    argv = ("dynamics", "--params", str(params), "--engine-inertia", "0.3", "--vehicle-inertia", "0.5")
+    out = run(*argv, "--rate-hz", "400")
+    assert out.returncode == 1
+    line = one_line(out)
+    assert "vehicle on cush drive" in line and "drive.chain_stiffness" not in line  # the chain's mode is stable
+    rate = float(line.split("at least ")[1].split(" Hz")[0])
+    stiffness = float(line.split("drive.cush_stiffness to below ")[1].split(" N*m/rad")[0])
+
+    def hub_mode(k_h: float) -> tuple[float, float]:
+        return math.sqrt(k_h / 0.5), 20.0 / (2.0 * math.sqrt(k_h * 0.5))  # drive.cush_damping 20 N*m*s/rad
+
+    lowest_rate = 1.0 / bisected(lambda dt: spectral_radius(*hub_mode(1e6), dt) < 1.0, 1e-7, 1.0)
+    assert rate == pytest.approx(lowest_rate, rel=1e-4)
+    largest_k = bisected(lambda k: spectral_radius(*hub_mode(k), 1.0 / 400.0) < 1.0, 1.0, 1e6)
+    assert stiffness == pytest.approx(largest_k, rel=1e-3)
+    assert run(*argv, "--rate-hz", f"{rate}").returncode == 0
+    # At 200 Hz the chain's mode is unstable too: both stiffnesses are named.
+    both = one_line(run(*argv, "--rate-hz", "200"))
+    assert "drive.chain_stiffness to below" in both and "drive.cush_stiffness to below" in both
+
+
 def test_dynamics_at_a_stable_rate_succeeds() -> None:
     out = run("dynamics", "--engine-inertia", "0.3", "--vehicle-inertia", "20", "--json")
     assert out.returncode == 0 and out.stderr == ""

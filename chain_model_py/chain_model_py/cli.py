@@ -744,14 +744,19 @@ def _step_verdict(params: ChainParams, d: dynamics.DriveDynamics, rate_Hz: float
     if d.tick_is_stable:
         return 0
     fix = dynamics.step_fix(params, d)
-    unit = PARAMETER_SPECS[fix.parameter].unit
     # Rounded outwards, so that the figure printed is itself a fix.
     rate = _rounded(fix.min_stable_rate_Hz * (1.0 + 1e-9), math.ceil)
-    stiffness = (
-        f", or lower {fix.parameter} to below {_rounded(fix.max_stable_stiffness, math.floor):.5g} {unit}"
-        if fix.max_stable_stiffness is not None
-        else f" (no {fix.parameter} would do at this rate: {fix.damping_parameter} alone is too much for it)"
-    )
+    lowered = [
+        f"{f.parameter} to below {_rounded(f.max_stable_stiffness, math.floor):.5g} {PARAMETER_SPECS[f.parameter].unit}"
+        for f in fix.stiffness
+        if f.max_stable_stiffness is not None
+    ]
+    too_damped = [f.damping_parameter for f in fix.stiffness if f.max_stable_stiffness is None]
+    if too_damped:
+        alone = "alone is" if len(too_damped) == 1 else "are each alone"
+        stiffness = f" (at {rate_Hz:g} Hz no stiffness would do: {' and '.join(too_damped)} {alone} too much)"
+    else:
+        stiffness = ", or lower " + " and ".join(lowered)
     print(
         f"chain-model dynamics: UNSTABLE: the {1e3 * d.tick_s:.4g} ms tick at {rate_Hz:g} Hz is beyond the largest "
         f"stable step, {1e3 * d.max_stable_step_s:.4g} ms (set by the {d.step_limit_mode} mode): raise rate_hz to at "

@@ -132,37 +132,54 @@ def max_stable_stiffness_Nm_per_rad(inertia_kg_m2: float, damping_Nms_per_rad: f
 
 
 @dataclass(frozen=True)
-class StepFix:
-    """What makes an unstable tick stable: the lowest stable rate, Hz, and
-    the largest stiffness of the limiting element at the given rate (its
-    parameter's unit), or None when no stiffness would do."""
+class StiffnessFix:
+    """The largest stiffness of one element at which its mode is stable at
+    the tick (its parameter's unit), or None when its damping alone is too
+    much for the tick."""
 
-    min_stable_rate_Hz: float
     parameter: str
     """``drive.chain_stiffness`` (N/m) or ``drive.cush_stiffness`` (N*m/rad)."""
     max_stable_stiffness: float | None
     damping_parameter: str
-    """The limiting element's damping, ``drive.chain_damping`` or ``drive.cush_damping``."""
+    """The element's damping, ``drive.chain_damping`` or ``drive.cush_damping``."""
+
+
+@dataclass(frozen=True)
+class StepFix:
+    """What makes an unstable tick stable: the lowest stable rate, Hz, or,
+    at the given rate, the stiffness of every element whose mode is
+    unstable there (all of them are needed)."""
+
+    min_stable_rate_Hz: float
+    stiffness: tuple[StiffnessFix, ...]
 
 
 def step_fix(params: ChainParams, d: DriveDynamics) -> StepFix:
-    """For the dynamics ``d`` of ``params``: the rate and the stiffness at
-    which the explicit loop's step limit is met."""
+    """For the dynamics ``d`` of ``params``: the rate and the stiffnesses at
+    which the explicit loop's step limits are met (see :func:`drive_dynamics`
+    for the two modes)."""
     q = params.drive
-    if d.step_limit_mode == "chain":
+    fixes = []
+    if max_stable_step_s(d.natural_frequency_rad_s, d.damping_ratio) <= d.tick_s:
         k_hub = max_stable_stiffness_Nm_per_rad(
             d.equivalent_inertia_kg_m2, d.chain_damping_at_hub_Nms_per_rad, d.tick_s
         )
-        name, stiffness = "drive.chain_stiffness", k_hub / d.driven_kinematic_radius_m**2
-    else:
-        name = "drive.cush_stiffness"
-        stiffness = max_stable_stiffness_Nm_per_rad(d.vehicle_inertia_kg_m2, q.cush_damping, d.tick_s)
-    return StepFix(
-        1.0 / d.max_stable_step_s,
-        name,
-        stiffness if stiffness > 0.0 else None,
-        name.replace("stiffness", "damping"),
-    )
+        fixes.append(
+            StiffnessFix(
+                "drive.chain_stiffness",
+                k_hub / d.driven_kinematic_radius_m**2 if k_hub > 0.0 else None,
+                "drive.chain_damping",
+            )
+        )
+    j_v = d.vehicle_inertia_kg_m2
+    if (
+        q.cush_stiffness > 0.0
+        and max_stable_step_s(math.sqrt(q.cush_stiffness / j_v), damping_ratio(q.cush_damping, q.cush_stiffness, j_v))
+        <= d.tick_s
+    ):
+        k_h = max_stable_stiffness_Nm_per_rad(j_v, q.cush_damping, d.tick_s)
+        fixes.append(StiffnessFix("drive.cush_stiffness", k_h if k_h > 0.0 else None, "drive.cush_damping"))
+    return StepFix(1.0 / d.max_stable_step_s, tuple(fixes))
 
 
 @dataclass(frozen=True)
