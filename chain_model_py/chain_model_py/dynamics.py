@@ -121,6 +121,67 @@ def max_stable_step_s(frequency_rad_s: float, ratio: float) -> float:
     return 2.0 / (frequency_rad_s * (math.hypot(1.0, ratio) + ratio))
 
 
+def max_stable_stiffness_Nm_per_rad(inertia_kg_m2: float, damping_Nms_per_rad: float, step_s: float) -> float:
+    """The largest stiffness k, N*m/rad, of a mode of inertia J and damping c
+    whose explicit loop is stable at ``step_s``: the bound of
+    :func:`max_stable_step_s`, h^2 + 4 zeta h < 4 with h = omega dt, where
+    omega^2 = k / J and zeta omega = c / (2 J) does not depend on k, so
+    k dt^2 / J + 2 c dt / J < 4.  Not positive when the damping alone makes
+    the step unstable."""
+    return (4.0 * inertia_kg_m2 - 2.0 * damping_Nms_per_rad * step_s) / (step_s * step_s)
+
+
+@dataclass(frozen=True)
+class StiffnessFix:
+    """The largest stiffness of one element at which its mode is stable at
+    the tick (its parameter's unit), or None when its damping alone is too
+    much for the tick."""
+
+    parameter: str
+    """``drive.chain_stiffness`` (N/m) or ``drive.cush_stiffness`` (N*m/rad)."""
+    max_stable_stiffness: float | None
+    damping_parameter: str
+    """The element's damping, ``drive.chain_damping`` or ``drive.cush_damping``."""
+
+
+@dataclass(frozen=True)
+class StepFix:
+    """What makes an unstable tick stable: the lowest stable rate, Hz, or,
+    at the given rate, the stiffness of every element whose mode is
+    unstable there (all of them are needed)."""
+
+    min_stable_rate_Hz: float
+    stiffness: tuple[StiffnessFix, ...]
+
+
+def step_fix(params: ChainParams, d: DriveDynamics) -> StepFix:
+    """For the dynamics ``d`` of ``params``: the rate and the stiffnesses at
+    which the explicit loop's step limits are met (see :func:`drive_dynamics`
+    for the two modes)."""
+    q = params.drive
+    fixes = []
+    if max_stable_step_s(d.natural_frequency_rad_s, d.damping_ratio) <= d.tick_s:
+        k_hub = max_stable_stiffness_Nm_per_rad(
+            d.equivalent_inertia_kg_m2, d.chain_damping_at_hub_Nms_per_rad, d.tick_s
+        )
+        fixes.append(
+            StiffnessFix(
+                "drive.chain_stiffness",
+                k_hub / d.driven_kinematic_radius_m**2 if k_hub > 0.0 else None,
+                "drive.chain_damping",
+            )
+        )
+    j_v = d.vehicle_inertia_kg_m2
+    if (
+        q.cush_stiffness > 0.0
+        and max_stable_step_s(math.sqrt(q.cush_stiffness / j_v), damping_ratio(q.cush_damping, q.cush_stiffness, j_v))
+        <= d.tick_s
+    ):
+        k_h = max_stable_stiffness_Nm_per_rad(j_v, q.cush_damping, d.tick_s)
+        fixes.append(StiffnessFix("drive.cush_stiffness", k_h if k_h > 0.0 else None, "drive.cush_damping"))
+    return StepFix(1.0 / d.max_stable_step_s, tuple(fixes))
+
+
 @dataclass(frozen=True)
 class CushMode:
     """The drive with a cush drive: the slow two-inertia mode through chain
