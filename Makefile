@@ -7,16 +7,15 @@ PYTHON ?= python3
 VENV := $(CURDIR)/.venv
 STAMP := $(VENV)/.installed-$(shell cat requirements.txt constraints.txt | md5sum | cut -c1-12)
 WS := $(CURDIR)/ros_ws
-# The venv is the ROS prefix (the ROS wheels put their share/ there); the
-# workspace overlay goes on top of it.
-ROS_ENV := source $(VENV)/bin/activate && export AMENT_PREFIX_PATH=$(VENV) && \
-           export RMW_IMPLEMENTATION=rmw_fastrtps_cpp && source $(WS)/install/setup.bash
+# The environment has one home, env.sh: the venv as the ROS prefix, the
+# workspace overlay on top of it, both packages' executables on PATH.
+ROS_ENV := source $(CURDIR)/env.sh
 
 # `ros2 run chain_drive X` runs $(LIB)/X; there is no ros2 CLI on these machines.
 LIB := $(WS)/install/chain_drive/lib/chain_drive
 MS_LIB := $(WS)/install/motorcycle_sim/lib/motorcycle_sim
 
-.PHONY: all setup build test lint demo bench bags params clean
+.PHONY: all setup build test lint demo run bench bags params clean
 
 all: test
 
@@ -50,6 +49,11 @@ test: build lint
 
 demo: build
 	$(ROS_ENV) && chain-model cases && echo && $(LIB)/chain-drive-demo && echo && $(MS_LIB)/motorcycle-demo
+
+# `make run ARGS='--ros-args -p sprocket_set:=15-36'`: the node in the
+# foreground until Ctrl-C (make then says one line, "Interrupt").
+run: build
+	@$(ROS_ENV) && exec chain_drive_node $(ARGS)
 
 bags: build
 	$(ROS_ENV) && $(LIB)/chain-bag generate --out bags && $(MS_LIB)/motorcycle-bag generate --out bags

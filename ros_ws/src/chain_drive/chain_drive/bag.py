@@ -463,6 +463,8 @@ class BagTopic:
     schema_encoding: str = ""
     schema_data: bytes = b""
     metadata: dict[str, str] = field(default_factory=dict)
+    recorded_as: str = ""
+    """The name in the file, when a namespace or remapping renamed it."""
 
 
 @dataclass
@@ -492,6 +494,11 @@ class Bag:
     def duration_s(self) -> float:
         return (self.end_ns - self.start_ns) * 1e-9
 
+    def recorded_name(self, topic: str) -> str:
+        """The name ``topic`` has in the file, for messages to the user."""
+        info = self.topics.get(topic)
+        return (info.recorded_as or topic) if info is not None else topic
+
     def on(self, *topics: str) -> Iterator[BagMessage]:
         wanted = set(topics)
         return (m for m in self.messages if m.topic in wanted)
@@ -505,8 +512,8 @@ class Bag:
             return []
         if types is not None and info.type_name not in types:
             self.warnings.append(
-                f"{self.path}: {topic} is {info.type_name or 'untyped'}, not {' or '.join(sorted(types))}; "
-                f"skipped its {info.count} messages"
+                f"{self.path}: {self.recorded_name(topic)} is {info.type_name or 'untyped'}, "
+                f"not {' or '.join(sorted(types))}; skipped its {info.count} messages"
             )
             return []
         return [(m.log_time_ns, msg) for m, msg in self.decodable(self.on(topic))]
@@ -523,7 +530,8 @@ class Bag:
                 bad[m.topic] = bad.get(m.topic, 0) + 1
         for topic, n in bad.items():
             self.warnings.append(
-                f"{self.path}: {n} messages on {topic} do not decode as {self.topics[topic].type_name}; skipped them"
+                f"{self.path}: {n} messages on {self.recorded_name(topic)} do not decode as "
+                f"{self.topics[topic].type_name}; skipped them"
             )
         return out
 

@@ -25,6 +25,7 @@ from .bag import (
 )
 from .bag_damage import Damage
 from .bag_graph import cmd_play, cmd_record
+from .bag_names import add_name_options
 from .bag_offline import cmd_compare, cmd_duty, cmd_generate, cmd_info, cmd_reindex, cmd_replay
 from .conductor import CHAIN_DRIVE_AWAITED, GRAPH_AWAITED
 
@@ -211,10 +212,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="sample for sample (a lockstep recording): every expected sample needs an actual one at the same "
         "nanosecond, within the tolerances; --window, --min-coverage and --time-offset do not apply",
     )
+    add_name_options(cmp_)
     cmp_.set_defaults(func=cmd_compare)
 
     rep = sub.add_parser("replay", help="replay a regression bag through the model, deterministically")
     rep.add_argument("bag", metavar="FILE.mcap")
+    add_name_options(rep)
     rep.set_defaults(func=cmd_replay)
 
     rei = sub.add_parser(
@@ -236,6 +239,7 @@ def build_parser() -> argparse.ArgumentParser:
     duty.add_argument(
         "-o", "--output", required=True, type=_output, metavar="DUTY.csv", help="for chain-model select --duty"
     )
+    add_name_options(duty)
     duty.set_defaults(func=cmd_duty)
 
     gen = sub.add_parser("generate", help="write the regression bags from their scenario definitions")

@@ -9,6 +9,7 @@ from .bag import (
     Bag,
     read_bag,
 )
+from .bag_names import TopicNames
 
 
 class Damage:
@@ -19,8 +20,11 @@ class Damage:
         self.bags: list[Bag] = []
         self._printed: dict[int, int] = {}
 
-    def read(self, path: str) -> Bag:
+    def read(self, path: str, names: TopicNames | None = None) -> Bag:
+        """The bag at ``path``, its topics seen through ``names``."""
         bag = read_bag(path)
+        if names is not None:
+            names.view(bag)
         self.bags.append(bag)
         self.report()
         return bag

@@ -4,6 +4,7 @@ replay, reindex, generate and duty."""
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import sys
@@ -17,15 +18,21 @@ from chain_model_py.outputs import output_file
 from chain_model_py import design
 
 from .bag import (
+    Bag,
     BagWriteError,
     message_class,
     read_bag,
     reindex_bag,
 )
 from .bag_damage import Damage
+from .bag_names import TopicNames, topic_names
 from .compare import NUMERIC_TYPES, compare_bags
-from .replay import replay
-from .scenarios import SCENARIOS, write_bag
+from .conductor import GRAPH_AWAITED
+from .replay import INPUTS, replay
+from .scenarios import EXPECTED_PREFIX, OUTPUT_TOPICS, SCENARIOS, write_bag
+
+RIDER_TOPICS = ("/throttle", "/clutch")
+"""The closed-loop graph's inputs from its rider."""
 
 
 def _same_file(a: str, b: str) -> bool:
@@ -66,14 +73,14 @@ def cmd_info(args: argparse.Namespace, damage: Damage) -> int:
 
 
 def cmd_compare(args: argparse.Namespace, damage: Damage) -> int:
-    expected, actual = damage.read(args.expected), damage.read(args.actual)
+    expected, actual = damage.read(args.expected), damage.read(args.actual, topic_names(args))
     reports = compare_bags(
         expected, actual, args.atol, args.rtol, args.window, args.min_coverage, args.time_offset, args.exact
     )
     damage.report()
     if not reports:
         raise UsageError(f"chain-bag compare: {args.expected} has no numeric topics to compare")
-    width = max(len(r.topic) for r in reports)
+    width = max(len(actual.recorded_name(r.topic)) for r in reports)
     for r in reports:
         verdict = "ok" if r.ok else "MISMATCH"
         detail = f"{r.mismatches} of {r.compared} samples off"
@@ -81,7 +88,7 @@ def cmd_compare(args: argparse.Namespace, damage: Damage) -> int:
             detail += f", worst by {r.worst_error:.3g} at {r.worst_time_s:.3f} s"
         if r.note:
             detail += f"; {r.note}"
-        print(f"{r.topic:<{width}}  {verdict:<8}  {detail}")
+        print(f"{actual.recorded_name(r.topic):<{width}}  {verdict:<8}  {detail}")
     bad = [r for r in reports if not r.ok]
     print(f"{len(reports) - len(bad)} passed, {len(bad)} failed")
     return 1 if bad else 0
@@ -90,8 +97,41 @@ def cmd_compare(args: argparse.Namespace, damage: Damage) -> int:
 # -- replay and generate --------------------------------------------------------
 
 
+def _not_replayable(bag: Bag, names: TopicNames) -> str | None:
+    """Why ``bag`` cannot be replayed through the model, and what to run
+    instead; None if it can, or if damage may have taken what it lacks (the
+    replay then finds nothing, exit 1)."""
+    missing = [names.recorded(t) for t in INPUTS if t not in bag.topics]
+    rider = [t for t in RIDER_TOPICS if t in bag.topics]
+    if missing and rider:
+        instants = sorted({m.log_time_ns for m in bag.messages})
+        step_ns = min((b - a for a, b in itertools.pairwise(instants)), default=0)
+        tick = f" --tick-hz {1e9 / step_ns:g}" if step_ns else ""
+        inputs = " ".join(bag.recorded_name(t) for t in bag.topics if not t.startswith(EXPECTED_PREFIX))
+        awaited = " ".join(names.recorded(t) for t in GRAPH_AWAITED)
+        return (
+            f"{bag.path} is a closed-loop bag (the rider's {', '.join(bag.recorded_name(t) for t in rider)}, "
+            f"no {' or '.join(missing)}), which replay cannot step chain_drive's model on; conduct the closed-loop "
+            f"graph through it: chain-bag play {bag.path} --lockstep{tick} --topics {inputs} --await {awaited}"
+        )
+    if bag.warnings:
+        return None
+    if missing:
+        return f"{bag.path} has no {' or '.join(missing)}: nothing to replay through the model"
+    if not any(f"{EXPECTED_PREFIX.rstrip('/')}{t}" in bag.topics for t in OUTPUT_TOPICS):
+        return (
+            f"{bag.path} has no expected outputs ({names.recorded(EXPECTED_PREFIX + 'wheel/torque')}, ...) to "
+            "replay against; a recording is checked with chain-bag compare EXPECTED.mcap RECORDING.mcap"
+        )
+    return None
+
+
 def cmd_replay(args: argparse.Namespace, damage: Damage) -> int:
-    bag = damage.read(args.bag)
+    names = topic_names(args)
+    bag = damage.read(args.bag, names)
+    refusal = _not_replayable(bag, names)
+    if refusal is not None:
+        raise UsageError(f"chain-bag replay: {refusal}")
     t0 = time.perf_counter()
     report = replay(bag)
     elapsed = max(time.perf_counter() - t0, 1e-9)
@@ -148,12 +188,14 @@ def cmd_generate(args: argparse.Namespace, damage: Damage) -> int:
 def cmd_duty(args: argparse.Namespace, damage: Damage) -> int:
     """The engine's speed and torque in a bag, each held at every sample time
     of either, as the duty cycle ``chain-model select --duty`` reads."""
-    bag = damage.read(args.bag)
+    names = topic_names(args)
+    bag = damage.read(args.bag, names)
     speed = [(t, m.data) for t, m in bag.decoded("/engine/speed", NUMERIC_TYPES)]
     torque = [(t, m.data) for t, m in bag.decoded("/engine/torque", NUMERIC_TYPES)]
     damage.report()
     if len(speed) < 2 or len(torque) < 2:
-        raise UsageError(f"chain-bag duty: {args.bag} has no /engine/speed and /engine/torque samples")
+        wanted = " and ".join(names.recorded(t) for t in INPUTS)
+        raise UsageError(f"chain-bag duty: {args.bag} has no {wanted} samples")
     times = np.array(sorted({t for t, _ in speed} | {t for t, _ in torque}), dtype=np.float64)
     s_t, s_v = (np.array(x, dtype=np.float64) for x in zip(*speed, strict=True))
     c_t, c_v = (np.array(x, dtype=np.float64) for x in zip(*torque, strict=True))

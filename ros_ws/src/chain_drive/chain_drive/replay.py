@@ -14,6 +14,8 @@ from .compare import NUMERIC_TYPES
 from .scenarios import EXPECTED_PREFIX, OUTPUTS, base_params, output_values
 
 PARAMETER_EVENT = "rcl_interfaces/msg/ParameterEvent"
+INPUTS = ("/engine/speed", "/engine/torque")
+"""The node's inputs a replay steps the model on, by their default names."""
 
 
 @dataclass
@@ -41,7 +43,7 @@ def _streams(
     inputs: list[tuple[int, str, float]] = []
     changes: list[tuple[int, dict[str, object]]] = []
     expected: dict[int, dict[str, float]] = {}
-    for topic in ("/engine/speed", "/engine/torque"):
+    for topic in INPUTS:
         inputs.extend((t, topic, float(msg.data)) for t, msg in bag.decoded(topic, NUMERIC_TYPES))
     inputs.sort(key=lambda i: i[0])  # stable: the bag's order within an instant
     for t, event in bag.decoded("/parameter_events", {PARAMETER_EVENT}):
@@ -116,7 +118,8 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
     for topic, errors in rejected.items():
         if errors:
             bag.warnings.append(
-                f"{bag.path}: {len(errors)} inputs on {topic} refused, as the node refuses them ({errors[0]})"
+                f"{bag.path}: {len(errors)} inputs on {bag.recorded_name(topic)} refused, as the node refuses them "
+                f"({errors[0]})"
             )
     if failures > len(mismatches):
         mismatches.append(f"... {failures - len(mismatches)} more")
