@@ -24,7 +24,9 @@ setup(
     entry_points={
         "console_scripts": [
             "chain_drive_node = chain_drive.node:main",
-            "chain-bag = chain_drive.bag_cli:main",
+            # Through entry.py, which catches Ctrl-C and SIGTERM before the imports.
+            "chain-bag = chain_drive.entry:chain_bag",
+            "chain-topic = chain_drive.entry:chain_topic",
             "chain-drive-demo = chain_drive.demo:main",
         ],
     },

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import bisect
+import contextlib
 import functools
 import signal
 import sys
@@ -37,6 +38,7 @@ from .bag import (
 from .bag_damage import Damage
 from .cdr import stamp_of
 from .conductor import Conductor, LockstepError, LockstepTicks
+from .entry import raise_on_signal
 from .replay import PARAMETER_EVENT
 
 # -- record ---------------------------------------------------------------------
@@ -448,6 +450,9 @@ def cmd_play(args: argparse.Namespace, damage: Damage) -> int:
     bag = damage.read(args.bag)
     messages = _playable(bag, args.topics)
     damage.report()
+    # From here a signal ends the play through rclpy's shutdown and a
+    # KeyboardInterrupt, which the play takes as its end.
+    raise_on_signal()
     try:
         rclpy.init(args=["chain-bag", "--ros-args", *args.ros_args])
     except Exception as exc:  # rclpy's RCLError names the bad argument on its first line
@@ -468,7 +473,7 @@ def cmd_play(args: argparse.Namespace, damage: Damage) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        rclpy.try_shutdown()
+        _shutdown()
         spinner.join(timeout=5)
         node.destroy_node()
     for name, skipped in node.absent.items():
@@ -560,7 +565,7 @@ def _cmd_play_lockstep(args: argparse.Namespace, bag: Bag, messages: list[tuple[
         pass
     finally:
         elapsed = time.perf_counter() - started
-        rclpy.try_shutdown()
+        _shutdown()
         node.destroy_node()
     print(
         f"chain-bag play: lockstep: {conductor.ticks} of {len(ticks)} ticks in {elapsed:.2f} s "
@@ -594,6 +599,13 @@ def _conduct(
         if not rclpy.ok():
             raise ExternalShutdownException
         conductor.tick(t)
+
+
+def _shutdown() -> None:
+    """rclpy's own signal handler may be shutting the context down in its
+    thread at this moment, and rcl refuses a second shutdown."""
+    with contextlib.suppress(RuntimeError):
+        rclpy.try_shutdown()
 
 
 def _spin(executor: SingleThreadedExecutor) -> None:
