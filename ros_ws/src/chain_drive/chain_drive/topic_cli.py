@@ -36,7 +36,8 @@ from .entry import stop_on_signal
 
 TYPE_NAME = "std_msgs/msg/Float64"
 DISCOVERY_S = 2.0
-"""How long echo waits for a publisher to take its QoS from."""
+"""How long echo waits for a publisher to take its QoS from, and pub --once
+for a subscriber before it says it waits: discovery's usual time."""
 CHECK_S = 0.2
 """How often the graph is asked for the topic's types."""
 MAX_RATE_HZ = 10_000.0
@@ -144,7 +145,7 @@ def _pub(tool: TopicTool, args: argparse.Namespace, stop: threading.Event) -> in
         started = time.monotonic()
         while publisher.get_subscription_count() == 0:
             tool.check_types()
-            if not said and time.monotonic() - started > 1.0:
+            if not said and time.monotonic() - started > DISCOVERY_S:
                 print(f"chain-topic: waiting for a subscriber on {tool.name}", file=sys.stderr)
                 said = True
             if stop.wait(0.02):
@@ -181,6 +182,7 @@ def _echo(tool: TopicTool, args: argparse.Namespace, stop: threading.Event) -> i
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
     )
     received: list[float] = []
+
     def take(msg: Float64) -> None:
         received.append(msg.data)
 

@@ -1,0 +1,101 @@
+"""Ctrl-C and SIGTERM on chain-bag and chain-topic at a spread of moments
+from their first line on (imports, start-up, work): at most one line, never
+a traceback, the same exit status each time.
+
+The moment a program's first line has run is read from the kernel: it
+catches SIGTERM from then on (SigCgt in /proc/PID/status), which Python
+itself never does.  Before that Python is still starting, and ends as
+Python does."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from .conftest import ROOT
+from .ros_graph import executable, ros_domain, ros_env
+
+DELAYS_S = (0.0, 0.01, 0.03, 0.06, 0.1, 0.2, 0.35, 0.5, 0.8, 1.2)
+SIGTERM_BIT = 1 << (signal.SIGTERM - 1)
+
+
+def catches_sigterm(pid: int) -> bool:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    caught = next(line for line in status.splitlines() if line.startswith("SigCgt:"))
+    return bool(int(caught.split()[1], 16) & SIGTERM_BIT)
+
+
+def interrupted(args: list[str], delay_s: float, sig: int, domain: int) -> subprocess.CompletedProcess[str]:
+    popen = subprocess.Popen(args, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 30
+    while not catches_sigterm(popen.pid) and popen.poll() is None:
+        assert time.monotonic() < deadline, "the program never caught SIGTERM"
+        time.sleep(0.001)
+    time.sleep(delay_s)
+    popen.send_signal(sig)
+    out, err = popen.communicate(timeout=60)
+    return subprocess.CompletedProcess(args, popen.returncode, out, err)
+
+
+def spread(args: list[str]) -> list[tuple[float, subprocess.CompletedProcess[str]]]:
+    """The program interrupted at each delay, SIGINT and SIGTERM in turn."""
+    with ros_domain() as domain:
+        return [
+            (d, interrupted(args, d, signal.SIGINT if i % 2 == 0 else signal.SIGTERM, domain))
+            for i, d in enumerate(DELAYS_S)
+        ]
+
+
+def assert_quiet(runs: list[tuple[float, subprocess.CompletedProcess[str]]], status: int, line: str = "") -> None:
+    for delay, run in runs:
+        assert "Traceback" not in run.stderr, (delay, run.stderr)
+        assert run.stderr.count("\n") <= 1, (delay, run.stderr)
+        assert run.returncode == status, (delay, run.returncode, run.stderr)
+        if line:
+            assert line in run.stderr, (delay, run.stderr)
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["chain-topic", "echo", "quiet/topic"],
+        ["chain-topic", "pub", "engine/speed", "100", "--rate", "200"],
+        ["chain-bag", "play", str(ROOT / "bags" / "ride_cycle.mcap"), "--delay", "0"],
+    ],
+    ids=["topic-echo", "topic-pub", "bag-play"],
+)
+def test_tools_that_run_until_a_signal_end_with_0(args: list[str]) -> None:
+    program = executable("chain_drive", args[0])
+    assert_quiet(spread([program, *args[1:]]), 0)
+
+
+def test_record_ends_with_0_and_says_what_it_wrote(tmp_path: Path) -> None:
+    program = executable("chain_drive", "chain-bag")
+    with ros_domain() as domain:
+        runs = []
+        for i, d in enumerate(DELAYS_S):
+            out = tmp_path / f"r{i}.mcap"
+            runs.append((d, interrupted([program, "record", "-o", str(out)], d, signal.SIGTERM, domain)))
+    assert_quiet(runs, 0)
+    # Once the file is open, the recorder finishes it and says so.
+    assert any("wrote 0 messages" in run.stderr for _, run in runs)
+
+
+def test_a_file_command_says_it_was_interrupted() -> None:
+    """replay takes about a second here: interrupted, it exits 130 with one
+    line; finished first, it is a plain success."""
+    program = executable("chain_drive", "chain-bag")
+    runs = spread([program, "replay", str(ROOT / "bags" / "ride_cycle.mcap")])
+    stopped = [(d, r) for d, r in runs if r.returncode != 0]
+    finished = [(d, r) for d, r in runs if r.returncode == 0]
+    assert_quiet(stopped, 130, "chain-bag: interrupted")
+    assert all(r.stdout == "" for _, r in stopped)
+    assert all("1950 ticks" in r.stdout for _, r in finished)
+    assert stopped and stopped[0][0] == 0.0
