@@ -1,4 +1,4 @@
-"""``chain-bag``: record, play, inspect, compare, replay, reindex and
+"""``chain-bag``: record, play, inspect, compare, replay, plot, reindex and
 generate MCAP bags.
 
 Exit status: 0 success, 1 a comparison or replay mismatch, 2 bad arguments
@@ -78,6 +78,13 @@ def _topic(text: str) -> str:
         first = str(exc).splitlines()[0]
         raise argparse.ArgumentTypeError(f"{text!r} is not a topic name ({first})") from None
     return name
+
+
+def cmd_plot(args: argparse.Namespace, damage: Damage) -> int:
+    # matplotlib only for the command that draws.
+    from .bag_plot import cmd_plot as plot
+
+    return plot(args, damage)
 
 
 def _check_lockstep_options(args: argparse.Namespace, argv: Sequence[str]) -> None:
@@ -219,6 +226,19 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("bag", metavar="FILE.mcap")
     add_name_options(rep)
     rep.set_defaults(func=cmd_replay)
+
+    plot = sub.add_parser(
+        "plot", help="draw every numeric topic against time, the expected outputs over the topics they expect"
+    )
+    plot.add_argument("bag", metavar="FILE.mcap")
+    plot.add_argument(
+        "--topics", nargs="+", type=_topic, metavar="TOPIC", help="only these topics (each with its expectation)"
+    )
+    plot.add_argument(
+        "-o", "--output", type=_output, metavar="OUT.png", help="the PNG to write (default: FILE's name, .png, here)"
+    )
+    add_name_options(plot)
+    plot.set_defaults(func=cmd_plot)
 
     rei = sub.add_parser(
         "reindex",

@@ -32,10 +32,12 @@ import rclpy
 from ament_index_python.packages import get_package_prefix
 from chain_model_py.design import held
 from domain_coordinator import domain_id
+from matplotlib.figure import Figure
 from rclpy.context import Context
 from rclpy.node import Node
 
 from .bag import Bag, read_bag
+from .bag_plot import mark_changes, mark_phases, parameter_changes
 from .compare import RECORDED_WINDOW_S, compare_bags, series
 from .replay import replay
 from .runtime import interrupt_all
@@ -148,47 +150,62 @@ def phase_table(ride: Bag, actual: Bag, outside: tuple[Array, Array]) -> list[di
     return rows
 
 
-def plot(ride: Bag, actual: Bag, rows: list[dict[str, Any]], path: Path) -> None:
+def ride_figure(ride: Bag, actual: Bag, rows: list[dict[str, Any]]) -> Figure:
+    """The ride through the node: its outputs as recorded, the ride bag's
+    expected outputs drawn over them, the phases named above and the
+    sprocket switch marked."""
     t0 = ride.start_ns * 1e-9
-    fig, axes = plt.subplots(4, 1, figsize=(11, 10), sharex=True)
-    s_t, s_v = series(ride, "/engine/speed")
-    c_t, c_v = series(ride, "/engine/torque")
+    fig, grid = plt.subplots(4, 1, figsize=(11, 10), sharex=True, layout="constrained", squeeze=False)
+    axes = [row[0] for row in grid]
     panels = [
-        (axes[0], [(s_t, s_v, "engine speed"), (*series(actual, "/wheel/speed"), "wheel speed")], "speed, rad/s"),
-        (axes[1], [(c_t, c_v, "engine torque"), (*series(actual, "/wheel/torque"), "wheel torque")], "torque, N·m"),
+        (axes[0], [("/engine/speed", "engine speed"), ("/wheel/speed", "wheel speed")], "speed, rad/s"),
+        (axes[1], [("/engine/torque", "engine torque"), ("/wheel/torque", "wheel torque")], "torque, N·m"),
         (
             axes[2],
-            [
-                (*series(actual, "/chain/efficiency"), "efficiency"),
-                (*series(actual, "/chain/tension_efficiency"), "tension efficiency"),
-            ],
+            [("/chain/efficiency", "efficiency"), ("/chain/tension_efficiency", "tension efficiency")],
             "fraction",
         ),
         (
             axes[3],
-            [
-                (*series(actual, "/chain/tight_span_tension"), "tight span"),
-                (*series(actual, "/chain/slack_span_tension"), "slack span"),
-            ],
+            [("/chain/tight_span_tension", "tight span"), ("/chain/slack_span_tension", "slack span")],
             "tension, N",
         ),
     ]
     for ax, lines, ylabel in panels:
-        for t, v, label in lines:
-            ax.step(t - t0, v, where="post", label=label, linewidth=1.2)
+        for k, (topic, label) in enumerate(lines):
+            # The inputs come from the ride bag, the outputs from the node.
+            source = ride if topic in INPUT_TOPICS else actual
+            t, v = series(source, topic)
+            ax.step(t - t0, v, where="post", label=label, linewidth=1.6, color=f"C{k}")
+            expected = f"/expected{topic}"
+            if expected in ride.topics:
+                e_t, e_v = series(ride, expected)
+                ax.step(
+                    e_t - t0,
+                    e_v,
+                    where="post",
+                    label=f"{label}, expected",
+                    linewidth=0.9,
+                    linestyle="--",
+                    color="black",
+                )
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right", fontsize=8)
     axes[2].set_ylim(0.85, 1.1)
-    start = 0.0
-    for row in rows:
-        for ax in axes:
-            ax.axvline(start, color="grey", linewidth=0.5)
-        axes[0].text(start + 0.2, axes[0].get_ylim()[1] * 0.92, str(row["phase"]), fontsize=7, rotation=90, va="top")
-        start += float(row["duration_s"])
+    marks = [(t0 + sum(float(r["duration_s"]) for r in rows[:i]), str(row["phase"])) for i, row in enumerate(rows)]
+    mark_phases(axes[0], marks, t0, ride.end_ns * 1e-9)
+    changes = parameter_changes(ride)
+    mark_changes(axes, changes, t0)
+    for ax in axes:
+        ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8, frameon=False)
     axes[-1].set_xlabel("time, s")
-    fig.suptitle("chain_drive: ride cycle through the node (16/40, 15/36 from 17.5 s)")
-    fig.tight_layout()
+    switches = "; ".join(f"{text} from {t - t0:.3g} s" for t, text in changes)
+    fig.suptitle(f"chain_drive: the ride cycle through the node, 16/40{'; ' + switches if switches else ''}")
+    return fig
+
+
+def plot(ride: Bag, actual: Bag, rows: list[dict[str, Any]], path: Path) -> None:
+    fig = ride_figure(ride, actual, rows)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
