@@ -100,7 +100,7 @@ def _check_lockstep_options(args: argparse.Namespace, argv: Sequence[str]) -> No
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="chain-bag",
-        description="Record, play, inspect, compare, replay, reindex and generate rosbag2-compatible MCAP bags "
+        description="Record, play, inspect, compare, replay, plot, reindex and generate rosbag2-compatible MCAP bags "
         "for chain_drive.",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
