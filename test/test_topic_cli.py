@@ -64,7 +64,7 @@ def test_pub_and_echo_drive_the_node(domain: int, tmp_path: Path) -> None:
         eta = equations(PAPER, 16, 40, SPEED_RAD_S, TORQUE_NM)[0]
         assert echoed(three.stdout) == pytest.approx([eta] * 3, rel=1e-9)
         # The node's wheel/wrench and engine/twist are not Float64: one line each.
-        for args in (["echo", "wheel/wrench", "--once"], ["pub", "engine/twist", "3", "--once"]):
+        for args in (["echo", "wheel/wrench", "--once"], ["pub", "engine/twist", "3"]):
             refused = chain_topic(domain, *args)
             assert refused.returncode == 2 and refused.stderr.count("\n") == 1, refused.stderr
             assert "geometry_msgs/msg/" in refused.stderr and "Traceback" not in refused.stderr
@@ -112,3 +112,16 @@ def test_bad_ros_arguments_end_in_our_line(domain: int) -> None:
     result = chain_topic(domain, "echo", "wheel/torque", "--once", "--ros-args", "-r")
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert result.stderr.splitlines()[-1].startswith("chain-topic: --ros-args: ")
+
+
+def test_pub_once_delivers_its_one_message(domain: int, tmp_path: Path) -> None:
+    """Two single messages are enough: the node holds its last inputs."""
+    node = Process([executable("chain_drive", "chain_drive_node")], domain, tmp_path / "node.log")
+    try:
+        for topic, value in (("engine/speed", "420"), ("engine/torque", "60")):
+            sent = chain_topic(domain, "pub", topic, value, "--once")
+            assert sent.returncode == 0 and sent.stdout == "", sent.stderr
+        got = chain_topic(domain, "echo", "wheel/torque", "--once")
+        assert echoed(got.stdout) == pytest.approx([wheel_torque_Nm(420.0, 60.0)], rel=1e-9)
+    finally:
+        assert node.stop() == 0
