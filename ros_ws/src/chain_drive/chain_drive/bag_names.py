@@ -63,7 +63,9 @@ class TopicNames:
     def moved(self) -> bool:
         return self.namespace != "/" or bool(self.rules)
 
-    def _full_rules(self) -> list[tuple[str, str]]:
+    def full_rules(self) -> list[tuple[str, str]]:
+        """The rules with both names expanded in the namespace
+        (ArgumentTypeError for a name rcl refuses)."""
         return [(_expanded(a, self.namespace), _expanded(b, self.namespace)) for a, b in self.rules]
 
     def recorded(self, default: str) -> str:
@@ -73,7 +75,7 @@ class TopicNames:
         if default.startswith(EXPECTED_PREFIX):
             return EXPECTED_PREFIX.rstrip("/") + self.recorded("/" + default.removeprefix(EXPECTED_PREFIX))
         full = _expanded(default.lstrip("/"), self.namespace)
-        for source, target in self._full_rules():
+        for source, target in self.full_rules():
             if source == full:
                 return target
         return full
@@ -106,7 +108,7 @@ class TopicNames:
         up; a recorded name is kept for the messages that name a topic."""
         if not self.moved:
             return
-        rules = self._full_rules()
+        rules = self.full_rules()
         seen: dict[str, tuple[int, BagTopic]] = {}
         for topic in bag.topics.values():
             if (default := self._default(topic.name, rules)) is None:
@@ -150,7 +152,7 @@ def topic_names(args: argparse.Namespace) -> TopicNames:
     """The names a command's options give (none for a command without them)."""
     names = TopicNames(getattr(args, "namespace", "/"), tuple(getattr(args, "remap", ())))
     try:
-        names._full_rules()
+        names.full_rules()
     except argparse.ArgumentTypeError as exc:
         raise UsageError(f"chain-bag: --remap: {exc}") from None
     return names

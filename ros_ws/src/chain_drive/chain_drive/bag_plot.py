@@ -35,7 +35,7 @@ PANEL_HEIGHT_IN = 1.7
 
 def parameter_changes(bag: Bag) -> list[tuple[float, str]]:
     """(time s, ``name=value, ...``) of each recorded parameter change."""
-    if bag.topics.get("/parameter_events", None) is None:
+    if "/parameter_events" not in bag.topics:
         return []
     marks = []
     for t, event in bag.decoded("/parameter_events", {PARAMETER_EVENT}):
