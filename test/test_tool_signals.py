@@ -83,9 +83,20 @@ def test_record_ends_with_0_and_says_what_it_wrote(tmp_path: Path) -> None:
         for i, d in enumerate(DELAYS_S):
             out = tmp_path / f"r{i}.mcap"
             runs.append((d, interrupted([program, "record", "-o", str(out)], d, signal.SIGTERM, domain)))
+        # Once its file exists the recorder has its own handlers: it
+        # finishes the file and says so.
+        out = tmp_path / "open.mcap"
+        popen = subprocess.Popen(
+            [program, "record", "-o", str(out)], env=ros_env(domain), stderr=subprocess.PIPE, text=True
+        )
+        deadline = time.monotonic() + 60
+        while not out.exists():
+            assert time.monotonic() < deadline and popen.poll() is None, "the recorder never opened its file"
+            time.sleep(0.01)
+        popen.send_signal(signal.SIGINT)
+        _, err = popen.communicate(timeout=60)
     assert_quiet(runs, 0)
-    # Once the file is open, the recorder finishes it and says so.
-    assert any("wrote 0 messages" in run.stderr for _, run in runs)
+    assert popen.returncode == 0 and err == f"wrote 0 messages to {out}\n"
 
 
 def test_a_file_command_says_it_was_interrupted() -> None:
