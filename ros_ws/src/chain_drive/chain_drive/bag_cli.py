@@ -1,4 +1,4 @@
-"""``chain-bag``: record, play, inspect, compare, replay, reindex and
+"""``chain-bag``: record, play, inspect, compare, replay, plot, reindex and
 generate MCAP bags.
 
 Exit status: 0 success, 1 a comparison or replay mismatch, 2 bad arguments
@@ -25,6 +25,7 @@ from .bag import (
 )
 from .bag_damage import Damage
 from .bag_graph import cmd_play, cmd_record
+from .bag_names import add_name_options
 from .bag_offline import cmd_compare, cmd_duty, cmd_generate, cmd_info, cmd_reindex, cmd_replay
 from .conductor import CHAIN_DRIVE_AWAITED, GRAPH_AWAITED
 
@@ -79,6 +80,13 @@ def _topic(text: str) -> str:
     return name
 
 
+def cmd_plot(args: argparse.Namespace, damage: Damage) -> int:
+    # matplotlib only for the command that draws.
+    from .bag_plot import cmd_plot as plot
+
+    return plot(args, damage)
+
+
 def _check_lockstep_options(args: argparse.Namespace, argv: Sequence[str]) -> None:
     """--await, --tick-hz and --answer-timeout belong to --lockstep, which implies --clock."""
     if args.lockstep:
@@ -92,7 +100,7 @@ def _check_lockstep_options(args: argparse.Namespace, argv: Sequence[str]) -> No
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="chain-bag",
-        description="Record, play, inspect, compare, replay, reindex and generate rosbag2-compatible MCAP bags "
+        description="Record, play, inspect, compare, replay, plot, reindex and generate rosbag2-compatible MCAP bags "
         "for chain_drive.",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
@@ -211,11 +219,26 @@ def build_parser() -> argparse.ArgumentParser:
         help="sample for sample (a lockstep recording): every expected sample needs an actual one at the same "
         "nanosecond, within the tolerances; --window, --min-coverage and --time-offset do not apply",
     )
+    add_name_options(cmp_)
     cmp_.set_defaults(func=cmd_compare)
 
     rep = sub.add_parser("replay", help="replay a regression bag through the model, deterministically")
     rep.add_argument("bag", metavar="FILE.mcap")
+    add_name_options(rep)
     rep.set_defaults(func=cmd_replay)
+
+    plot = sub.add_parser(
+        "plot", help="draw every numeric topic against time, the expected outputs over the topics they expect"
+    )
+    plot.add_argument("bag", metavar="FILE.mcap")
+    plot.add_argument(
+        "--topics", nargs="+", type=_topic, metavar="TOPIC", help="only these topics (each with its expectation)"
+    )
+    plot.add_argument(
+        "-o", "--output", type=_output, metavar="OUT.png", help="the PNG to write (default: FILE's name, .png, here)"
+    )
+    add_name_options(plot)
+    plot.set_defaults(func=cmd_plot)
 
     rei = sub.add_parser(
         "reindex",
@@ -236,6 +259,7 @@ def build_parser() -> argparse.ArgumentParser:
     duty.add_argument(
         "-o", "--output", required=True, type=_output, metavar="DUTY.csv", help="for chain-model select --duty"
     )
+    add_name_options(duty)
     duty.set_defaults(func=cmd_duty)
 
     gen = sub.add_parser("generate", help="write the regression bags from their scenario definitions")
