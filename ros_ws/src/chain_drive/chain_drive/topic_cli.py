@@ -94,7 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
     pub = sub.add_parser("pub", help="publish a value, at --rate HZ until Ctrl-C, or --once")
     pub.add_argument("topic", help="e.g. engine/speed (relative to the namespace)")
     pub.add_argument("value", type=float_value, help="a number, or {data: NUMBER}")
-    pub.add_argument("--rate", type=_rate, default=1.0, metavar="HZ", help="publishing rate (default 1 Hz)")
+    # ros2 topic pub's 1 Hz would let the node's inputs go stale (input_timeout 0.5 s).
+    pub.add_argument("--rate", type=_rate, default=10.0, metavar="HZ", help="publishing rate (default 10 Hz)")
     pub.add_argument(
         "--once", action="store_true", help="wait for a subscriber, publish once, wait until it is delivered, exit"
     )
