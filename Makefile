@@ -29,7 +29,7 @@ $(STAMP): requirements.txt constraints.txt
 	touch $@
 
 build: $(STAMP)
-	cd $(WS) && source $(VENV)/bin/activate && export AMENT_PREFIX_PATH=$(VENV) && \
+	@cd $(WS) && source $(VENV)/bin/activate && export AMENT_PREFIX_PATH=$(VENV) && \
 	  colcon --log-base log build --base-paths src --build-base build --install-base install \
 	    > $(WS)/log/last_build.txt 2>&1 \
 	  || { cat $(WS)/log/last_build.txt; exit 1; }
