@@ -2,10 +2,11 @@
 #
 # A ROS 2 parameter file: `ros2 run chain_drive chain_drive_node --ros-args
 # --params-file params/chain_drive.yaml`, and `chain-model eval --params ...`
-# reads the same file.  Every value is the built-in default; copy the file,
-# edit the copy and pass it.  Written by `chain-model params` from the
+# reads the same file.  Keyed "/**", so that the node reads it under any name
+# and namespace (-r __ns:=/bike).  Every value is the built-in default; copy
+# the file, edit the copy and pass it.  Written by `chain-model params` from the
 # parameter table (chain_model_py/specs.py), the one home of these values.
-chain_drive:
+/**:
   ros__parameters:
     # Name of a set in sprocket_sets.names whose teeth and links replace driving_teeth, driven_teeth and
     # chain_links; empty to use those three as given.

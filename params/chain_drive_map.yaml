@@ -6,7 +6,7 @@
 # efficiency_map_16_40.csv is tabulated from eq. 8 as a stand-in for a
 # measured map (regenerate with the command in its first lines); replace
 # it with bench or multibody data for your own chain.
-chain_drive:
+/**:
   ros__parameters:
     model:
       efficiency_source: map

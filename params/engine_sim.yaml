@@ -4,10 +4,10 @@
 # 13000 rpm, 110-115 N*m at 10000-11000 rpm, a limiter at 14000-14500 rpm,
 # primaries of 1.5-1.7 and six-speed boxes from about 2.6 down to 1.2.
 # Values labelled "estimate" have no published source.  SI units; every
-# float written as a float (rclpy refuses 280 for a double parameter).
+# float written as a float.
 # These are also the node's built-in defaults (motorcycle_sim.engine.EngineParams).
 #   ros2 run motorcycle_sim engine_sim --ros-args --params-file params/engine_sim.yaml
-engine_sim:
+/**:
   ros__parameters:
     rate_hz: 1000.0              # step rate on the node's clock, Hz (read-only; not used in lockstep)
     max_step: 1.0                # s: a longer (or backward) clock step is a jump, not integrated;

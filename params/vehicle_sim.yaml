@@ -4,7 +4,7 @@
 # source.  SI units; every float written as a float.
 # These are also the node's built-in defaults (motorcycle_sim.vehicle.VehicleParams).
 #   ros2 run motorcycle_sim vehicle_sim --ros-args --params-file params/vehicle_sim.yaml
-vehicle_sim:
+/**:
   ros__parameters:
     rate_hz: 1000.0              # step rate on the node's clock, Hz (read-only; not used in lockstep)
     max_step: 1.0                # s: a longer (or backward) clock step is a jump, not integrated;

@@ -29,8 +29,9 @@ from chain_drive.timing import CLOCK_QOS
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
 from motorcycle_sim.closed_loop import Ride
-from motorcycle_sim.demo import RECORDED, graph_commands
+from motorcycle_sim.demo import graph_commands
 from motorcycle_sim.regression import PAIRS, bag_name, lockstep_play_args, write_regression_bag
+from motorcycle_sim.topics import RECORDED
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 

@@ -132,4 +132,6 @@ def test_unknown_keys_warn_and_run_in_the_cli_as_in_the_node(tmp_path: Path) -> 
     path.write_text(PARAMS_FILE.read_text().replace("      c: 98.687", "      cc: 98.687"))
     run = evaluate_with(path)
     assert run.returncode == 0, run.stderr
-    assert run.stderr.strip() == f"chain-model: warning: {path}: ignoring unknown parameter 'efficiency.cc'"
+    assert run.stderr.strip() == (
+        f"chain-model: warning: {path}: ignoring unknown parameter 'efficiency.cc' (did you mean 'efficiency.c'?)"
+    )

@@ -59,7 +59,7 @@ def test_lockstep_reaches_every_node_of_the_graph_and_the_conductor_awaits_them(
     play = [c for c in calls(tree, "ExecuteProcess") if "'play'" in ast.unparse(c)]
     assert len(play) == 1 and "--lockstep" in ast.unparse(play[0]) and "GRAPH_AWAITED" in ast.unparse(play[0])
     from chain_drive.conductor import GRAPH_AWAITED
-    from motorcycle_sim.regression import TICK_HZ
+    from motorcycle_sim.topics import TICK_HZ
 
     assert GRAPH_AWAITED == ("/wheel/wrench", "/engine/twist", "/hub/twist") and TICK_HZ == 1000.0
     bag = ROOT / "ros_ws/src/motorcycle_sim/bags/closed_loop_launch.mcap"

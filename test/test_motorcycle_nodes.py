@@ -28,8 +28,8 @@ from .ros_graph import Inbox, Probe, Process, executable, ros_domain, wait_for
 pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parent.parent
-ENGINE = yaml.safe_load((ROOT / "params" / "engine_sim.yaml").read_text())["engine_sim"]["ros__parameters"]
-VEHICLE = yaml.safe_load((ROOT / "params" / "vehicle_sim.yaml").read_text())["vehicle_sim"]["ros__parameters"]
+ENGINE = yaml.safe_load((ROOT / "params" / "engine_sim.yaml").read_text())["/**"]["ros__parameters"]
+VEHICLE = yaml.safe_load((ROOT / "params" / "vehicle_sim.yaml").read_text())["/**"]["ros__parameters"]
 G = 9.80665
 
 

@@ -24,8 +24,8 @@ DT = 1e-3
 
 # The parameters as numbers, read from the parameter files the nodes ship
 # (not from the models): the oracle's physics is written out below.
-ENGINE_YAML = yaml.safe_load((ROOT / "params" / "engine_sim.yaml").read_text())["engine_sim"]["ros__parameters"]
-VEHICLE_YAML = yaml.safe_load((ROOT / "params" / "vehicle_sim.yaml").read_text())["vehicle_sim"]["ros__parameters"]
+ENGINE_YAML = yaml.safe_load((ROOT / "params" / "engine_sim.yaml").read_text())["/**"]["ros__parameters"]
+VEHICLE_YAML = yaml.safe_load((ROOT / "params" / "vehicle_sim.yaml").read_text())["/**"]["ros__parameters"]
 M = float(VEHICLE_YAML["mass_kg"])
 R = float(VEHICLE_YAML["wheel_radius_m"])
 M_EFF = (

@@ -117,7 +117,7 @@ def test_chain_too_short_for_the_custom_sprockets(tmp_path: Path) -> None:
     [
         ("chain_drive:\n  ros__parameters:\n    pitch: [1, 2\n", "not valid YAML at line"),
         ("- just\n- a list\n", "must map node names"),
-        ("other_node:\n  ros__parameters:\n    pitch: 0.01\n", "no entry for node 'chain_drive'"),
+        ("other_node:\n  ros__parameters:\n    pitch: 0.01\n", "no entry for node /chain_drive"),
         ("chain_drive:\n  pitch: 0.01\n", "missing 'ros__parameters:'"),
         ("chain_drive:\n  ros__parameters: 3\n", "must be a mapping"),
     ],
@@ -145,12 +145,18 @@ def test_wildcard_and_namespaced_entries(tmp_path: Path) -> None:
     assert load_params(path).driving_teeth == 17
 
 
-def test_node_entry_overrides_wildcard(tmp_path: Path) -> None:
-    path = write(
-        tmp_path,
-        "chain_drive:\n  ros__parameters:\n    pitch: 0.0127\n/**:\n  ros__parameters:\n    pitch: 0.019\n",
+def test_entries_apply_in_the_files_order(tmp_path: Path) -> None:
+    """rcl applies every matching entry in the file's order, the later one
+    winning, whether it is the node's own or a wildcard (test_param_files
+    checks the same files on the running node)."""
+    node_then_wildcard = (
+        "chain_drive:\n  ros__parameters:\n    pitch: 0.0127\n/**:\n  ros__parameters:\n    pitch: 0.019\n"
     )
-    assert load_params(path).pitch_m == 0.0127
+    wildcard_then_node = (
+        "/**:\n  ros__parameters:\n    pitch: 0.019\nchain_drive:\n  ros__parameters:\n    pitch: 0.0127\n"
+    )
+    assert load_params(write(tmp_path, node_then_wildcard)).pitch_m == 0.019
+    assert load_params(write(tmp_path, wildcard_then_node)).pitch_m == 0.0127
 
 
 def test_node_only_parameters_are_ignored_by_the_model(tmp_path: Path) -> None:

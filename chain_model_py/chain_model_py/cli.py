@@ -39,7 +39,7 @@ from .cliargs import (
 from .model import ChainModel, ChainResult, tabulate_efficiency
 from .outputs import output_file
 from .parameters import ChainParams
-from .paramfile import DEFAULTS_HEADER, ParameterFileError, load_params, parameter_file_text
+from .paramfile import DEFAULTS_HEADER, ParameterFileError, load_params, parameter_file_text, unknown_parameter_warning
 from .specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError
 
 DEFAULT_PARAMS = os.path.join("params", "chain_drive.yaml")
@@ -65,7 +65,7 @@ def params_from_args(args: argparse.Namespace) -> ChainParams:
     params = load_params(path, overrides=overrides)
     for name in params.ignored:
         # The node warns about the same names and starts; so does the CLI.
-        print(f"chain-model: warning: {path}: ignoring unknown parameter '{name}'", file=sys.stderr)
+        print(f"chain-model: warning: {path}: {unknown_parameter_warning(name)}", file=sys.stderr)
     return params
 
 

@@ -34,11 +34,10 @@ forward, a positive chain force drives the wheel.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable
 from typing import NamedTuple
-
-from scipy.optimize import brentq
 
 from .dynamics import cush_substeps, local_mode_frequency_rad_s, stiffness_at_hub_Nm_per_rad
 from .geometry import kinematic_radius_m
@@ -144,6 +143,17 @@ class CoupledState(NamedTuple):
     """The paper's model at (w_p, C_p): efficiencies, T_t, T_s, losses."""
 
 
+@functools.cache
+def _brent() -> Callable[..., float]:
+    """scipy's Brent root finder.  Imported by the first drive with a cush
+    drive: only its momentum balance needs it, and scipy.optimize takes
+    seconds to import on a loaded host, which a node's start-up should not
+    wait for."""
+    from scipy.optimize import brentq
+
+    return brentq  # type: ignore[no-any-return]
+
+
 class CoupledDrive:
     """Steps the coupled drive for one model and one set of dynamic
     parameters; deterministic for a given input sequence."""
@@ -191,6 +201,7 @@ class CoupledDrive:
         self.r_c = kinematic_radius_m(p.driven_teeth, p.pitch_m)
         q = p.drive
         if self.cush:
+            _brent()  # imported now, with the parameters, rather than at a tick
             k_chain = stiffness_at_hub_Nm_per_rad(q.chain_stiffness, self.r_c)
             self._local_mode_rad_s = local_mode_frequency_rad_s(k_chain, q.cush_stiffness, q.sprocket_inertia)
             if not cush_before and self._result is not None:
@@ -465,7 +476,7 @@ class CoupledDrive:
                 return end
             if (r_end < 0.0) != (r < 0.0):
                 lo, hi = (mean, end) if mean < end else (end, mean)
-                return float(brentq(lambda u: residual(u)[0], lo, hi, xtol=1e-15, rtol=8.9e-16))
+                return float(_brent()(lambda u: residual(u)[0], lo, hi, xtol=1e-15, rtol=8.9e-16))
             mean, r = end, r_end
             step *= 2.0
         raise ArithmeticError("the rear sprocket's momentum balance has no root")  # unbounded, so it has one

@@ -10,8 +10,8 @@ from typing import Any, TypeVar
 
 from . import geometry
 from .messages import brief
-from .specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParameterValue
-from .sprockets import SprocketSet, resolved_values, sprocket_sets_from, unknown_model_names
+from .specs import DEFAULT_VALUES, NODE_PARAMETER_NAMES, PARAMETER_SPECS, ParameterError, ParameterValue
+from .sprockets import SprocketSet, resolved_values, sprocket_sets_from
 from .swingarm import SwingarmLayout, swingarm_angle_error
 
 MIN_CUSH_STIFFNESS = 1.0
@@ -205,7 +205,7 @@ class ChainParams:
     sprocket_sets: tuple[SprocketSet, ...]
     base_dir: str | None = None
     ignored: tuple[str, ...] = ()
-    """Unknown names under the model's groups that were ignored (typos to warn about)."""
+    """Names that are neither the model's nor the node's parameters, ignored (typos to warn about)."""
 
     def __getitem__(self, name: str) -> ParameterValue:
         return self.values[name]
@@ -225,9 +225,8 @@ class ChainParams:
         """Validate ``values`` (dotted names; missing ones take their defaults),
         a change to the defaults under :func:`resolved_values`' rule.
 
-        Unknown names are ignored (:func:`unknown_model_names` lists the ones
-        worth a warning), since a shared parameter file also holds the node's
-        own parameters.
+        Unknown names are ignored and listed in ``ignored`` (the node's own
+        parameters, which a shared parameter file also holds, are not).
         """
         checked = {
             name: PARAMETER_SPECS[name].check(value, source)
@@ -248,7 +247,7 @@ class ChainParams:
             **{name: _group(group, name, merged) for name, group in GROUP_TYPES.items()},
             sprocket_sets=sprocket_sets_from(merged, source),
             base_dir=base_dir,
-            ignored=tuple(unknown_model_names(values)),
+            ignored=tuple(n for n in values if n not in PARAMETER_SPECS and n not in NODE_PARAMETER_NAMES),
         )
         params._check_consistency()
         return params

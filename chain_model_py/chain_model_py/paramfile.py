@@ -1,24 +1,31 @@
 """Read ROS 2 parameter files (``<node>: ros__parameters: ...``) for the model.
 
 The same files configure the node (``--params-file``) and the command line,
-so both see one set of constants.
+so both see one set of constants.  A file is matched to a node by rcl's
+rule (:func:`_matches`), and files are written keyed ``/**`` (every node,
+in any namespace), so that a namespaced or renamed node still reads them.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
 import json
 import os
+import re
 import textwrap
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 import yaml
 
 from .parameters import ChainParams
-from .specs import PARAMETER_SPECS, ParameterError, ParameterValue
+from .specs import NODE_PARAMETER_NAMES, PARAMETER_SPECS, ParameterError, ParameterValue
 from .textfile import TextFileError, read_text
 
 DEFAULT_NODE_NAME = "chain_drive"
+WILDCARD_KEY = "/**"
+"""The key of the files written here: rcl gives its parameters to every node."""
 MAX_PARAMETER_FILE_BYTES = 256 * 1024
 """Largest parameter file read, bytes (the shipped one and a full
 ``ros2 param dump`` are about 3 kB)."""
@@ -45,15 +52,55 @@ def _flatten(prefix: str, tree: Mapping[str, Any], out: dict[str, Any], source: 
             out[name] = value
 
 
+def node_key(key: str) -> str:
+    """A top-level key as rcl reads it: with a leading slash."""
+    return key if key.startswith("/") else "/" + key
+
+
+def fully_qualified_name(node_name: str, namespace: str) -> str:
+    """``/namespace/node_name``, as rcl names a node."""
+    return namespace.rstrip("/") + "/" + node_name
+
+
 def _matches(key: str, node_name: str, namespace: str) -> bool:
     """Whether a top-level key of a parameter file addresses the node
-    ``namespace``/``node_name`` (``/**`` wildcards allowed, as in rcl)."""
-    parts = [p for p in key.split("/") if p]
-    if not parts or parts[-1] not in (node_name, "**"):
+    ``namespace``/``node_name``, by rclpy's rule: a slash is put in front of
+    a key without one, every ``/*`` becomes ``(/\\w+)`` (so ``/**`` is
+    ``(/\\w+)*``: any number of namespaces) and the result must match the
+    node's fully qualified name as a whole regular expression."""
+    pattern = node_key(key).replace("/*", r"(/\w+)")
+    try:
+        return re.fullmatch(pattern, fully_qualified_name(node_name, namespace), re.ASCII) is not None
+    except re.error:  # rcl's own regex refuses such a key too: it matches nothing
         return False
-    prefix = parts[:-1]
-    ns = [p for p in namespace.split("/") if p]
-    return all(p == "**" for p in prefix) or prefix == ns
+
+
+def _node_entries(path: str, doc: Any) -> list[str]:
+    """The top-level keys of a parameter file that hold parameters."""
+    if not isinstance(doc, Mapping):
+        raise ParameterFileError(f"{path}: a parameter file must map node names to 'ros__parameters'")
+    return [k for k, v in doc.items() if isinstance(k, str) and isinstance(v, Mapping) and "ros__parameters" in v]
+
+
+def unmatched_file_warning(path: str, node_name: str, namespace: str) -> str | None:
+    """One line when the parameter file ``path`` has entries for other nodes
+    and none for ``namespace``/``node_name`` (rcl then gives the node
+    nothing from it, silently); None when it has one, or no entries."""
+    keys = _node_entries(path, load_yaml(path))
+    if not keys or any(_matches(k, node_name, namespace) for k in keys):
+        return None
+    fqn = fully_qualified_name(node_name, namespace)
+    others = ", ".join(node_key(k) for k in keys)
+    return f'{path} has parameters for {others} but none for this node, {fqn}: key them "{WILDCARD_KEY}:" or "{fqn}:"'
+
+
+def unknown_parameter_warning(name: str, known: Iterable[str] = ()) -> str:
+    """The one line the node and chain-model give for a name that is not a
+    parameter, with the closest known name when one is close (a typo)."""
+    names = [*PARAMETER_SPECS, *NODE_PARAMETER_NAMES, *known]
+    close = difflib.get_close_matches(name, names, n=1, cutoff=0.8)
+    hint = f" (did you mean '{close[0]}'?)" if close else ""
+    return f"ignoring unknown parameter '{name}'{hint}"
 
 
 # libyaml's parser where PyYAML was built with it: ten times faster than
@@ -114,18 +161,18 @@ def read_parameter_file(path: str, node_name: str = DEFAULT_NODE_NAME, namespace
     """The parameters a ROS 2 parameter file gives the node ``node_name`` in
     ``namespace``, by dotted name.
 
-    Entries for wildcards come first and the node's own entries override
-    them, as rcl applies them.
+    Every matching entry applies, in the file's order (a later one
+    overrides an earlier one), as rcl applies them.
     """
     doc = load_yaml(path)
     if not isinstance(doc, Mapping):
         raise ParameterFileError(f"{path}: a parameter file must map node names to 'ros__parameters'")
-    keys = sorted(
-        (k for k in doc if isinstance(k, str) and _matches(k, node_name, namespace)), key=lambda k: "**" not in k
-    )
+    # In the file's order, later entries overriding earlier ones, as rcl applies them.
+    keys = [k for k in doc if isinstance(k, str) and _matches(k, node_name, namespace)]
     if not keys:
         raise ParameterFileError(
-            f"{path}: no entry for node '{node_name}' (expected '{node_name}:' or '/**:' at the top level)"
+            f"{path}: no entry for node {fully_qualified_name(node_name, namespace)} "
+            f"(expected '{WILDCARD_KEY}:' or '{node_name}:' at the top level)"
         )
     values: dict[str, Any] = {}
     for key in keys:
@@ -152,7 +199,8 @@ def load_params(
     ParameterError, both naming the file and, where there is one, the key."""
     values = read_parameter_file(path, node_name, namespace)
     params = ChainParams.from_values(values, source=path, base_dir=os.path.dirname(os.path.abspath(path)))
-    return params.with_values(overrides) if overrides else params
+    # The file's unknown names stay listed under the overrides.
+    return dataclasses.replace(params.with_values(overrides), ignored=params.ignored) if overrides else params
 
 
 def _yaml_scalar(value: ParameterValue) -> str:
@@ -171,14 +219,13 @@ def _yaml_scalar(value: ParameterValue) -> str:
     return "[" + ", ".join(_yaml_scalar(v) for v in value) + "]"
 
 
-def parameter_file_text(
-    values: Mapping[str, ParameterValue], header: str = "", node_name: str = DEFAULT_NODE_NAME
-) -> str:
-    """A ROS 2 parameter file for ``node_name`` with ``values`` (dotted names,
-    any subset of the spec table) nested at the dots, each under its spec's
-    description, unit and range as a comment."""
+def parameter_file_text(values: Mapping[str, ParameterValue], header: str = "") -> str:
+    """A ROS 2 parameter file keyed ``/**`` (every node that reads it, under
+    any name and namespace) with ``values`` (dotted names, any subset of the
+    spec table) nested at the dots, each under its spec's description, unit
+    and range as a comment."""
     lines = [f"# {line}".rstrip() for line in header.splitlines()]
-    lines += [f"{node_name}:", "  ros__parameters:"]
+    lines += [f"{WILDCARD_KEY}:", "  ros__parameters:"]
     open_group = ""
     for name in (n for n in PARAMETER_SPECS if n in values):
         group, dot, key = name.rpartition(".")
@@ -196,16 +243,20 @@ DEFAULTS_HEADER = """chain_drive: the paper's fitted constants and the named spr
 
 A ROS 2 parameter file: `ros2 run chain_drive chain_drive_node --ros-args
 --params-file params/chain_drive.yaml`, and `chain-model eval --params ...`
-reads the same file.  Every value is the built-in default; copy the file,
-edit the copy and pass it.  Written by `chain-model params` from the
+reads the same file.  Keyed "/**", so that the node reads it under any name
+and namespace (-r __ns:=/bike).  Every value is the built-in default; copy
+the file, edit the copy and pass it.  Written by `chain-model params` from the
 parameter table (chain_model_py/specs.py), the one home of these values."""
 
 
 __all__ = [
     "DEFAULT_NODE_NAME",
+    "WILDCARD_KEY",
     "ParameterError",
     "ParameterFileError",
     "load_params",
     "parameter_file_text",
     "read_parameter_file",
+    "unknown_parameter_warning",
+    "unmatched_file_warning",
 ]

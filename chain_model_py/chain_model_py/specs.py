@@ -597,19 +597,31 @@ PARAMETER_SPECS: dict[str, ParamSpec] = dict(
     ]
 )
 
-GROUPS = (
-    "efficiency",
-    "tension_efficiency",
-    "slack_tension",
-    "envelope",
-    "continuation",
-    "model",
-    "limits",
-    "drive",
-    "swingarm",
-    "sprocket_sets",
+NODE_PARAMETER_NAMES = frozenset(
+    {
+        "axis",
+        "engine_frame_id",
+        "engine_joint",
+        "hub_joint",
+        "input_timeout",
+        "lockstep",
+        "max_step",
+        "qos_depth",
+        "qos_profile",
+        "rate_hz",
+        "stale_fade_time",
+        "stale_input_action",
+        "start_type_description_service",
+        "swingarm_frame_id",
+        "swingarm_joint",
+        "use_sim_time",
+        "wheel_frame_id",
+        "wheel_joint",
+    }
 )
-"""Prefixes owned by the model: an unknown name under one of them is a typo."""
+"""chain_drive_node's own parameters and rclpy's (chain_drive.ros_params
+declares them; a test holds the two equal): a file shared by the node and
+chain-model holds them, so they are not typos to the model."""
 
 
 DEFAULT_VALUES: Mapping[str, ParameterValue] = {name: spec.default for name, spec in PARAMETER_SPECS.items()}

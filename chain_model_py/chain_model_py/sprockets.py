@@ -3,12 +3,12 @@ teeth and the links in step."""
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 from .messages import brief
-from .specs import GROUPS, PARAMETER_SPECS, ParameterError
+from .specs import PARAMETER_SPECS, ParameterError
 
 SET_KEYS = ("driving_teeth", "driven_teeth", "chain_links")
 """The parameters a named sprocket set decides."""
@@ -88,9 +88,3 @@ def resolved_values(
             )
     values.update({key: getattr(match, key) for key in SET_KEYS})
     return values
-
-
-def unknown_model_names(names: Iterable[str]) -> list[str]:
-    """The names under the model's groups that are not parameters: typos,
-    warned about and ignored by the command line and the node alike."""
-    return [n for n in names if n not in PARAMETER_SPECS and n.split(".", 1)[0] in GROUPS]

@@ -22,7 +22,6 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from .bag import message_class
 from .cdr import stamp_of
 from .timing import CONDUCTOR_CLOCK_DEPTH, NS_PER_S, awaited_qos, set_stamp
 
@@ -78,6 +77,9 @@ class Conductor:
         """Subscribe to the awaited topics that have a publisher now; the
         ones without one yet.  Raises LockstepError for a topic whose type
         carries no stamp."""
+        # Here, not at the top: the bag module loads mcap, and launch files import GRAPH_AWAITED from this one.
+        from .bag import message_class
+
         types = dict(self.node.get_topic_names_and_types())
         missing = []
         for topic in self.awaited:

@@ -7,6 +7,9 @@ chain_model_py.  See ``chain_drive_node --help`` for topics and parameters.
 
 from __future__ import annotations
 
+from . import quiet_start  # noqa: F401  first: a signal during the imports below ends the program quietly
+
+# isort: split
 import array
 import contextlib
 import os
@@ -19,7 +22,7 @@ from builtin_interfaces.msg import Time
 from chain_model_py.coupled import LASH_STATES, CoupledDrive, CoupledState
 from chain_model_py.messages import brief
 from chain_model_py.model import ChainResult
-from chain_model_py.paramfile import load_yaml, read_parameter_file
+from chain_model_py.paramfile import read_parameter_file
 from chain_model_py.simulator import ChainState
 from chain_model_py.specs import PARAMETER_SPECS
 from chain_model_py.sprockets import SET_KEYS, resolved_values
@@ -34,7 +37,6 @@ from rclpy.exceptions import (
     ParameterException,
 )
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -48,6 +50,8 @@ from std_srvs.srv import Trigger
 from chain_model_py import ChainModel, ChainParams, ChainSimulator, ParameterError, ParameterFileError
 
 from .cdr import stamp_of, vector_component
+from .input_types import InputTypeWatch
+from .node_params import ParameterTypeError, TypedNode
 from .ros_params import (
     ALL_SPECS,
     DEFAULTS,
@@ -58,7 +62,7 @@ from .ros_params import (
     descriptor,
     to_ros_value,
 )
-from .runtime import StartupError, run_node, shutting_down, user_args
+from .runtime import StartupError, params_files, run_node, shutting_down, user_args
 from .timing import (
     CLOCK_QOS,
     LATE_STEP_PERIODS,
@@ -148,7 +152,7 @@ def _never_called(_msg: Any) -> None:
     """The callback of a polled subscription, which no executor serves."""
 
 
-class ChainDriveNode(Node):
+class ChainDriveNode(TypedNode):
     """Engine speed and torque in; wheel torque, speed, tensions, losses and
     diagnostics out, stepped on a timer of the node's clock.  In coupled
     mode (drive.mode, fixed at start-up) engine and hub speed in, the
@@ -234,17 +238,23 @@ class ChainDriveNode(Node):
         self.add_post_set_parameters_callback(self._on_post_set)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self._gate: LockstepGate | None = None
+        self._clock_subscription: tuple[Subscription, ...] = ()
         if self._lockstep:
             awaited = (self._engine_stamped, self._hub_stamped) if self._coupled else ()
             # The chain steps its first tick on the partners' initial states, as
             # the one-process loop does; they publish those without waiting.
             self._gate = LockstepGate(self._kept, awaited, self._lockstep_tick, self._resend, await_first=True)
-            self.create_subscription(ClockMsg, "/clock", self._on_clock, CLOCK_QOS, raw=True)
+            clock = self.create_subscription(ClockMsg, "/clock", self._on_clock, CLOCK_QOS, raw=True)
+            self._clock_subscription = (clock,)
             if not self.get_parameter("use_sim_time").value:
                 self.get_logger().warning("lockstep without use_sim_time: the node's own clock stays wall time")
             self._timer = None
         else:
             self._timer = self.create_timer(1.0 / config.rate_hz, self._tick)
+        self._input_types = InputTypeWatch(
+            self,
+            lambda: (*(s.subscription for s in (*self._inputs, *self._served_inputs)), *self._clock_subscription),
+        )
         # Diagnostics keep their 1 Hz on the steady clock even when sim time stands still.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = self.create_timer(1.0, self._publish_diagnostics, clock=steady)
@@ -262,12 +272,13 @@ class ChainDriveNode(Node):
         """Declare every parameter with its descriptor and default, resolve
         the start-up values (resolved_values' rule) and show the teeth a set
         resolved to.  Raises StartupError naming where a bad value came from."""
-        overridden = self._overridden_names()
-        for name in sorted(overridden - set(ALL_SPECS) - RCLPY_PARAMETERS):
-            self.get_logger().warning(f"ignoring unknown parameter '{name}'")
+        overridden = set(self.startup_overrides())
+        self.warn_unknown_overrides({*ALL_SPECS, *RCLPY_PARAMETERS})
         for name, spec in ALL_SPECS.items():
             try:
-                self.declare_parameter(name, to_ros_value(spec, DEFAULTS[name]), descriptor(spec))
+                self.declare_typed(name, to_ros_value(spec, DEFAULTS[name]), descriptor(spec), spec.kind)
+            except ParameterTypeError as exc:
+                raise StartupError(f"{self._origin(name)}: {exc}") from None
             except (InvalidParameterTypeException, InvalidParameterValueException, ParameterException) as exc:
                 raise StartupError(f"{self._origin(name)}: parameter '{name}': {exc}") from None
         declared = {name: _plain(self.get_parameter(name).value) for name in ALL_SPECS}
@@ -284,11 +295,6 @@ class ChainDriveNode(Node):
             self.set_parameters(resolved)
         return values, model, config
 
-    def _overridden_names(self) -> set[str]:
-        """Names given by --params-file or -p.  rclpy keeps them only in a
-        private attribute; this is the one place that reads it."""
-        return set(self._parameter_overrides)
-
     def _origin(self, key: str) -> str:
         """Where the start-up value of ``key`` came from: the last parameter
         file that sets it for this node (rcl lets files win over -p), the
@@ -299,7 +305,7 @@ class ChainDriveNode(Node):
                     return path
             except ParameterFileError:
                 continue
-        return "command line" if key in self._overridden_names() else "the built-in defaults"
+        return "command line" if key in self.startup_overrides() else "the built-in defaults"
 
     # -- inputs --------------------------------------------------------------
 
@@ -1045,11 +1051,12 @@ class ChainDriveNode(Node):
 
     def _publish_diagnostics(self) -> None:
         now_ns = self._time.now().nanoseconds
-        status = self.diagnostic_status(now_ns)
-        arr = DiagnosticArray()
-        arr.header.stamp = _stamp(now_ns)
-        arr.status = [status]
         try:
+            self._input_types.check()
+            status = self.diagnostic_status(now_ns)
+            arr = DiagnosticArray()
+            arr.header.stamp = _stamp(now_ns)
+            arr.status = [status]
             self._p_diag.publish(arr)
         except RCLError:
             if not shutting_down(self.context):
@@ -1083,6 +1090,7 @@ class ChainDriveNode(Node):
             *((f"rejected {topic}", str(n)) for topic, n in sorted(self._rejected.items())),
             ("last_rejection", self._last_rejection),
             *self._kept.diagnostic_values(now_ns),
+            *self._input_types.diagnostic_values(),
             ("lockstep", str(self._lockstep).lower()),
             ("stale_input_action", cfg.stale_input_action),
         ]
@@ -1152,8 +1160,15 @@ class ChainDriveNode(Node):
         if result is not None and result.extrapolated:
             warnings.append("outside the fitted envelope: " + "; ".join(result.notes))
         jumps = self._kept.jumps_since_report
+        wrong_types = self._input_types.message()
         if errors:
             level, message = ERROR, "; ".join(errors)
+        elif wrong_types:
+            # Most likely why an input is awaited: say it first.
+            level, message = (
+                WARN,
+                "; ".join([wrong_types] + (["waiting for " + " and ".join(waiting)] if waiting else [])),
+            )
         elif waiting:
             level, message = STALE, "waiting for " + " and ".join(waiting)
         elif lockstep_waits:
@@ -1332,16 +1347,8 @@ def main(args: Sequence[str] | None = None) -> int:
     if "-h" in own or "--help" in own:
         sys.stdout.write(_help())
         return 0
-    params_files = [argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg == "--params-file"]
-    try:
-        # rcl's own parse error is a paragraph, and rcl reads a file with no
-        # bound on its size or nesting: say what is wrong in one line first.
-        for path in params_files:
-            load_yaml(path)
-    except ParameterFileError as exc:
-        print(f"{NODE_NAME}: cannot start: {exc}", file=sys.stderr)
-        return 2
-    return run_node(NODE_NAME, lambda: ChainDriveNode(params_files=params_files), argv)
+    files = params_files(argv)
+    return run_node(NODE_NAME, lambda: ChainDriveNode(params_files=files), argv)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,8 @@
-"""How this workspace's nodes start and end: rclpy started with a one-line
-error, the node built with a one-line error, spun on the events executor
-until SIGINT or SIGTERM, and shut down cleanly with status 0."""
+"""How this workspace's nodes start and end: the parameter files checked
+with a one-line error, rclpy started with a one-line error, the node built
+with a one-line error (and a warning for a parameter file that has no entry
+for it), spun on the events executor until SIGINT or SIGTERM, and shut down
+cleanly with status 0, whenever the signal comes (quiet_start)."""
 
 from __future__ import annotations
 
@@ -12,10 +14,13 @@ import time
 from collections.abc import Callable, Sequence
 
 import rclpy
+from chain_model_py.paramfile import ParameterFileError, load_yaml, unmatched_file_warning
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+
+from . import quiet_start
 
 
 class StartupError(Exception):
@@ -40,14 +45,26 @@ def user_args(argv: Sequence[str]) -> list[str]:
     return args[1 : args.index("--ros-args")] if "--ros-args" in args else args[1:]
 
 
+def params_files(argv: Sequence[str]) -> list[str]:
+    """The files given with --params-file, in order."""
+    return [argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg == "--params-file"]
+
+
 def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int:
     """Start rclpy and the node from ``factory``, spin it until a signal:
-    0 after a clean shutdown, 2 when rclpy refuses the arguments, 1 when the
-    node refuses its parameters (StartupError), each said in one line."""
-    # rclpy's own handler shuts the context down on SIGINT and then calls the
-    # handler it found: Python's would raise KeyboardInterrupt inside whatever
-    # callback runs, which the executor logs as a fatal error of that callback.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    0 after a clean shutdown or a signal during start-up, 2 when a parameter
+    file or rclpy refuses the arguments, 1 when the node refuses its
+    parameters (StartupError), each said in one line."""
+    quiet_start.install()
+    files = params_files(argv)
+    try:
+        # rcl's own parse error is a paragraph, and rcl reads a file with no
+        # bound on its size or nesting: say what is wrong in one line first.
+        for path in files:
+            load_yaml(path)
+    except ParameterFileError as exc:
+        print(f"{name}: cannot start: {exc}", file=sys.stderr)
+        return 2
     try:
         rclpy.init(args=list(argv))
     except Exception as exc:  # rclpy raises RCLError subclasses for bad --ros-args or parameter files
@@ -55,10 +72,19 @@ def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int
         return 2
     try:
         node = factory()
+        for path in files:
+            warning = unmatched_file_warning(path, node.get_name(), node.get_namespace())
+            if warning is not None:
+                node.get_logger().warning(warning)
     except StartupError as exc:
         print(f"{name}: cannot start: {exc}", file=sys.stderr)
         rclpy.try_shutdown()
         return 1
+    except SystemExit:  # a signal during start-up (quiet_start)
+        rclpy.try_shutdown()
+        raise
+    # A signal from here on shuts the context down (rclpy's handler): the loop below does not run or ends.
+    quiet_start.spinning()
     # The events executor holds a 1 kHz timer far better than the default
     # one; its spin() does not return on SIGINT/SIGTERM, spin_once() does.
     executor = EventsExecutor()

@@ -24,8 +24,7 @@ from launch.conditions import IfCondition
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.substitutions import ExecutableInPackage
-from motorcycle_sim.demo import RECORDED
-from motorcycle_sim.regression import TICK_HZ
+from motorcycle_sim.topics import RECORDED, TICK_HZ, recording_name
 
 
 def generate_launch_description() -> LaunchDescription:
@@ -58,7 +57,11 @@ def generate_launch_description() -> LaunchDescription:
                 description="with lockstep:=true, the bag whose /throttle and /clutch ride the graph",
             ),
             DeclareLaunchArgument("record", default_value="true", description="record the graph with chain-bag"),
-            DeclareLaunchArgument("bag", default_value="closed_loop.mcap", description="the recording, MCAP"),
+            DeclareLaunchArgument(
+                "bag",
+                default_value=recording_name(),
+                description="the recording, MCAP (default: named by the launch's start, as ros2 bag record does)",
+            ),
             Node(
                 package="chain_drive",
                 executable="chain_drive_node",

@@ -14,6 +14,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from chain_drive.cdr import stamp_of, vector_component
+from chain_drive.input_types import InputTypeWatch
+from chain_drive.node_params import ParameterTypeError, TypedNode, kind_of
 from chain_drive.runtime import StartupError, run_node, shutting_down, user_args
 from chain_drive.timing import (
     CLOCK_QOS,
@@ -34,7 +36,6 @@ from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
-from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile
 from rosgraph_msgs.msg import Clock as ClockMsg
@@ -126,7 +127,7 @@ def _plain(value: Any) -> Any:
     return value if isinstance(value, str | bool | int | float) else tuple(value)
 
 
-class SimNode(Node):
+class SimNode(TypedNode):
     """A model stepped with held inputs, on one of three clocks
     (chain_drive.timing): its own timer, paced by the chain's stamped torque
     (``COUPLING``'s wrench), or in lockstep once per /clock tick.
@@ -148,11 +149,14 @@ class SimNode(Node):
         super().__init__(name)
         self._specs = {**NODE_SPECS, **specs}
         self._values: dict[str, Any] = {}
+        self.warn_unknown_overrides({*self._specs, *RCLPY_PARAMETERS})
         for key, spec in self._specs.items():
             try:
-                value = self.declare_parameter(key, spec.default, spec.descriptor(key)).value
+                value = self.declare_typed(key, spec.default, spec.descriptor(key), kind_of(spec.default))
+            except ParameterTypeError as exc:
+                raise StartupError(str(exc)) from None
             except (ParameterException, TypeError, ValueError) as exc:
-                raise StartupError(f"{key}: {str(exc).splitlines()[0]}") from exc
+                raise StartupError(f"{key}: {str(exc).splitlines()[0]}") from None
             self._values[key] = _plain(value)
         try:
             self._check_step(self._values)
@@ -189,6 +193,7 @@ class SimNode(Node):
                 self.get_logger().warning("lockstep without use_sim_time: the node's own clock stays wall time")
         else:
             self._timer = self.create_timer(1.0 / float(self._values["rate_hz"]), self._on_timer)
+        self._input_types = InputTypeWatch(self, lambda: self.subscriptions)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._diag_timer = self.create_timer(1.0, self._publish_diagnostics, clock=steady)
 
@@ -441,6 +446,12 @@ class SimNode(Node):
 
     def _publish_diagnostics(self) -> None:
         now_ns = self._time.now().nanoseconds
+        try:
+            self._input_types.check()
+        except RuntimeError:  # the graph query after a signal shut the context down
+            if not shutting_down(self.context):
+                raise
+            return
         gate = self._gate
         lockstep_waits = gate.waiting_for if gate is not None else []
         kv = [
@@ -453,6 +464,7 @@ class SimNode(Node):
             *((f"received {s.topic}", str(s.received)) for s in self._inputs.values()),
             ("last_rejection", self._last_rejection),
             ("nonfinite_outputs", str(self._nonfinite_outputs)),
+            *self._input_types.diagnostic_values(),
         ]
         if gate is not None:
             kv += [
@@ -467,6 +479,8 @@ class SimNode(Node):
             level, message = ERROR, f"rejected {self._rejected_since_report} inputs: {self._last_rejection}"
         elif self._nonfinite_since_report:
             level, message = ERROR, f"{self._nonfinite_since_report} non-finite states not published"
+        elif self._input_types.mismatches:
+            level, message = WARN, self._input_types.message()
         elif jumps:
             level, message = WARN, f"clock jumped {jumps[-1]}: not integrated ({len(jumps)} jump(s) in the last report)"
         elif lockstep_waits:

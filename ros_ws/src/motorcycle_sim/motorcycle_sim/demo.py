@@ -46,28 +46,13 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 
 from .closed_loop import KMH, Ride, RideFigures, Traces, ride_controls, ride_figures
+from .topics import RECORDED
 
 PAIRS = ((16, 40), (15, 36))
 RIDE = Ride(launch_s=1.0, chop_s=26.0, end_s=29.0)
 UPSHIFT_RPM = 13500.0
 CUSH_STIFFNESS = 5000.0
 """N*m/rad: a rubber cush drive, so that the shunt rings through it."""
-RECORDED = [
-    "/throttle",
-    "/clutch",
-    "/engine/speed",
-    "/engine/load_torque",
-    "/hub/speed",
-    "/engine/twist",
-    "/hub/twist",
-    "/wheel/torque",
-    "/wheel/wrench",
-    "/vehicle/speed",
-    "/vehicle/odometry",
-    "/chain/force",
-    "/chain/tight_span_tension",
-    "/chain/loss_power",
-]
 CONTROL_HZ = 200.0
 """The rider's rate on the wall clock (--realtime)."""
 TICK_S = 1e-3

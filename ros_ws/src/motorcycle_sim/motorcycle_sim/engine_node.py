@@ -6,6 +6,9 @@ physics is ``motorcycle_sim.engine``'s."""
 
 from __future__ import annotations
 
+from chain_drive import quiet_start  # noqa: F401  first: a signal during the imports below ends the program quietly
+
+# isort: split
 import sys
 from collections.abc import Sequence
 from typing import Any

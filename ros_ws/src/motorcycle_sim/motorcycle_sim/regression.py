@@ -29,13 +29,12 @@ from chain_model_py import ChainModel, ChainParams
 
 from .closed_loop import KMH, ClosedLoop, Ride, Sample, ride, ride_controls, ride_figures, traces
 from .engine import EngineParams
+from .topics import TICK_HZ
 from .vehicle import VehicleParams
 
 NAME = "closed_loop_launch"
 PAIRS = ((16, 40), (15, 36))
 RIDE = Ride(launch_s=1.0, chop_s=6.5, end_s=7.5)
-TICK_HZ = 1000.0
-"""The graph's tick: chain-bag play --tick-hz for these bags."""
 UPSHIFT_RAD_S = 13500 * math.pi / 30.0
 CUSH_STIFFNESS = 5000.0
 START_NS = 1_000_000_000

@@ -1,0 +1,32 @@
+"""The closed-loop graph's recorded topics, tick and recording name, for the
+launch file, the demo and the regression bags: a module without heavy
+imports (no matplotlib, no mcap), so that a launch description loads fast."""
+
+import time
+
+RECORDED = (
+    "/throttle",
+    "/clutch",
+    "/engine/speed",
+    "/engine/load_torque",
+    "/hub/speed",
+    "/engine/twist",
+    "/hub/twist",
+    "/wheel/torque",
+    "/wheel/wrench",
+    "/vehicle/speed",
+    "/vehicle/odometry",
+    "/chain/force",
+    "/chain/tight_span_tension",
+    "/chain/loss_power",
+)
+"""What a recording of the graph holds: the rider's inputs and every node's outputs."""
+TICK_HZ = 1000.0
+"""The graph's tick: chain-bag play --tick-hz for its bags."""
+
+
+def recording_name(now: time.struct_time | None = None) -> str:
+    """``closed_loop_YYYY_MM_DD-HH_MM_SS.mcap`` at ``now`` (local time by
+    default), as ``ros2 bag record`` names its bags: a second launch does
+    not meet the first one's recording."""
+    return time.strftime("closed_loop_%Y_%m_%d-%H_%M_%S.mcap", time.localtime() if now is None else now)
