@@ -126,7 +126,7 @@ def test_the_reader_matches_keys_as_rcl_does(domain: int, tmp_path: Path) -> Non
     """Keys of every form, each setting its own parameter, and two matching
     keys setting the same one: what the running node /bike/chain_drive took
     from rcl is what read_parameter_file gives for it."""
-    entries = {
+    entries: dict[str, dict[str, object]] = {
         "/**": {"wheel_joint": "a", "stale_fade_time": 1.0},
         "chain_drive": {"wheel_frame_id": "b"},
         "/chain_drive": {"engine_frame_id": "c"},
