@@ -11,9 +11,15 @@ import platform
 import sys
 from pathlib import Path
 
-from . import bench_bags, bench_core, bench_flood, bench_graph, bench_lockstep, bench_node
+from . import bench_bags, bench_core, bench_flood, bench_graph, bench_lockstep, bench_node, bench_startup
 
 TARGETS = {
+    "startup_chain_drive_s": ("<=", 1.5, "s"),
+    "startup_chain_drive_cush_s": ("<=", 1.5, "s"),
+    "startup_engine_sim_s": ("<=", 1.5, "s"),
+    "startup_vehicle_sim_s": ("<=", 1.5, "s"),
+    "import_chain_drive_node_s": ("", 0.0, "s"),
+    "import_engine_sim_s": ("", 0.0, "s"),
     "scalar_step_us": ("<=", 3.0, "us"),
     "coupled_step_us": ("<=", 100.0, "us"),
     "coupled_cush_step_us": ("<=", 100.0, "us"),
@@ -65,6 +71,7 @@ def main() -> int:
     out.mkdir(exist_ok=True)
     cores = os.sched_getaffinity(0)
     results: dict[str, float] = {}
+    results.update(bench_startup.run(out))
     # The node on one core and its feeder on the other.
     results.update(bench_node.run(out))
     results.update(bench_node.run(out, coupled=True))

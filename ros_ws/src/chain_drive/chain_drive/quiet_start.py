@@ -15,13 +15,19 @@ import sys
 from types import FrameType
 
 _spinning = False
+stopped = False
+"""Whether a signal came during start-up: a C++ call that ran the handler
+(rclpy checks for signals) may drop its SystemExit, so run_node asks."""
 
 
 def _on_signal(signum: int, _frame: FrameType | None) -> None:
+    global stopped  # noqa: PLW0603  (one flag for the process, as signals are)
     if _spinning:
         return
-    program = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "node"
-    print(f"{program}: stopped by {signal.Signals(signum).name} during start-up", file=sys.stderr, flush=True)
+    if not stopped:
+        program = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "node"
+        print(f"{program}: stopped by {signal.Signals(signum).name} during start-up", file=sys.stderr, flush=True)
+    stopped = True
     raise SystemExit(0)
 
 
