@@ -246,3 +246,35 @@ def test_typos_are_warned_about_alike_by_the_node_and_chain_model(domain: int, t
         _, output = node.stop()
     warned = [line.split("]: ", 1)[1] for line in output.splitlines() if "ignoring unknown parameter" in line]
     assert warned == expected
+
+
+@pytest.mark.parametrize(
+    ("kind", "value", "default", "typed", "refusal"),
+    [
+        ("float", 2000, 5000.0, 2000.0, ""),
+        ("float", 2.5, 5000.0, 2.5, ""),
+        ("float", "2000", 5000.0, None, "x is a number: write 2000.0, without quotes"),
+        ("float", "fast", 5000.0, None, "x is a number: write a value such as 5000.0"),
+        ("float", True, 5000.0, None, "x is a number: write a value such as 5000.0"),
+        ("int", 17, 16, 17, ""),
+        ("int", 17.5, 16, None, "x is an integer: write 17"),
+        ("int", False, 16, None, "x is an integer: write a value such as 16"),
+        ("bool", "true", False, None, "x is true or false: write a value such as false"),
+        ("str", True, "z", None, "x is a string: write it in quotes"),
+        ("float[]", [100, 200.5], [1.0], [100.0, 200.5], ""),
+        ("int[]", [16, 17.0], [16, 15], None, "x is a list of integers: write [16, 15]"),
+        ("str[]", "16-40", ["16-40"], None, "x is a list of strings: write ['16-40']"),
+    ],
+)
+def test_types_taken_and_refused(kind: str, value: object, default: object, typed: object, refusal: str) -> None:
+    from chain_drive.node_params import ParameterTypeError, typed_value
+
+    if refusal:
+        with pytest.raises(ParameterTypeError) as info:
+            typed_value("x", kind, value, default)
+        assert str(info.value).startswith(refusal)
+    else:
+        result = typed_value("x", kind, value, default)
+        assert result == typed and type(result) is type(typed)
+        if isinstance(result, list) and isinstance(typed, list):
+            assert [type(v) for v in result] == [type(t) for t in typed]

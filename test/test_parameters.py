@@ -203,3 +203,29 @@ def test_every_spec_has_one_typed_home() -> None:
     for name in typed:
         prefix, key = name.split(".")
         assert getattr(getattr(params, prefix), key) == params[name]
+
+
+def test_a_file_for_other_nodes_only_is_named_with_the_keys_that_would_work(tmp_path: Path) -> None:
+    from chain_model_py.paramfile import unmatched_file_warning
+
+    path = write(
+        tmp_path, "chain_drive:\n  ros__parameters:\n    pitch: 0.0127\n/car/chain_drive:\n  ros__parameters: {}\n"
+    )
+    assert unmatched_file_warning(path, "chain_drive", "/") is None
+    assert unmatched_file_warning(path, "chain_drive", "/bike") == (
+        f"{path} has parameters for /chain_drive, /car/chain_drive but none for this node, /bike/chain_drive: "
+        'key them "/**:" or "/bike/chain_drive:"'
+    )
+    assert unmatched_file_warning(write(tmp_path, "# nothing yet\n{}\n"), "chain_drive", "/bike") is None
+
+
+def test_unknown_names_get_a_did_you_mean_only_when_one_is_close() -> None:
+    from chain_model_py.paramfile import unknown_parameter_warning
+
+    assert (
+        unknown_parameter_warning("driven_teth")
+        == "ignoring unknown parameter 'driven_teth' (did you mean 'driven_teeth'?)"
+    )
+    assert unknown_parameter_warning("rate_hx") == "ignoring unknown parameter 'rate_hx' (did you mean 'rate_hz'?)"
+    assert unknown_parameter_warning("colour") == "ignoring unknown parameter 'colour'"
+    assert unknown_parameter_warning("gear_ratio", ["gear_ratios"]).endswith("(did you mean 'gear_ratios'?)")
