@@ -3,6 +3,10 @@
 ros2 launch chain_drive chain_drive.launch.py
 ros2 launch chain_drive chain_drive.launch.py params_file:=/path/to/mine.yaml namespace:=bike
 ros2 launch chain_drive chain_drive.launch.py lockstep:=true   # then: chain-bag play BAG --lockstep
+
+In a namespace the node reads a file keyed "/**:" (as params/chain_drive.yaml
+and the files chain-model writes are) or "/bike/chain_drive:"; it warns at
+start-up about a file keyed for another node only, such as "chain_drive:".
 """
 
 import os
