@@ -21,7 +21,7 @@ NODES = {
     "engine_sim": "motorcycle_sim",
     "vehicle_sim": "motorcycle_sim",
 }
-DELAYS_S = (0.2, 0.35, 0.5, 0.7, 1.0, 1.5, 3.0)
+DELAYS_S = (0.2, 0.3, 0.4, 0.45, 0.5, 0.55, 0.6, 0.8, 1.0, 1.5, 3.0)
 """After exec: Python's start, the imports, rclpy's and the parameters', and running."""
 HEAVY = ("scipy", "matplotlib", "mcap")
 

@@ -112,8 +112,10 @@ class TypedNode(Node):
     :meth:`declare_typed`, set through :meth:`set_parameters_atomically`
     and :meth:`set_parameters` (what the parameter services call)."""
 
-    _parameter_kinds: dict[str, tuple[str, Any]]
-    """Kind and default of every parameter declared with declare_typed."""
+    def __init__(self, node_name: str, **kwargs: Any) -> None:
+        self._parameter_kinds: dict[str, tuple[str, Any]] = {}
+        """Kind and default of every parameter declared with declare_typed."""
+        super().__init__(node_name, **kwargs)
 
     def startup_overrides(self) -> dict[str, Any]:
         """The values --params-file and -p gave this node, by name.  rclpy
@@ -131,8 +133,6 @@ class TypedNode(Node):
         """Declare ``name`` with the start-up override in the declared type, or
         ``default``; the value declared.  Raises ParameterTypeError for an
         override of the wrong type, and rclpy's exceptions for one out of range."""
-        if not hasattr(self, "_parameter_kinds"):
-            self._parameter_kinds = {}
         self._parameter_kinds[name] = (kind, default)
         overrides = self.startup_overrides()
         value = typed_value(name, kind, _plain(overrides[name]), default) if name in overrides else default
@@ -141,7 +141,7 @@ class TypedNode(Node):
     def _typed(self, parameters: Sequence[Parameter]) -> list[Parameter]:
         """``parameters`` in their declared types; others untouched (rclpy's
         own, undeclared names and unset values are rclpy's business)."""
-        kinds = getattr(self, "_parameter_kinds", {})
+        kinds = self._parameter_kinds
 
         def typed(p: Parameter) -> Parameter:
             if p.name not in kinds or p.type_ == Parameter.Type.NOT_SET:

@@ -3,7 +3,7 @@ vehicle_sim), before anything heavy: from then until the node spins, SIGINT
 or SIGTERM ends the program at once with one line and the status a signal
 while running gives (0), instead of a KeyboardInterrupt traceback from
 whatever import or parameter declaration was under way, or SIGTERM's
-silent death.  :func:`chain_drive.runtime.run_node` calls :func:`spinning`
+death with status -15.  :func:`chain_drive.runtime.run_node` calls :func:`spinning`
 once rclpy's handler (which calls this one after it has shut the context
 down) ends the spin loop."""
 
@@ -15,20 +15,17 @@ import sys
 from types import FrameType
 
 _spinning = False
-stopped = False
-"""Whether a signal came during start-up: a C++ call that ran the handler
-(rclpy checks for signals) may drop its SystemExit, so run_node asks."""
 
 
 def _on_signal(signum: int, _frame: FrameType | None) -> None:
-    global stopped  # noqa: PLW0603  (one flag for the process, as signals are)
     if _spinning:
         return
-    if not stopped:
-        program = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "node"
-        print(f"{program}: stopped by {signal.Signals(signum).name} during start-up", file=sys.stderr, flush=True)
-    stopped = True
-    raise SystemExit(0)
+    program = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "node"
+    print(f"{program}: stopped by {signal.Signals(signum).name} during start-up", file=sys.stderr, flush=True)
+    sys.stdout.flush()
+    # At once: an exception raised here could be lost (an import's callback
+    # or a C++ call of rclpy swallows it), and nothing started needs ending.
+    os._exit(0)
 
 
 def install() -> None:

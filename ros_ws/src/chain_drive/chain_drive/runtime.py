@@ -68,8 +68,6 @@ def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int
     try:
         rclpy.init(args=list(argv))
     except Exception as exc:  # rclpy raises RCLError subclasses for bad --ros-args or parameter files
-        if quiet_start.stopped:
-            return 0
         print(f"{name}: cannot start: {str(exc).splitlines()[0]}", file=sys.stderr)
         return 2
     try:
@@ -79,25 +77,17 @@ def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int
             if warning is not None:
                 node.get_logger().warning(warning)
     except StartupError as exc:
-        rclpy.try_shutdown()
-        if quiet_start.stopped:
-            return 0
         print(f"{name}: cannot start: {exc}", file=sys.stderr)
+        rclpy.try_shutdown()
         return 1
-    except SystemExit:  # a signal during start-up (quiet_start)
-        rclpy.try_shutdown()
-        raise
     except Exception:
-        # rclpy's calls fail once its signal handler has shut the context
-        # down, and the SystemExit of quiet_start's may be lost in one.
-        if not quiet_start.stopped and rclpy.ok():
+        if rclpy.ok():
             raise
-        rclpy.try_shutdown()
-        return 0
-    if quiet_start.stopped:  # the signal's SystemExit was lost in a call that then succeeded
-        node.destroy_node()
-        rclpy.try_shutdown()
-        return 0
+        # A signal's rclpy handler shut the context down under the node's
+        # construction; quiet_start's handler, called after it, ends the
+        # program as soon as Python code runs (the sleep is interrupted).
+        time.sleep(5.0)
+        raise
     # A signal from here on shuts the context down (rclpy's handler): the loop below does not run or ends.
     quiet_start.spinning()
     # The events executor holds a 1 kHz timer far better than the default
