@@ -117,7 +117,7 @@ def test_chain_too_short_for_the_custom_sprockets(tmp_path: Path) -> None:
     [
         ("chain_drive:\n  ros__parameters:\n    pitch: [1, 2\n", "not valid YAML at line"),
         ("- just\n- a list\n", "must map node names"),
-        ("other_node:\n  ros__parameters:\n    pitch: 0.01\n", "no entry for node 'chain_drive'"),
+        ("other_node:\n  ros__parameters:\n    pitch: 0.01\n", "no entry for node /chain_drive"),
         ("chain_drive:\n  pitch: 0.01\n", "missing 'ros__parameters:'"),
         ("chain_drive:\n  ros__parameters: 3\n", "must be a mapping"),
     ],
@@ -145,12 +145,18 @@ def test_wildcard_and_namespaced_entries(tmp_path: Path) -> None:
     assert load_params(path).driving_teeth == 17
 
 
-def test_node_entry_overrides_wildcard(tmp_path: Path) -> None:
-    path = write(
-        tmp_path,
-        "chain_drive:\n  ros__parameters:\n    pitch: 0.0127\n/**:\n  ros__parameters:\n    pitch: 0.019\n",
+def test_entries_apply_in_the_files_order(tmp_path: Path) -> None:
+    """rcl applies every matching entry in the file's order, the later one
+    winning, whether it is the node's own or a wildcard (test_param_files
+    checks the same files on the running node)."""
+    node_then_wildcard = (
+        "chain_drive:\n  ros__parameters:\n    pitch: 0.0127\n/**:\n  ros__parameters:\n    pitch: 0.019\n"
     )
-    assert load_params(path).pitch_m == 0.0127
+    wildcard_then_node = (
+        "/**:\n  ros__parameters:\n    pitch: 0.019\nchain_drive:\n  ros__parameters:\n    pitch: 0.0127\n"
+    )
+    assert load_params(write(tmp_path, node_then_wildcard)).pitch_m == 0.019
+    assert load_params(write(tmp_path, wildcard_then_node)).pitch_m == 0.0127
 
 
 def test_node_only_parameters_are_ignored_by_the_model(tmp_path: Path) -> None:
@@ -197,3 +203,29 @@ def test_every_spec_has_one_typed_home() -> None:
     for name in typed:
         prefix, key = name.split(".")
         assert getattr(getattr(params, prefix), key) == params[name]
+
+
+def test_a_file_for_other_nodes_only_is_named_with_the_keys_that_would_work(tmp_path: Path) -> None:
+    from chain_model_py.paramfile import unmatched_file_warning
+
+    path = write(
+        tmp_path, "chain_drive:\n  ros__parameters:\n    pitch: 0.0127\n/car/chain_drive:\n  ros__parameters: {}\n"
+    )
+    assert unmatched_file_warning(path, "chain_drive", "/") is None
+    assert unmatched_file_warning(path, "chain_drive", "/bike") == (
+        f"{path} has parameters for /chain_drive, /car/chain_drive but none for this node, /bike/chain_drive: "
+        'key them "/**:" or "/bike/chain_drive:"'
+    )
+    assert unmatched_file_warning(write(tmp_path, "# nothing yet\n{}\n"), "chain_drive", "/bike") is None
+
+
+def test_unknown_names_get_a_did_you_mean_only_when_one_is_close() -> None:
+    from chain_model_py.paramfile import unknown_parameter_warning
+
+    assert (
+        unknown_parameter_warning("driven_teth")
+        == "ignoring unknown parameter 'driven_teth' (did you mean 'driven_teeth'?)"
+    )
+    assert unknown_parameter_warning("rate_hx") == "ignoring unknown parameter 'rate_hx' (did you mean 'rate_hz'?)"
+    assert unknown_parameter_warning("colour") == "ignoring unknown parameter 'colour'"
+    assert unknown_parameter_warning("gear_ratio", ["gear_ratios"]).endswith("(did you mean 'gear_ratios'?)")
