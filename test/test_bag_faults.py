@@ -235,7 +235,7 @@ def _folder(path: Path) -> Path:
     return path
 
 
-# What the README promises: 2 and one line for a file that is not a regular
+# What docs/bags.md promises: 2 and one line for a file that is not a regular
 # one; 3 for the readable part of a damaged bag, 1 for a replay that found
 # nothing to replay in it.
 DAMAGED_CODES = {"info": 3, "replay": 1, "play": 3}

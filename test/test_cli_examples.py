@@ -19,7 +19,7 @@ from .oracle import PAPER, PITCH_M, equations
 
 FIT_SAMPLE = ROOT / "params" / "fit_sample.csv"
 DEFAULT_SETS = ("16-40", "15-36", "20-20", "16-38", "16-45", "18-38", "18-45")
-# The rig on a motorcycle (README "Worked example"): slack at every angle.
+# The rig on a motorcycle (docs/geometry.md, "Worked example"): slack at every angle.
 SWEEP = (
     "geometry",
     "--driving-teeth",
@@ -31,7 +31,7 @@ SWEEP = (
     "--countershaft",
     "0.08,0.02",
 )
-TAUT_CENTER_M = 0.72772  # 120 links of 16/40, the README's figure
+TAUT_CENTER_M = 0.72772  # 120 links of 16/40, docs/geometry.md's figure
 
 
 def run(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:

@@ -1,6 +1,6 @@
 """The launch files, read as Python (launch and launch_ros have no PyPI
 wheels, so a real `ros2 launch` cannot run here): every argument the
-README names is declared, lockstep reaches every node of the graph, what
+README and docs/ name is declared, lockstep reaches every node of the graph, what
 they import from the packages exists and is light, a namespaced launch
 applies its parameter files, the recording is named by the launch's start,
 and the packages declare launch and launch_ros."""

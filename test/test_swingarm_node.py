@@ -33,7 +33,7 @@ PARAMS = ChainParams.defaults()
 P = PARAMS.pitch_m
 N1, N2, LINKS = PARAMS.driving_teeth, PARAMS.driven_teeth, PARAMS.chain_links
 S_X, S_Z = 0.08, 0.02
-"""The countershaft relative to the pivot, m: the README's worked example."""
+"""The countershaft relative to the pivot, m: docs/geometry.md's worked example."""
 LENGTH = 0.645
 SWINGARM_OUTPUTS = ("chain/center_distance", "chain/clearance")
 SPEED, TORQUE = 300.0, 100.0
@@ -235,7 +235,7 @@ def test_the_angle_parameter_until_an_input_and_the_warning_outside_the_band(gra
     status = graph.status(lambda s: "clearance_m" in values(s) and "ticks" in values(s))
     assert values(status)["swingarm_angle_source"] == "swingarm.angle"
     assert status.level == DiagnosticStatus.OK, status.message
-    # -20 degrees: 37.7 mm of clearance (the README's worked example), over the band's 30 mm.
+    # -20 degrees: 37.7 mm of clearance (docs/geometry.md's worked example), over the band's 30 mm.
     wide = oracle(math.radians(-20.0))
     assert wide.clearance == pytest.approx(0.03773, abs=1e-5)
     drive.settle_at(math.radians(-20.0), wide)
@@ -255,7 +255,7 @@ def test_the_angle_parameter_until_an_input_and_the_warning_outside_the_band(gra
 
 @pytest.mark.ros
 def test_an_over_taut_chain_is_an_error_and_the_node_runs_on(graph: Graph) -> None:
-    # README: a 0.66 m swingarm makes the chain over-taut from -50.8 to 22.7 degrees.
+    # docs/geometry.md: a 0.66 m swingarm makes the chain over-taut from -50.8 to 22.7 degrees.
     graph.start("-p", "swingarm.enabled:=true", "-p", "swingarm.length:=0.66")
     drive = SwingarmGraph(graph)
     angle = -0.244346

@@ -172,7 +172,7 @@ SWINGARM_ONLY = (
     ("--csv", "csv"),
 )
 SWINGARM_ANGLES_DEG = "-20:20:41"
-SWINGARM_SPEED_RAD_S, SWINGARM_TORQUE_NM = 300.0, 100.0  # the README's reference operating point
+SWINGARM_SPEED_RAD_S, SWINGARM_TORQUE_NM = 300.0, 100.0  # docs/geometry.md's worked example
 # A table is for reading and a plot for looking at: beyond this a sweep is a slipped exponent.
 MAX_SWINGARM_POINTS = 10_000
 SWINGARM_COLUMNS = (

@@ -8,7 +8,7 @@ equations stop being physical (both reported in ``flags``): eta is kept in
 [efficiency_min, efficiency_max] and eta_T between eta and 1, so that
 neither sprocket gains energy.
 
-The continuation is the eight rules of the README ("Outside the fitted
+The continuation is the eight rules of docs/model.md ("Outside the fitted
 envelope"): held torque, efficiency limits, loss share, low-power blend,
 power direction (LossyGear's rule when the wheel drives), loss split and
 the slack torque floor.  :meth:`ChainModel.evaluate` takes them as numbered
@@ -354,7 +354,7 @@ class ChainModel:
         """The drive at one operating point (the scalar fast path).
 
         Inputs must be finite (see :meth:`input_error`).  The steps are the
-        README's continuation rules, in order and by number;
+        continuation rules of docs/model.md, in order and by number;
         :meth:`_evaluate_block` mirrors them line for line on arrays.  They
         stay in one function: a call costs a tenth of the step's budget.
         """

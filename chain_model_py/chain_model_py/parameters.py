@@ -71,7 +71,7 @@ class Envelope:
 
 @dataclass(frozen=True)
 class Continuation:
-    """The rules that carry the equations outside the envelope (README)."""
+    """The rules that carry the equations outside the envelope (docs/model.md)."""
 
     power_threshold: float
     """W"""

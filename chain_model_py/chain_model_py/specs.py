@@ -491,7 +491,7 @@ PARAMETER_SPECS: dict[str, ParamSpec] = dict(
             10.0,
         ),
         # The motorcycle's geometry (chain_model_py.swingarm): the rear axle on a
-        # swingarm.  Defaults: the README's worked example, the rig's 16/40 with
+        # swingarm.  Defaults: docs/geometry.md's worked example, the rig's 16/40 with
         # 120 links on a 0.645 m swingarm.
         _spec(
             "swingarm.enabled",

@@ -1,7 +1,7 @@
 """One clock for every node of the workspace: when a node steps, by how
 much, and what it does not integrate.
 
-Three ways to run (the README's "Time and determinism"):
+Three ways to run (docs/time.md):
 
 - **own clock** (a timer at ``rate_hz`` on the node's clock, wall or sim
   time): the step is the clock's elapsed time, at most
