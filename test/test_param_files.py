@@ -160,8 +160,22 @@ def test_the_reader_matches_keys_as_rcl_does(domain: int, tmp_path: Path) -> Non
 
 CASES = {
     # node: (a double given an integer, its new integer, an integer parameter and a fraction for it, the fix)
-    "chain_drive": ("drive.cush_stiffness", 2000, 3000, "qos_depth", 17.5, "qos_depth is an integer: write 17"),
-    "engine_sim": ("clutch_capacity_Nm", 400, 500, "initial_gear", 2.5, "initial_gear is an integer: write 2"),
+    "chain_drive": (
+        "drive.cush_stiffness",
+        2000,
+        3000,
+        "qos_depth",
+        17.5,
+        "qos_depth is an integer: write a whole number, 17 or 18",
+    ),
+    "engine_sim": (
+        "clutch_capacity_Nm",
+        400,
+        500,
+        "initial_gear",
+        2.5,
+        "initial_gear is an integer: write a whole number, 2 or 3",
+    ),
     "vehicle_sim": ("mass_kg", 250, 260, "limits.max_hub_torque_Nm", None, ""),
 }
 
@@ -213,7 +227,10 @@ def test_a_wrong_type_over_the_service_says_the_fix(domain: int, tmp_path: Path)
         refused = node.probe.set_parameters(input_timeout="2")[0]
         assert (refused.successful, refused.reason) == (False, "input_timeout is a number: write 2.0, without quotes")
         refused = node.probe.set_parameters(qos_depth=17.5)[0]
-        assert (refused.successful, refused.reason) == (False, "qos_depth is an integer: write 17")
+        assert (refused.successful, refused.reason) == (
+            False,
+            "qos_depth is an integer: write a whole number, 17 or 18",
+        )
         assert node.probe.get_parameters("input_timeout", "qos_depth") == [0.5, 10]
     finally:
         node.stop()
@@ -257,7 +274,8 @@ def test_typos_are_warned_about_alike_by_the_node_and_chain_model(domain: int, t
         ("float", "fast", 5000.0, None, "x is a number: write a value such as 5000.0"),
         ("float", True, 5000.0, None, "x is a number: write a value such as 5000.0"),
         ("int", 17, 16, 17, ""),
-        ("int", 17.5, 16, None, "x is an integer: write 17"),
+        ("int", 17.5, 16, None, "x is an integer: write a whole number, 17 or 18"),
+        ("int", 17.0, 16, None, "x is an integer: write 17"),
         ("int", False, 16, None, "x is an integer: write a value such as 16"),
         ("bool", "true", False, None, "x is true or false: write a value such as false"),
         ("str", True, "z", None, "x is a string: write it in quotes"),

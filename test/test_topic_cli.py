@@ -114,6 +114,18 @@ def test_bad_ros_arguments_end_in_our_line(domain: int) -> None:
     assert result.stderr.splitlines()[-1].startswith("chain-topic: --ros-args: ")
 
 
+def test_own_options_go_before_the_ros_arguments_or_after_their_end(domain: int) -> None:
+    """As for any ROS program: --ros-args runs to a lone -- or the end."""
+    result = chain_topic(domain, "echo", "wheel/torque", "--ros-args", "-r", "__ns:=/bike", "--once")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip() == (
+        "chain-topic: unknown ROS arguments ['--once']: chain-topic's own options go before --ros-args"
+    )
+    # After the lone --, an option is chain-topic's again: its range is checked.
+    result = chain_topic(domain, "pub", "engine/speed", "1", "--ros-args", "-r", "__ns:=/bike", "--", "--rate", "0")
+    assert result.returncode == 2 and "argument --rate: must be in" in result.stderr, result.stderr
+
+
 def test_pub_once_delivers_its_one_message(domain: int, tmp_path: Path) -> None:
     """Two single messages are enough: the node holds its last inputs."""
     node = Process([executable("chain_drive", "chain_drive_node")], domain, tmp_path / "node.log")

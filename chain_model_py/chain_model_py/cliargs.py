@@ -72,6 +72,29 @@ def finite_float(text: str) -> float:
     return value
 
 
+def bounded_float(low: float, high: float, low_open: bool = False) -> Callable[[str], float]:
+    """An argparse type: a finite number in [low, high] (or (low, high])."""
+
+    def parse(text: str) -> float:
+        value = finite_float(text)
+        if value < low or value > high or (low_open and value == low):
+            left = "(" if low_open else "["
+            raise argparse.ArgumentTypeError(f"must be in {left}{low:g}, {high:g}] (got {text!r})")
+        return value
+
+    return parse
+
+
+def positive_count(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be 1 or more (got {text!r})")
+    return value
+
+
 def ranged(name: str, convert: Callable[[str], Any]) -> Callable[[str], Any]:
     """An argparse type that applies the parameter spec's range."""
     spec = PARAMETER_SPECS[name]

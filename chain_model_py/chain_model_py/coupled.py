@@ -462,7 +462,7 @@ class CoupledDrive:
         mean = start
         r, taut, engaged = residual(mean)
         for newton in range(4):
-            if abs(r) <= 1e-13 * full * (1.0 + abs(mean)):
+            if abs(r) <= 4e-15 * full * (1.0 + abs(mean)):
                 return mean
             if newton == 3:
                 break

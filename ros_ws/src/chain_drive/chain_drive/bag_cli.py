@@ -14,9 +14,17 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 
-from chain_model_py.cliargs import DAMAGED, OneLineParser, UsageError, exit_status, finite_float
+from chain_model_py.cliargs import (
+    DAMAGED,
+    OneLineParser,
+    UsageError,
+    bounded_float,
+    exit_status,
+    finite_float,
+    positive_count,
+)
 from rclpy.validate_full_topic_name import validate_full_topic_name
 
 from .bag import (
@@ -32,29 +40,6 @@ from .conductor import CHAIN_DRIVE_AWAITED, GRAPH_AWAITED
 # Longer waits are a typing error, and time.sleep overflows near 3e11 s.
 MAX_WAIT_S = 86_400.0
 MIN_RATE = 1e-3
-
-
-def _bounded(low: float, high: float, low_open: bool = False) -> Callable[[str], float]:
-    """An argparse type: a finite number in [low, high] (or (low, high])."""
-
-    def parse(text: str) -> float:
-        value = finite_float(text)
-        if value < low or value > high or (low_open and value == low):
-            left = "(" if low_open else "["
-            raise argparse.ArgumentTypeError(f"must be in {left}{low:g}, {high:g}] (got {text!r})")
-        return value
-
-    return parse
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be 1 or more (got {text!r})")
-    return value
 
 
 def _time_offset(text: str) -> float | None:
@@ -104,7 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
         "for chain_drive.",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
-    wait = _bounded(0.0, MAX_WAIT_S)
+    wait = bounded_float(0.0, MAX_WAIT_S)
 
     rec = sub.add_parser(
         "record",
@@ -123,7 +108,10 @@ def build_parser() -> argparse.ArgumentParser:
     play = sub.add_parser("play", help="publish a bag's messages with their recorded timing")
     play.add_argument("bag", metavar="FILE.mcap")
     play.add_argument(
-        "--rate", type=_bounded(MIN_RATE, 1e9), default=1.0, help=f"speed factor, at least {MIN_RATE:g} (default 1)"
+        "--rate",
+        type=bounded_float(MIN_RATE, 1e9),
+        default=1.0,
+        help=f"speed factor, at least {MIN_RATE:g} (default 1)",
     )
     play.add_argument("--topics", nargs="+", type=_topic, metavar="TOPIC", help="play only these topics")
     play.add_argument(
@@ -138,7 +126,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     play.add_argument(
         "--wait-for-subscribers",
-        type=_bounded(0.0, MAX_WAIT_S, low_open=True),
+        type=bounded_float(0.0, MAX_WAIT_S, low_open=True),
         metavar="S",
         help="first wait up to S seconds until every played topic has a subscriber and every node named in "
         "/parameter_events offers its parameter service",
@@ -161,20 +149,20 @@ def build_parser() -> argparse.ArgumentParser:
     )
     play.add_argument(
         "--tick-hz",
-        type=_bounded(1e-3, 1e6, low_open=True),
+        type=bounded_float(1e-3, 1e6, low_open=True),
         metavar="HZ",
         help="with --lockstep: tick on an even grid at HZ over the bag's span (default: at each played instant)",
     )
     play.add_argument(
         "--answer-timeout",
-        type=_bounded(0.0, MAX_WAIT_S, low_open=True),
+        type=bounded_float(0.0, MAX_WAIT_S, low_open=True),
         default=10.0,
         metavar="S",
         help="with --lockstep: how long a tick waits for its answers before the play fails, exit 4 (default 10)",
     )
     play.add_argument(
         "--clock-subscribers",
-        type=_count,
+        type=positive_count,
         default=1,
         metavar="N",
         help="with --clock and --wait-for-subscribers: wait for N nodes subscribed to /clock, one per node on sim "
@@ -187,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
     info.add_argument("--json", action="store_true")
     info.set_defaults(func=cmd_info)
 
-    tolerance = _bounded(0.0, 1e300)
+    tolerance = bounded_float(0.0, 1e300)
     cmp_ = sub.add_parser("compare", help="compare the numeric topics of two bags; exit 1 on a mismatch")
     cmp_.add_argument("expected", metavar="EXPECTED.mcap")
     cmp_.add_argument("actual", metavar="ACTUAL.mcap")
@@ -202,7 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     cmp_.add_argument(
         "--min-coverage",
-        type=_bounded(0.0, 1.0),
+        type=bounded_float(0.0, 1.0),
         default=0.9,
         help="share of the expected time span the actual topic must cover, 0 to 1 (default 0.9)",
     )

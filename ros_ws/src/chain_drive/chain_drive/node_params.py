@@ -72,9 +72,12 @@ def _written(kind: str, value: Any) -> str:
 
 def _fix(kind: str, value: Any, default: Any) -> str:
     """What to write instead of ``value``: the value itself in the right
-    type where it has one (17 for 17.5, 2000.0 for '2000'), else the default."""
+    type where it has one (17 for 17.0, 2000.0 for '2000'; the two whole
+    numbers beside 17.5), else the default."""
     if kind == "int" and isinstance(value, float) and math.isfinite(value):
-        return str(math.trunc(value))
+        if value.is_integer():
+            return str(int(value))
+        return f"a whole number, {math.floor(value)} or {math.ceil(value)}"
     if kind == "float" and isinstance(value, str):
         try:
             return f"{float(value)!r}, without quotes"

@@ -15,7 +15,6 @@ status 0 (chain_drive.entry): the loops stop, the node is destroyed.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import threading
@@ -25,11 +24,13 @@ from typing import Any
 
 import rclpy
 import yaml
-from chain_model_py.cliargs import OneLineParser, UsageError, exit_status
+from chain_model_py.cliargs import OneLineParser, UsageError, bounded_float, exit_status, positive_count
 from rclpy.duration import Duration
+from rclpy.impl.implementation_singleton import rclpy_implementation
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Float64
 
 from .entry import stop_on_signal
@@ -64,26 +65,6 @@ def float_value(text: str) -> float:
     raise argparse.ArgumentTypeError(f"{text!r} is not a number (or {{data: NUMBER}}) for {TYPE_NAME}")
 
 
-def _rate(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and 0 < value <= MAX_RATE_HZ):
-        raise argparse.ArgumentTypeError(f"must be in (0, {MAX_RATE_HZ:g}] Hz (got {text!r})")
-    return value
-
-
-def _count(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be 1 or more (got {text!r})")
-    return value
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="chain-topic",
@@ -95,14 +76,20 @@ def build_parser() -> argparse.ArgumentParser:
     pub.add_argument("topic", help="e.g. engine/speed (relative to the namespace)")
     pub.add_argument("value", type=float_value, help="a number, or {data: NUMBER}")
     # ros2 topic pub's 1 Hz would let the node's inputs go stale (input_timeout 0.5 s).
-    pub.add_argument("--rate", type=_rate, default=10.0, metavar="HZ", help="publishing rate (default 10 Hz)")
+    pub.add_argument(
+        "--rate",
+        type=bounded_float(0.0, MAX_RATE_HZ, low_open=True),
+        default=10.0,
+        metavar="HZ",
+        help="publishing rate (default 10 Hz)",
+    )
     pub.add_argument(
         "--once", action="store_true", help="wait for a subscriber, publish once, wait until it is delivered, exit"
     )
     echo = sub.add_parser("echo", help="print each message as 'data: VALUE' and '---', until Ctrl-C or --count")
     echo.add_argument("topic", help="e.g. wheel/torque (relative to the namespace)")
     echo.add_argument("--once", action="store_true", help="exit after the first message (--count 1)")
-    echo.add_argument("--count", type=_count, metavar="N", help="exit after N messages")
+    echo.add_argument("--count", type=positive_count, metavar="N", help="exit after N messages")
     return parser
 
 
@@ -199,17 +186,23 @@ def _echo(tool: TopicTool, args: argparse.Namespace, stop: threading.Event) -> i
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    ros_args: list[str] = []
-    if "--ros-args" in argv:
-        i = argv.index("--ros-args")
-        argv, ros_args = argv[:i], argv[i + 1 :]
+    full = ["chain-topic", *(sys.argv[1:] if argv is None else argv)]
 
     def run() -> int:
-        args = build_parser().parse_args(argv)
+        # rclpy's own split: ROS arguments run from --ros-args to a lone --
+        # (or the end), as for any ROS program.
+        try:
+            own = remove_ros_args(full)[1:]
+        except rclpy_implementation.UnknownROSArgsError as exc:
+            raise UsageError(
+                f"chain-topic: unknown ROS arguments {exc}: chain-topic's own options go before --ros-args"
+            ) from None
+        except Exception as exc:  # rclpy's RCLInvalidROSArgsError names the bad argument on its first line
+            raise UsageError(f"chain-topic: --ros-args: {str(exc).splitlines()[0]}") from None
+        args = build_parser().parse_args(own)
         stop = stop_on_signal()
         try:
-            rclpy.init(args=["chain-topic", "--ros-args", *ros_args], signal_handler_options=SignalHandlerOptions.NO)
+            rclpy.init(args=full, signal_handler_options=SignalHandlerOptions.NO)
         except Exception as exc:  # rclpy's RCLError names the bad argument on its first line
             raise UsageError(f"chain-topic: --ros-args: {str(exc).splitlines()[0]}") from None
         tool = None
