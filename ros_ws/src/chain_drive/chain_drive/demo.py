@@ -53,6 +53,7 @@ def _exe(name: str) -> str:
 
 def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: float, lockstep: bool) -> None:
     sim = ["--ros-args", "-p", "use_sim_time:=true"]
+    record_path.unlink(missing_ok=True)  # the demo's own output of an earlier run: chain-bag refuses to overwrite
     log = open(record_path.with_suffix(".log"), "w")  # noqa: SIM115 - closed below
     node_args = [*sim, "-p", "lockstep:=true"] if lockstep else sim
     node = subprocess.Popen([_exe("chain_drive_node"), *node_args], env=env, stdout=log, stderr=subprocess.STDOUT)
@@ -63,7 +64,7 @@ def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: floa
         stderr=subprocess.STDOUT,
     )
     try:
-        wait_for_recorder(env, OUTPUT_TOPICS)
+        wait_for_recorder(env, OUTPUT_TOPICS, recorder, record_path.with_suffix(".log"))
         subprocess.run(
             [
                 _exe("chain-bag"),
@@ -88,15 +89,24 @@ def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: floa
         log.close()
 
 
-def wait_for_recorder(env: dict[str, str], topics: list[str], timeout_s: float = 60.0) -> None:
+def wait_for_recorder(
+    env: dict[str, str],
+    topics: list[str],
+    recorder: subprocess.Popen[bytes],
+    log_path: Path,
+    timeout_s: float = 60.0,
+) -> None:
     """Until every topic has a subscriber (the recorder): the node publishes
-    only to outputs that have one, and the play must not start before."""
+    only to outputs that have one, and the play must not start before.  A
+    recorder that ended instead is said at once."""
     context = Context()
     rclpy.init(context=context, domain_id=int(env["ROS_DOMAIN_ID"]))
     try:
         node = Node("chain_drive_demo", context=context)
         deadline = time.monotonic() + timeout_s
         while not all(node.count_subscribers(topic) >= 1 for topic in topics):
+            if recorder.poll() is not None:
+                raise RuntimeError(f"chain-bag record ended with status {recorder.returncode} (its log: {log_path})")
             if time.monotonic() > deadline:
                 raise RuntimeError(f"the recorder did not subscribe to {', '.join(topics)} within {timeout_s:g} s")
             time.sleep(0.05)
