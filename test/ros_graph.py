@@ -37,6 +37,29 @@ def executable(package: str, name: str) -> str:
     return str(path)
 
 
+SIGTERM_BIT = 1 << (signal.SIGTERM - 1)
+
+
+def catches_sigterm(pid: int) -> bool:
+    """Whether process ``pid`` has a SIGTERM handler (SigCgt in
+    /proc/PID/status): true once a program's own first line has run, since
+    Python itself never catches SIGTERM."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return False
+    caught = next(line for line in status.splitlines() if line.startswith("SigCgt:"))
+    return bool(int(caught.split()[1], 16) & SIGTERM_BIT)
+
+
+def wait_until_it_catches_sigterm(popen: subprocess.Popen[Any], timeout_s: float = 30.0) -> None:
+    """Until the program behind ``popen`` has run its first line (or ended)."""
+    deadline = time.monotonic() + timeout_s
+    while not catches_sigterm(popen.pid) and popen.poll() is None:
+        assert time.monotonic() < deadline, "the program never caught SIGTERM"
+        time.sleep(0.001)
+
+
 def ros_env(domain: int) -> dict[str, str]:
     env = dict(os.environ)
     env["ROS_DOMAIN_ID"] = str(domain)

@@ -1,7 +1,10 @@
 """Start-up as a user meets it: the nodes' modules import no scipy,
-matplotlib or mcap, and SIGINT or SIGTERM at any moment after exec (during
-the imports, the parameter declaration or while running) ends each node
-with the same status and at most one line, never a traceback."""
+matplotlib or mcap, and SIGINT or SIGTERM at any moment from the program's
+first line on (during the imports, the parameter declaration or while
+running) ends each node with the same status and at most one line, never a
+traceback.  The first line's moment is read from the kernel
+(``catches_sigterm``); before it Python is still starting, and a signal
+ends it as it ends any Python program."""
 
 from __future__ import annotations
 
@@ -14,15 +17,15 @@ from pathlib import Path
 
 import pytest
 
-from .ros_graph import Process, executable, ros_domain
+from .ros_graph import Process, executable, ros_domain, wait_until_it_catches_sigterm
 
 NODES = {
     "chain_drive_node": "chain_drive",
     "engine_sim": "motorcycle_sim",
     "vehicle_sim": "motorcycle_sim",
 }
-DELAYS_S = (0.2, 0.3, 0.4, 0.45, 0.5, 0.55, 0.6, 0.8, 1.0, 1.5, 3.0)
-"""After exec: Python's start, the imports, rclpy's and the parameters', and running."""
+DELAYS_S = (0.0, 0.01, 0.03, 0.06, 0.1, 0.2, 0.3, 0.45, 0.6, 1.0, 3.0)
+"""After the first line: the imports, rclpy's and the parameters', and running."""
 HEAVY = ("scipy", "matplotlib", "mcap")
 
 
@@ -44,6 +47,7 @@ def test_a_signal_at_any_moment_ends_the_node_alike(tmp_path: Path, program: str
         for i, delay in enumerate(DELAYS_S):
             sig = signal.SIGINT if i % 2 == 0 else signal.SIGTERM
             process = Process([executable(NODES[program], program)], domain, tmp_path / f"{i}.log")
+            wait_until_it_catches_sigterm(process.popen)
             time.sleep(delay)
             codes.append(process.stop(sig, timeout=30.0))
             output = process.output()

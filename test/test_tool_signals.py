@@ -17,27 +17,14 @@ from pathlib import Path
 import pytest
 
 from .conftest import ROOT
-from .ros_graph import executable, ros_domain, ros_env
+from .ros_graph import executable, ros_domain, ros_env, wait_until_it_catches_sigterm
 
 DELAYS_S = (0.0, 0.01, 0.03, 0.06, 0.1, 0.2, 0.35, 0.5, 0.8, 1.2)
-SIGTERM_BIT = 1 << (signal.SIGTERM - 1)
-
-
-def catches_sigterm(pid: int) -> bool:
-    try:
-        status = Path(f"/proc/{pid}/status").read_text()
-    except OSError:
-        return False
-    caught = next(line for line in status.splitlines() if line.startswith("SigCgt:"))
-    return bool(int(caught.split()[1], 16) & SIGTERM_BIT)
 
 
 def interrupted(args: list[str], delay_s: float, sig: int, domain: int) -> subprocess.CompletedProcess[str]:
     popen = subprocess.Popen(args, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 30
-    while not catches_sigterm(popen.pid) and popen.poll() is None:
-        assert time.monotonic() < deadline, "the program never caught SIGTERM"
-        time.sleep(0.001)
+    wait_until_it_catches_sigterm(popen)
     time.sleep(delay_s)
     popen.send_signal(sig)
     out, err = popen.communicate(timeout=60)
