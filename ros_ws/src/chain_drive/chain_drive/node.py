@@ -10,7 +10,6 @@ from __future__ import annotations
 from . import quiet_start  # noqa: F401  first: a signal during the imports below ends the program quietly
 
 # isort: split
-import array
 import contextlib
 import os
 import sys
@@ -51,7 +50,7 @@ from chain_model_py import ChainModel, ChainParams, ChainSimulator, ParameterErr
 
 from .cdr import stamp_of, vector_component
 from .input_types import InputTypeWatch
-from .node_params import ParameterTypeError, TypedNode
+from .node_params import ParameterTypeError, TypedNode, plain_list
 from .ros_params import (
     ALL_SPECS,
     DEFAULTS,
@@ -108,15 +107,10 @@ class HeldSignal:
         self.received = True
 
 
-def _plain(value: Any) -> Any:
-    """rclpy hands arrays back as array.array; the model wants sequences."""
-    return list(value) if isinstance(value, array.array | tuple) else value
-
-
 def _changes(parameters: Sequence[Parameter]) -> dict[str, Any]:
     """A parameter change as values by name, the node's own parameters only
     (rclpy's, such as use_sim_time, are rclpy's business)."""
-    return {p.name: _plain(p.value) for p in parameters if p.name in ALL_SPECS}
+    return {p.name: plain_list(p.value) for p in parameters if p.name in ALL_SPECS}
 
 
 def _with_depth(qos: QoSProfile | int, depth: int) -> QoSProfile:
@@ -281,7 +275,7 @@ class ChainDriveNode(TypedNode):
                 raise StartupError(f"{self._origin(name)}: {exc}") from None
             except (InvalidParameterTypeException, InvalidParameterValueException, ParameterException) as exc:
                 raise StartupError(f"{self._origin(name)}: parameter '{name}': {exc}") from None
-        declared = {name: _plain(self.get_parameter(name).value) for name in ALL_SPECS}
+        declared = {name: plain_list(self.get_parameter(name).value) for name in ALL_SPECS}
         try:
             values = resolved_values(DEFAULTS, {k: declared[k] for k in overridden if k in ALL_SPECS})
             params, config = self._validate(values)

@@ -105,8 +105,8 @@ def typed_value(name: str, kind: str, value: Any, default: Any) -> Any:
     return typed
 
 
-def _plain(value: Any) -> Any:
-    """rclpy's arrays (array.array) as lists."""
+def plain_list(value: Any) -> Any:
+    """rclpy's arrays (array.array) and tuples as lists; scalars and strings as they are."""
     return value if isinstance(value, str | bytes) or not isinstance(value, Iterable) else list(value)
 
 
@@ -138,7 +138,7 @@ class TypedNode(Node):
         override of the wrong type, and rclpy's exceptions for one out of range."""
         self._parameter_kinds[name] = (kind, default)
         overrides = self.startup_overrides()
-        value = typed_value(name, kind, _plain(overrides[name]), default) if name in overrides else default
+        value = typed_value(name, kind, plain_list(overrides[name]), default) if name in overrides else default
         return self.declare_parameter(name, value, descriptor, ignore_override=True).value
 
     def _typed(self, parameters: Sequence[Parameter]) -> list[Parameter]:
@@ -150,7 +150,7 @@ class TypedNode(Node):
             if p.name not in kinds or p.type_ == Parameter.Type.NOT_SET:
                 return p
             kind, default = kinds[p.name]
-            return Parameter(p.name, value=typed_value(p.name, kind, _plain(p.value), default))
+            return Parameter(p.name, value=typed_value(p.name, kind, plain_list(p.value), default))
 
         return [typed(p) for p in parameters]
 
