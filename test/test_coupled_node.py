@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import subprocess
 import time
+from functools import partial
 from typing import Any
 
 import pytest
@@ -36,7 +37,7 @@ W_HUB = W_P * PARAMS.driving_teeth / PARAMS.driven_teeth
 """The hub speed at the exact ratio (100 rad/s on 16/40): the stretch stays."""
 SLIP = 0.01
 """Hub speed short of the ratio while stretching, rad/s: about 1 mm/s of
-chain, so that the feedback below stops it within a few hundred newtons."""
+chain, 10 kN/s of force on the default 10 MN/m chain."""
 COUPLED_OUTPUTS = ("engine/load_torque", "chain/stretch", "chain/force")
 
 
@@ -67,16 +68,21 @@ class CoupledGraph:
     def stretch_to(self, force_N: float) -> None:
         """Let the hub lag (or lead, for a negative force) until the chain
         force passes ``force_N``, then hold the exact ratio, which holds the
-        stretch; returns once the stretch has stayed for 20 samples."""
-        self.hub_speed = W_HUB - math.copysign(SLIP, force_N)
-        self.graph.drive(self.send)
-        wait_for(
-            lambda: (f := self.value("chain/force")) is not None and (f - force_N) * force_N >= 0.0,
-            30,
-            f"a chain force past {force_N} N",
-        )
+        stretch; returns once the stretch has stayed for 20 samples.  The
+        last fifth is taken at a tenth of the slip (1000 N/s on the default
+        chain), so that a probe that reads the force late, on a busy host,
+        overshoots by newtons, not by the hundreds that would break a chain
+        rated just below the target."""
+        for slip, target_N in ((SLIP, 0.8 * force_N), (0.1 * SLIP, force_N)):
+            self.hub_speed = W_HUB - math.copysign(slip, force_N)
+            self.graph.drive(self.send)
+            wait_for(partial(self.force_past, target_N), 30, f"a chain force past {target_N} N")
         self.hub_speed = W_HUB
         self.hold()
+
+    def force_past(self, force_N: float) -> bool:
+        f = self.value("chain/force")
+        return f is not None and (f - force_N) * force_N >= 0.0
 
     def hold(self, tolerance_m: float = 1e-12) -> None:
         stretch = self.outputs["chain/stretch"]
