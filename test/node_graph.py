@@ -19,9 +19,15 @@ from std_msgs.msg import Float64
 
 from chain_model_py import ChainModel, ChainParams
 
-from .ros_graph import Inbox, Probe, Process, executable, wait_for
+from .ros_graph import Inbox, Probe, Process, executable, next_status, wait_for
 
 FLOAT_OUTPUTS = OUTPUTS  # topic -> ChainResult/ChainState field
+
+
+PATIENT = ("-p", "input_timeout:=10.0")
+"""For a test that reads a report's level or message for another cause: a
+pause of the 50 Hz feed on a busy host (0.5 s, the default timeout) would
+make it the stale inputs' warning instead."""
 
 
 class Graph:
@@ -42,6 +48,7 @@ class Graph:
         self.twist = self.probe.inbox(TwistStamped, "wheel/twist")
         self.joint = self.probe.inbox(JointState, "wheel/joint_state")
         self._sender: Callable[[], None] | None = None
+        self._sending = threading.Lock()
         self._running = True
         self._driver = threading.Thread(target=self._drive, daemon=True)
         self._driver.start()
@@ -49,13 +56,16 @@ class Graph:
     def _drive(self) -> None:
         """Publish the current inputs at 50 Hz, as an engine model would."""
         while self._running:
-            sender = self._sender
-            if sender is not None:
-                sender()
+            with self._sending:
+                if self._sender is not None:
+                    self._sender()
             time.sleep(0.02)
 
     def drive(self, sender: Callable[[], None] | None) -> None:
-        self._sender = sender
+        """Publish with ``sender`` from now on (None: stop); a send in
+        progress ends first, so that nothing of the last sender's follows."""
+        with self._sending:
+            self._sender = sender
 
     def start(self, *ros_args: str) -> Process:
         args = [executable("chain_drive", "chain_drive_node")]
@@ -88,15 +98,7 @@ class Graph:
     def status(
         self, predicate: Callable[[DiagnosticStatus], bool] = lambda s: True, timeout: float = 10.0
     ) -> DiagnosticStatus:
-        def find() -> DiagnosticStatus | None:
-            msg = self.diagnostics.last()
-            if msg is None:
-                return None
-            mine = [s for s in msg.status if s.name == "chain_drive: model"]
-            return mine[0] if mine and predicate(mine[0]) else None
-
-        status: DiagnosticStatus = wait_for(find, timeout, "a matching diagnostics status")
-        return status
+        return next_status(self.diagnostics, "chain_drive: model", predicate, timeout)
 
     def close(self) -> int | None:
         self._running = False

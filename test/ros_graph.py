@@ -16,6 +16,7 @@ from typing import Any, Generic, TypeVar
 
 import rclpy
 from ament_index_python.packages import get_package_prefix
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from domain_coordinator import domain_id
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -219,6 +220,31 @@ def wait_for(predicate: Callable[[], Any], timeout: float = 10.0, what: str = "c
         if time.monotonic() > deadline:
             raise AssertionError(f"timed out after {timeout:g} s waiting for {what}")
         time.sleep(0.02)
+
+
+def next_status(
+    diagnostics: Inbox[DiagnosticArray],
+    name: str,
+    predicate: Callable[[DiagnosticStatus], bool],
+    timeout: float,
+) -> DiagnosticStatus:
+    """The first status called ``name`` that matches ``predicate``, from the
+    last report received on: every report is looked at, so that a status that
+    holds for one report is found however late the test reads."""
+    seen = max(0, diagnostics.count() - 1)
+
+    def find() -> DiagnosticStatus | None:
+        nonlocal seen
+        arrived = diagnostics.messages[seen:]
+        seen += len(arrived)
+        for msg in arrived:
+            mine = [s for s in msg.status if s.name == name]
+            if mine and predicate(mine[0]):
+                return mine[0]
+        return None
+
+    status: DiagnosticStatus = wait_for(find, timeout, f"a matching {name!r} diagnostics status")
+    return status
 
 
 @contextmanager

@@ -228,7 +228,9 @@ def test_record_finishes_the_file_on_sigterm(tmp_path: Path) -> None:
         recorder = chain_bag_process(domain, tmp_path / "rec.log", "record", "-o", str(path), "/probe/value")
         probe = Probe(domain)
         try:
-            pub = probe.publisher(Float64, "/probe/value", 1000)
+            # As deep as the burst: a KEEP_LAST writer drops its oldest samples
+            # unacknowledged when full, as a recorder stalled on a busy host leaves them.
+            pub = probe.publisher(Float64, "/probe/value", 2000)
             wait_for(lambda: pub.get_subscription_count() > 0, 15, "the recorder")
             for i in range(2000):
                 pub.publish(Float64(data=float(i)))

@@ -131,9 +131,10 @@ class SimClock:
     """A /clock of this process's that advances 1 ms a tick and stalls now
     and then (5 ms, and once 40 ms), as a loaded host's wall clock does for a
     graph that cannot keep up; the rider's RIDE on it.  It advances once
-    chain_drive_node has ticked on the last advance (or 0.2 s have passed),
-    so that what the graph loses is what the stalls make it lose, on any
-    host, not what a busy host adds."""
+    chain_drive_node has ticked on the last advance (or 2 s have passed:
+    each such advance would cost the chain half a period more), so that
+    what the graph loses is what the stalls make it lose, on any host, not
+    what a busy host adds."""
 
     def __init__(self, probe: Probe) -> None:
         self.pub = probe.publisher(Clock, "/clock", CLOCK_QOS)
@@ -171,7 +172,7 @@ class SimClock:
             msg.clock.sec, msg.clock.nanosec = divmod(self.t_ns, 1_000_000_000)
             ticked = self.ticks.count()
             self.pub.publish(msg)
-            deadline = time.monotonic() + 0.2
+            deadline = time.monotonic() + 2.0
             while self.ticks.count() == ticked and time.monotonic() < deadline:
                 time.sleep(0.0002)
 
@@ -239,12 +240,13 @@ def test_the_realtime_graph_integrates_the_chains_stamps_when_its_clock_stalls(t
     bag = read_bag(record)
     ticks = sorted({t_ns_of(m) for _, m in bag.decoded("/wheel/wrench")})
     # From the chain's first tick on, the vehicle answers each tick once (the
-    # last sample of a stamp: its own clock's step there came first).
+    # last sample of a stamp: its own clock's step there came first); from
+    # the first one recorded, should the recorder have matched a writer late.
     paced = set(ticks)
     hub = dict(sorted((t_ns_of(m), m.twist.angular.z) for _, m in bag.decoded("/hub/twist")))
     odom = dict(sorted((t_ns_of(m), m.pose.pose.position.x) for _, m in bag.decoded("/vehicle/odometry")))
     stamps = np.array(sorted(t for t in hub if t in paced), dtype=np.int64)
-    assert len(stamps) > 1000 and list(stamps) == [t for t in ticks if t <= stamps[-1]]
+    assert len(stamps) > 1000 and list(stamps) == [t for t in ticks if stamps[0] <= t <= stamps[-1]]
     w = np.array([hub[t] for t in stamps])
     x = np.array([odom[t] for t in stamps])
     travelled = WHEEL_RADIUS_M * float(np.sum(0.5 * (w[1:] + w[:-1]) * np.diff(stamps) / 1e9))

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import subprocess
-import time
 from functools import partial
 from typing import Any
 
@@ -24,7 +23,7 @@ from std_srvs.srv import Trigger
 
 from chain_model_py import ChainModel, ChainParams
 
-from .node_graph import Graph, values
+from .node_graph import PATIENT, Graph, values
 from .ros_graph import Inbox, executable, wait_for
 
 pytestmark = pytest.mark.ros
@@ -68,15 +67,10 @@ class CoupledGraph:
     def stretch_to(self, force_N: float) -> None:
         """Let the hub lag (or lead, for a negative force) until the chain
         force passes ``force_N``, then hold the exact ratio, which holds the
-        stretch; returns once the stretch has stayed for 20 samples.  The
-        last fifth is taken at a tenth of the slip (1000 N/s on the default
-        chain), so that a probe that reads the force late, on a busy host,
-        overshoots by newtons, not by the hundreds that would break a chain
-        rated just below the target."""
-        for slip, target_N in ((SLIP, 0.8 * force_N), (0.1 * SLIP, force_N)):
-            self.hub_speed = W_HUB - math.copysign(slip, force_N)
-            self.graph.drive(self.send)
-            wait_for(partial(self.force_past, target_N), 30, f"a chain force past {target_N} N")
+        stretch; returns once the stretch has stayed for 20 samples."""
+        self.hub_speed = W_HUB - math.copysign(SLIP, force_N)
+        self.graph.drive(self.send)
+        wait_for(partial(self.force_past, force_N), 30, f"a chain force past {force_N} N")
         self.hub_speed = W_HUB
         self.hold()
 
@@ -96,7 +90,7 @@ class CoupledGraph:
 
 
 def test_constant_stretch_gives_the_kinematic_model_at_the_load_torque(graph: Graph) -> None:
-    graph.start("-p", "drive.mode:=coupled")
+    graph.start("-p", "drive.mode:=coupled", *PATIENT)
     drive = CoupledGraph(graph)
     first = graph.status()
     assert first.level == DiagnosticStatus.STALE
@@ -172,10 +166,13 @@ def test_a_cush_drive_at_rest_carries_the_kinematic_wheel_torque(graph: Graph) -
 
 
 def test_over_the_rated_load_is_an_error_and_the_node_runs_on(graph: Graph) -> None:
-    # 1200 N rated: the chain pulls 1500 N (a tight span near 1750 N), under the 2400 N that breaks it.
-    graph.start("-p", "drive.mode:=coupled", "-p", "drive.rated_tensile_load:=1200.0")
+    # The chain pulls 1500 N (a tight span near 1750 N); rated at 1200 N once
+    # held there, under the 2400 N that breaks it, which a stretch on the
+    # rating could overshoot on a busy host.
+    graph.start("-p", "drive.mode:=coupled")
     drive = CoupledGraph(graph)
     drive.stretch_to(1500.0)
+    assert graph.probe.set_parameters(**{"drive.rated_tensile_load": 1200.0})[0].successful
     tight = graph.value("chain/tight_span_tension")
     assert tight is not None and 1200.0 < tight < 2400.0
     first = graph.status(lambda s: s.level == DiagnosticStatus.ERROR)
@@ -184,7 +181,8 @@ def test_over_the_rated_load_is_an_error_and_the_node_runs_on(graph: Graph) -> N
     assert later.level == DiagnosticStatus.ERROR
     assert graph.process is not None and graph.process.alive()
     # Slack again: the error clears and the time over the rating stops growing.
-    drive.hub_speed = W_HUB + 2 * SLIP
+    # 0.2 mm/s: 15 s from slack forward to taut in reverse, however late the probe reads.
+    drive.hub_speed = W_HUB + 0.2 * SLIP
     wait_for(lambda: drive.value("chain/force") == 0.0, 30, "a slack chain")
     drive.hub_speed = W_HUB
     drive.hold()
@@ -213,6 +211,7 @@ def test_nan_and_inf_hub_speeds_are_rejected(graph: Graph) -> None:
     drive = CoupledGraph(graph)
     graph.drive(drive.send)
     wait_for(lambda: graph.value("wheel/speed") == W_HUB, what="the hub speed on wheel/speed")
+    graph.drive(None)  # the burst alone in the depth-10 queue: no good sample pushes one out
     for bad in (math.nan, math.inf, -math.inf, 1e9):
         drive.pub_hub.publish(Float64(data=bad))
     status = graph.status(lambda s: s.level == DiagnosticStatus.ERROR)
@@ -264,7 +263,6 @@ def test_hub_joint_state_engine_twist_and_the_topics_of_the_mode(graph: Graph) -
     assert wrench.header.frame_id == "countershaft" and wrench.wrench.torque.z == 0.0
     # A JointState without the hub joint's velocity is refused.
     graph.drive(None)
-    time.sleep(0.1)
     hub.publish(JointState(name=["rear_hub"], effort=[5.0]))
     status = graph.status(lambda s: s.level == DiagnosticStatus.ERROR)
     assert values(status)["last_rejection"] == "hub/joint_state: message has no velocity for the joint"

@@ -23,7 +23,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 from std_msgs.msg import Float64
 
-from .ros_graph import Inbox, Probe, Process, executable, ros_domain, wait_for
+from .ros_graph import Inbox, Probe, Process, executable, next_status, ros_domain, wait_for
 
 pytestmark = pytest.mark.ros
 
@@ -44,14 +44,7 @@ class Sim:
     def status(self, predicate: Callable[[DiagnosticStatus], bool], timeout: float = 10.0) -> DiagnosticStatus:
         name = self.probe.target.lstrip("/")
         task = "engine" if name == "engine_sim" else "vehicle"
-
-        def find() -> DiagnosticStatus | None:
-            msg = self.diagnostics.last()
-            mine = [s for s in msg.status if s.name == f"{name}: {task}"] if msg else []
-            return mine[0] if mine and predicate(mine[0]) else None
-
-        status: DiagnosticStatus = wait_for(find, timeout, f"a matching {name} diagnostics status")
-        return status
+        return next_status(self.diagnostics, f"{name}: {task}", predicate, timeout)
 
 
 @pytest.fixture
@@ -88,14 +81,17 @@ def latest(box: Inbox[Any]) -> float | None:
     return None if msg is None else float(msg.data)
 
 
-def keep_publishing(sim: Sim, sends: dict[str, Any]) -> Callable[[dict[str, float]], None]:
-    """Publish the current values of ``sends`` at 50 Hz (a probe timer), as a model would."""
+def keep_publishing(sim: Sim, sends: dict[str, Any]) -> Callable[[dict[str, float | None]], None]:
+    """Publish the current values of ``sends`` at 50 Hz (a probe timer), as a
+    model would; a topic set to None is not published until set again."""
     pubs = {topic: sim.probe.publisher(Float64, topic) for topic in sends}
-    current = dict(sends)
+    current: dict[str, float | None] = dict(sends)
 
     def tick() -> None:
         for topic, pub in pubs.items():
-            pub.publish(Float64(data=float(current[topic])))
+            value = current[topic]
+            if value is not None:
+                pub.publish(Float64(data=float(value)))
 
     sim.probe.node.create_timer(0.02, tick)
     return current.update
@@ -207,14 +203,17 @@ def test_bad_inputs_are_rejected_and_the_node_runs_on(
     sim = start(name)
     boxes: dict[str, Inbox[Float64]] = {t: sim.probe.inbox(Float64, t) for t in outputs}
     pubs = {t: sim.probe.publisher(Float64, t) for t in {t for t, _ in bad}}
-    keep_publishing(sim, good)
+    feed = keep_publishing(sim, good)
     sim.status(lambda s: s.level == DiagnosticStatus.OK, timeout=15)
     for topic in pubs:
         wait_for(partial(sim.probe.node.count_subscribers, topic), 10, f"{name} subscribed to {topic}")
+    # The bad samples alone on their topics: no good one pushes one out of the queue.
+    feed(dict.fromkeys(pubs))
     for topic, value in bad:
         pubs[topic].publish(Float64(data=value))
     sim.status(lambda s: s.level == DiagnosticStatus.ERROR and "rejected" in s.message)
     v = values(sim.status(lambda s: int(values(s)["rejected_total"]) >= len(bad)))
+    feed({t: good[t] for t in pubs if t in good})
     for topic in {t for t, _ in bad}:
         assert int(v[f"rejected {topic}"]) == sum(1 for t, _ in bad if t == topic)
     # It runs on the held good samples: outputs keep coming, all finite.

@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from .node_graph import FLOAT_OUTPUTS, Graph, core, values
+from .node_graph import FLOAT_OUTPUTS, PATIENT, Graph, core, values
 from .ros_graph import executable, wait_for
 
 pytestmark = pytest.mark.ros
@@ -48,7 +48,7 @@ def test_outputs_equal_the_core_on_every_topic(graph: Graph) -> None:
 
 
 def test_engine_braking_and_standstill_through_the_node(graph: Graph) -> None:
-    graph.start()
+    graph.start(*PATIENT)
     for speed, torque in ((500.0, -40.0), (0.0, 80.0), (120.0, 0.0)):
         graph.settle(core(speed, torque))
     status = graph.status(lambda s: "ticks" in values(s) and values(s).get("torque_Nm") == "0")
@@ -113,7 +113,6 @@ def test_joint_state_inputs(graph: Graph) -> None:
     # Only the newest JointState is held: stop the good stream first, so
     # that the bad sample is the newest.
     graph.drive(None)
-    time.sleep(0.1)
     pub.publish(JointState(name=["other"], velocity=[1.0], effort=[1.0]))
     status = graph.status(lambda s: s.level == DiagnosticStatus.ERROR)
     assert "no joint 'crankshaft_sprocket'" in status.message
@@ -183,6 +182,7 @@ def test_nan_and_inf_inputs_are_rejected(graph: Graph) -> None:
     graph.start()
     expected = core(300.0, 100.0)
     graph.settle(expected)
+    graph.drive(None)  # the burst alone in the depth-10 queues: no good sample pushes one out
     for bad in (math.nan, math.inf, -math.inf, 1e9):
         graph.pub_speed.publish(Float64(data=bad))
         graph.pub_torque.publish(Float64(data=bad))
@@ -242,7 +242,9 @@ def test_sim_time_steps_with_the_clock(graph: Graph) -> None:
     graph.drive(None)
     energy = float(values(status)["energy_in_J"])
     assert energy <= expected.input_power_W * seconds[0] * 1.0001
-    frozen = graph.status(lambda s: s is not status)
+    # Frozen once the node has stepped to the last clock the probe published.
+    last_s = int(seconds[0]) + int(seconds[0] % 1 * 1e9) / 1e9
+    frozen = graph.status(lambda s: float(values(s).get("sim_time_s", "nan")) == pytest.approx(last_s, abs=1e-6))
     time.sleep(1.5)
     assert float(values(graph.status())["energy_in_J"]) == float(values(frozen)["energy_in_J"])
 

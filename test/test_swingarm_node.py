@@ -26,7 +26,7 @@ from std_msgs.msg import Float64
 
 from chain_model_py import ChainParams, swingarm
 
-from .node_graph import Graph, core, values
+from .node_graph import PATIENT, Graph, core, values
 from .ros_graph import Inbox, wait_for
 
 PARAMS = ChainParams.defaults()
@@ -196,7 +196,7 @@ def check_outputs(drive: SwingarmGraph, o: Oracle, frame_id: str = "swingarm_piv
 @pytest.mark.ros
 @pytest.mark.parametrize("torque", [TORQUE, -60.0])
 def test_published_geometry_and_loads_equal_the_oracles(graph: Graph, torque: float) -> None:
-    graph.start("-p", "swingarm.enabled:=true")
+    graph.start("-p", "swingarm.enabled:=true", *PATIENT)
     drive = SwingarmGraph(graph)
     angle = -0.26
     o = oracle(angle)
@@ -224,7 +224,7 @@ def test_published_geometry_and_loads_equal_the_oracles(graph: Graph, torque: fl
 
 @pytest.mark.ros
 def test_the_angle_parameter_until_an_input_and_the_warning_outside_the_band(graph: Graph) -> None:
-    graph.start("-p", "swingarm.enabled:=true")
+    graph.start("-p", "swingarm.enabled:=true", *PATIENT)
     drive = SwingarmGraph(graph)
     # No input yet: swingarm.angle's -0.25 rad, near the paper's 20 mm.
     o = oracle(-0.25)
@@ -288,7 +288,6 @@ def test_bad_angles_are_rejected_and_counted(graph: Graph) -> None:
     o = oracle(-0.3)
     drive.settle_at(-0.3, o)
     graph.drive(lambda: graph.send(SPEED, TORQUE))  # the angle is held
-    time.sleep(0.1)
     for box in drive.outputs.values():
         box.clear()
     for bad in (math.nan, math.inf, -math.inf, 2.0):

@@ -39,6 +39,10 @@ TYPE_NAME = "std_msgs/msg/Float64"
 DISCOVERY_S = 2.0
 """How long echo waits for a publisher to take its QoS from, and pub --once
 for a subscriber before it says it waits: discovery's usual time."""
+ACK_S = 10.0
+"""How long pub --once waits for its subscribers to acknowledge the message
+(a reliable reader that has not yet matched the writer from its own side
+takes it when it does)."""
 CHECK_S = 0.2
 """How often the graph is asked for the topic's types."""
 MAX_RATE_HZ = 10_000.0
@@ -84,7 +88,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="publishing rate (default 10 Hz)",
     )
     pub.add_argument(
-        "--once", action="store_true", help="wait for a subscriber, publish once, wait until it is delivered, exit"
+        "--once",
+        action="store_true",
+        help="wait for a subscriber, publish once, wait until it is acknowledged (exit 1 after 10 s without)",
     )
     echo = sub.add_parser("echo", help="print each message as 'data: VALUE' and '---', until Ctrl-C or --count")
     echo.add_argument("topic", help="e.g. wheel/torque (relative to the namespace)")
@@ -139,7 +145,9 @@ def _pub(tool: TopicTool, args: argparse.Namespace, stop: threading.Event) -> in
             if stop.wait(0.02):
                 return 0
         publisher.publish(msg)
-        publisher.wait_for_all_acked(Duration(seconds=1.0))
+        if not publisher.wait_for_all_acked(Duration(seconds=ACK_S)):
+            print(f"chain-topic: no acknowledgement from {tool.name}'s subscribers in {ACK_S:g} s", file=sys.stderr)
+            return 1
         return 0
     period = 1.0 / args.rate
     due = time.monotonic()
