@@ -19,8 +19,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from chain_drive.bag import BagWriter, read_bag
 from chain_drive.bag_plot import bag_figure
-from chain_drive.demo import phase_table, ride_figure
-from chain_drive.replay import replay
+from chain_drive.demo import ride_figure
 from chain_drive.scenarios import EXPECTED_PREFIX, OUTPUT_TOPICS, RIDE_CYCLE
 from matplotlib.axis import Axis
 from matplotlib.figure import Figure
@@ -91,9 +90,7 @@ def ride_plot(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Figure]:
     ride_path = ROOT / "bags" / "ride_cycle.mcap"
     ride = read_bag(ride_path)
     actual = read_bag(recording_of(ride_path, tmp_path_factory.mktemp("ride") / "rec.mcap"))
-    rep = replay(ride)
-    rows = phase_table(ride, actual, (np.array(rep.tick_times_s), np.array(rep.extrapolated, dtype=np.float64)))
-    fig = ride_figure(ride, actual, rows)
+    fig = ride_figure(ride, actual)
     yield fig
     plt.close(fig)
 
@@ -218,3 +215,22 @@ def test_the_overlap_check_sees_an_overlap() -> None:
         assert overlaps(fig) == [("first label", "second label")]
     finally:
         plt.close(fig)
+
+
+def test_a_bag_of_hundreds_of_topics_is_refused_in_one_line(tmp_path: Path) -> None:
+    """400 numeric topics would be a figure of 680 inches, past what the
+    renderer draws: one line naming --topics instead, and no file."""
+    path = tmp_path / "wide.mcap"
+    with BagWriter(path) as bag:
+        for k in range(400):
+            bag.add_topic(f"/t{k}", "std_msgs/msg/Float64")
+            bag.write(f"/t{k}", Float64(data=float(k)), 1_000_000_000 + k)
+    out = tmp_path / "wide.png"
+    result = chain_bag("plot", str(path), "-o", str(out))
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert result.stderr.strip() == (
+        f"chain-bag plot: {path} has 400 numeric topics, over the 60 one figure holds; choose some with --topics"
+    )
+    assert not out.exists()
+    picked = chain_bag("plot", str(path), "--topics", "/t7", "/t9", "-o", str(out))
+    assert picked.returncode == 0 and out.read_bytes().startswith(PNG_MAGIC)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import signal
 import subprocess
+import sys
 import time
 from pathlib import Path
 
@@ -97,3 +98,25 @@ def test_a_file_command_says_it_was_interrupted() -> None:
     assert all(r.stdout == "" for _, r in stopped)
     assert all("1950 ticks" in r.stdout for _, r in finished)
     assert stopped and stopped[0][0] == 0.0
+
+
+def test_a_file_command_interrupted_mid_write_leaves_no_partial_file(tmp_path: Path) -> None:
+    """The signal lands while an output's partial file is open (sent by the
+    program to itself, so that it always does): the handler that ends the
+    process at once removes the partial, as a failed write does."""
+    script = (
+        "import os, signal, sys, time\n"
+        "from chain_drive.entry import exit_on_signal\n"
+        "from chain_model_py.outputs import output_file\n"
+        "exit_on_signal(130, 'chain-bag: interrupted')\n"
+        "with output_file(sys.argv[1]) as partial:\n"
+        "    open(partial, 'w').write('half')\n"
+        "    os.kill(os.getpid(), signal.SIGINT)\n"
+        "    time.sleep(30)\n"
+    )
+    target = tmp_path / "out.mcap"
+    done = subprocess.run(
+        [sys.executable, "-c", script, str(target)], capture_output=True, text=True, timeout=60, check=False
+    )
+    assert done.returncode == 130 and done.stderr == "chain-bag: interrupted\n"
+    assert list(tmp_path.iterdir()) == []

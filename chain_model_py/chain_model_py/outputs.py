@@ -7,6 +7,16 @@ import os
 import stat
 from collections.abc import Iterator
 
+WRITING: set[str] = set()
+"""The partial files being written now: a signal handler that ends the
+process at once (chain-bag's) removes them with :func:`remove_partials`."""
+
+
+def remove_partials() -> None:
+    for partial in list(WRITING):
+        with contextlib.suppress(OSError):
+            os.unlink(partial)
+
 
 @contextlib.contextmanager
 def output_file(path: str) -> Iterator[str]:
@@ -23,6 +33,8 @@ def output_file(path: str) -> Iterator[str]:
     stem, ext = os.path.splitext(name)
     # The extension stays last: matplotlib takes the format from it.
     partial = path if special else os.path.join(folder, f".{stem}.partial{ext}")
+    if not special:
+        WRITING.add(partial)
     try:
         yield partial
         if not special:
@@ -34,3 +46,5 @@ def output_file(path: str) -> Iterator[str]:
         if isinstance(exc, OSError):
             raise OSError(exc.errno, exc.strerror, path) from None
         raise
+    finally:
+        WRITING.discard(partial)

@@ -20,7 +20,7 @@ from rclpy.expand_topic_name import expand_topic_name
 
 from .bag import Bag, BagTopic
 from .ros_params import NODE_NAME
-from .scenarios import EXPECTED_PREFIX
+from .scenarios import expected_base, expected_topic
 
 
 def _expanded(name: str, namespace: str) -> str:
@@ -72,8 +72,9 @@ class TopicNames:
         """Where the node's topic of default name ``default`` (``/engine/speed``)
         is recorded: in the namespace, then through the first rule that
         matches it, as rcl remaps."""
-        if default.startswith(EXPECTED_PREFIX):
-            return EXPECTED_PREFIX.rstrip("/") + self.recorded("/" + default.removeprefix(EXPECTED_PREFIX))
+        base = expected_base(default)
+        if base is not None:
+            return expected_topic(self.recorded(base))
         full = _expanded(default.lstrip("/"), self.namespace)
         for source, target in self.full_rules():
             if source == full:
@@ -84,9 +85,10 @@ class TopicNames:
         """The default name a recorded topic is seen under, and how surely it
         is the node's: 2 a rule's target, 1 in the namespace, 0 neither;
         None for a name the node's topic was remapped away from."""
-        if recorded.startswith(EXPECTED_PREFIX):
-            seen = self._default("/" + recorded.removeprefix(EXPECTED_PREFIX), rules)
-            return None if seen is None else (EXPECTED_PREFIX.rstrip("/") + seen[0], seen[1])
+        base = expected_base(recorded)
+        if base is not None:
+            seen = self._default(base, rules)
+            return None if seen is None else (expected_topic(seen[0]), seen[1])
         first: dict[str, str] = {}
         for source, target in rules:
             first.setdefault(source, target)

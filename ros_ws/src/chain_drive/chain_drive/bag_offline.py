@@ -29,7 +29,7 @@ from .bag_names import TopicNames, topic_names
 from .compare import NUMERIC_TYPES, compare_bags
 from .conductor import GRAPH_AWAITED
 from .replay import INPUTS, replay
-from .scenarios import EXPECTED_PREFIX, OUTPUT_TOPICS, SCENARIOS, write_bag
+from .scenarios import OUTPUT_TOPICS, SCENARIOS, expected_base, expected_topic, write_bag
 
 RIDER_TOPICS = ("/throttle", "/clutch")
 """The closed-loop graph's inputs from its rider."""
@@ -104,10 +104,13 @@ def _not_replayable(bag: Bag, names: TopicNames) -> str | None:
     missing = [names.recorded(t) for t in INPUTS if t not in bag.topics]
     rider = [t for t in RIDER_TOPICS if t in bag.topics]
     if missing and rider:
-        instants = sorted({m.log_time_ns for m in bag.messages})
+        # The tick from the rider's and the expected samples alone: the graph's
+        # own outputs, recorded with them, come at a host's jitter.
+        paced = [*rider, *(t for t in bag.topics if expected_base(t) is not None)]
+        instants = sorted({m.log_time_ns for m in bag.on(*paced)})
         step_ns = min((b - a for a, b in itertools.pairwise(instants)), default=0)
         tick = f" --tick-hz {1e9 / step_ns:g}" if step_ns else ""
-        inputs = " ".join(bag.recorded_name(t) for t in bag.topics if not t.startswith(EXPECTED_PREFIX))
+        inputs = " ".join(bag.recorded_name(t) for t in rider)
         awaited = " ".join(names.recorded(t) for t in GRAPH_AWAITED)
         return (
             f"{bag.path} is a closed-loop bag (the rider's {', '.join(bag.recorded_name(t) for t in rider)}, "
@@ -118,9 +121,9 @@ def _not_replayable(bag: Bag, names: TopicNames) -> str | None:
         return None
     if missing:
         return f"{bag.path} has no {' or '.join(missing)}: nothing to replay through the model"
-    if not any(f"{EXPECTED_PREFIX.rstrip('/')}{t}" in bag.topics for t in OUTPUT_TOPICS):
+    if not any(expected_topic(t) in bag.topics for t in OUTPUT_TOPICS):
         return (
-            f"{bag.path} has no expected outputs ({names.recorded(EXPECTED_PREFIX + 'wheel/torque')}, ...) to "
+            f"{bag.path} has no expected outputs ({names.recorded(expected_topic('wheel/torque'))}, ...) to "
             "replay against; a recording is checked with chain-bag compare EXPECTED.mcap RECORDING.mcap"
         )
     return None

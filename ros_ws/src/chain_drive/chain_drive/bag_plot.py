@@ -24,13 +24,16 @@ from rclpy.parameter import parameter_value_to_python
 from .bag import Bag
 from .bag_damage import Damage
 from .bag_names import topic_names
-from .compare import NUMERIC_TYPES
+from .compare import NUMERIC_TYPES, series
 from .replay import PARAMETER_EVENT
-from .scenarios import EXPECTED_PREFIX
+from .scenarios import expected_base
 
 Array = npt.NDArray[np.float64]
 PHASE_TOPIC = "/scenario/phase"
 PANEL_HEIGHT_IN = 1.7
+MAX_PANELS = 60
+"""More panels than this make a figure too tall to read (and, past a few
+hundred, too large for the renderer): --topics chooses them."""
 
 
 def parameter_changes(bag: Bag) -> list[tuple[float, str]]:
@@ -96,19 +99,16 @@ def panels(bag: Bag, wanted: list[str] | None) -> dict[str, list[str]]:
     numeric = [t for t, info in bag.topics.items() if info.type_name in NUMERIC_TYPES and info.count]
     out: dict[str, list[str]] = {}
     for topic in numeric:
-        base = "/" + topic.removeprefix(EXPECTED_PREFIX) if topic.startswith(EXPECTED_PREFIX) else topic
-        out.setdefault(base, []).append(topic)
+        out.setdefault(expected_base(topic) or topic, []).append(topic)
     if wanted is not None:
-        named = [
-            "/" + w.removeprefix(EXPECTED_PREFIX).lstrip("/") if w.startswith(EXPECTED_PREFIX) else w for w in wanted
-        ]
+        named = [expected_base(w) or w for w in wanted]
         missing = [w for w in named if w not in out]
         if missing:
             have = ", ".join(bag.recorded_name(t) for t in out) or "none"
             raise UsageError(f"chain-bag plot: {bag.path} has no numeric topic {', '.join(missing)} (it has: {have})")
         out = {w: out[w] for w in dict.fromkeys(named)}
     for lines in out.values():
-        lines.sort(key=lambda t: t.startswith(EXPECTED_PREFIX))  # the topic first, its expectation over it
+        lines.sort(key=lambda t: expected_base(t) is not None)  # the topic first, its expectation over it
     return out
 
 
@@ -117,6 +117,11 @@ def bag_figure(bag: Bag, wanted: list[str] | None = None) -> Figure:
     chosen = panels(bag, wanted)
     if not chosen:
         raise UsageError(f"chain-bag plot: {bag.path} has no numeric messages to plot")
+    if len(chosen) > MAX_PANELS:
+        raise UsageError(
+            f"chain-bag plot: {bag.path} has {len(chosen)} numeric topics, over the {MAX_PANELS} one figure holds;"
+            " choose some with --topics"
+        )
     t0 = bag.start_ns * 1e-9
     fig, grid = plt.subplots(
         len(chosen),
@@ -129,10 +134,9 @@ def bag_figure(bag: Bag, wanted: list[str] | None = None) -> Figure:
     axes = [row[0] for row in grid]
     for ax, (base, lines) in zip(axes, chosen.items(), strict=True):
         for topic in lines:
-            decoded = bag.decoded(topic, NUMERIC_TYPES)
-            t = np.array([s for s, _ in decoded], dtype=np.float64) * 1e-9 - t0
-            v = _finite(np.array([float(m.data) for _, m in decoded], dtype=np.float64))
-            expected = topic.startswith(EXPECTED_PREFIX)
+            t, v = series(bag, topic)
+            t, v = t - t0, _finite(v)
+            expected = expected_base(topic) is not None
             ax.step(
                 t,
                 v,

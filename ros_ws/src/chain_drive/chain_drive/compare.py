@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .bag import Bag, BagError
+from .scenarios import expected_base
 
 # For recordings made on sim time: the recorder stamps on receipt, and
 # rclpy takes /clock best effort with a depth of 1, so on a loaded host the
@@ -135,9 +136,9 @@ def compare_bags(
     for topic, info in expected.topics.items():
         if info.type_name not in NUMERIC_TYPES:
             continue
-        target = topic.removeprefix("/expected")
-        if topic.startswith("/expected/") or target in actual.topics:
-            pairs.append((topic, target))
+        target = expected_base(topic)
+        if target is not None or topic in actual.topics:
+            pairs.append((topic, target or topic))
     if time_offset_s is None:
         overlap = actual.start_ns <= expected.end_ns and expected.start_ns <= actual.end_ns
         time_offset_s = 0.0 if overlap else (actual.start_ns - expected.start_ns) * 1e-9

@@ -31,17 +31,18 @@ import matplotlib.pyplot as plt
 import rclpy
 from ament_index_python.packages import get_package_prefix
 from chain_model_py.design import held
+from chain_model_py.plots import written_png
 from domain_coordinator import domain_id
 from matplotlib.figure import Figure
 from rclpy.context import Context
 from rclpy.node import Node
 
 from .bag import Bag, read_bag
-from .bag_plot import mark_changes, mark_phases, parameter_changes
+from .bag_plot import mark_changes, mark_phases, parameter_changes, phases
 from .compare import RECORDED_WINDOW_S, compare_bags, series
 from .replay import replay
 from .runtime import interrupt_all
-from .scenarios import OUTPUT_TOPICS
+from .scenarios import OUTPUT_TOPICS, expected_topic
 
 INPUT_TOPICS = ["/engine/speed", "/engine/torque", "/parameter_events"]
 Array = npt.NDArray[np.float64]
@@ -116,7 +117,7 @@ def wait_for_recorder(
 
 
 def phase_table(ride: Bag, actual: Bag, outside: tuple[Array, Array]) -> list[dict[str, Any]]:
-    marks = [(t * 1e-9, m.data) for t, m in ride.decoded("/scenario/phase")]
+    marks = phases(ride)
     end = ride.end_ns * 1e-9
     s_t, s_v = series(ride, "/engine/speed")
     c_t, c_v = series(ride, "/engine/torque")
@@ -131,16 +132,8 @@ def phase_table(ride: Bag, actual: Bag, outside: tuple[Array, Array]) -> list[di
     o_t, o_v = outside
     o_dt = np.diff(o_t, append=o_t[-1])
     rows = []
-    # Consecutive marks of one phase name (the gear changes) are reported together.
-    merged: list[tuple[str, float, float]] = []
     for i, (start, name) in enumerate(marks):
         stop = marks[i + 1][0] if i + 1 < len(marks) else end
-        label = name.split(":")[0]
-        if merged and merged[-1][0] == label:
-            merged[-1] = (label, merged[-1][1], stop)
-        else:
-            merged.append((label, start, stop))
-    for name, start, stop in merged:
         sel = (t >= start) & (t < stop)
         if not sel.any():
             continue
@@ -160,7 +153,7 @@ def phase_table(ride: Bag, actual: Bag, outside: tuple[Array, Array]) -> list[di
     return rows
 
 
-def ride_figure(ride: Bag, actual: Bag, rows: list[dict[str, Any]]) -> Figure:
+def ride_figure(ride: Bag, actual: Bag) -> Figure:
     """The ride through the node: its outputs as recorded, the ride bag's
     expected outputs drawn over them, the phases named above and the
     sprocket switch marked."""
@@ -187,7 +180,7 @@ def ride_figure(ride: Bag, actual: Bag, rows: list[dict[str, Any]]) -> Figure:
             source = ride if topic in INPUT_TOPICS else actual
             t, v = series(source, topic)
             ax.step(t - t0, v, where="post", label=label, linewidth=1.6, color=f"C{k}")
-            expected = f"/expected{topic}"
+            expected = expected_topic(topic)
             if expected in ride.topics:
                 e_t, e_v = series(ride, expected)
                 ax.step(
@@ -202,8 +195,7 @@ def ride_figure(ride: Bag, actual: Bag, rows: list[dict[str, Any]]) -> Figure:
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
     axes[2].set_ylim(0.85, 1.1)
-    marks = [(t0 + sum(float(r["duration_s"]) for r in rows[:i]), str(row["phase"])) for i, row in enumerate(rows)]
-    mark_phases(axes[0], marks, t0, ride.end_ns * 1e-9)
+    mark_phases(axes[0], phases(ride), t0, ride.end_ns * 1e-9)
     changes = parameter_changes(ride)
     mark_changes(axes, changes, t0)
     for ax in axes:
@@ -212,12 +204,6 @@ def ride_figure(ride: Bag, actual: Bag, rows: list[dict[str, Any]]) -> Figure:
     switches = "; ".join(f"{text} from {t - t0:.3g} s" for t, text in changes)
     fig.suptitle(f"chain_drive: the ride cycle through the node, 16/40{'; ' + switches if switches else ''}")
     return fig
-
-
-def plot(ride: Bag, actual: Bag, rows: list[dict[str, Any]], path: Path) -> None:
-    fig = ride_figure(ride, actual, rows)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -286,7 +272,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{float(r['energy_lost_J']) / 1e3:8.3f} {r['peak_tight_tension_N']:10.1f} "
             f"{r['outside_envelope_s']:9.2f}"
         )
-    plot(ride, actual, rows, out / "ride.png")
+    written_png(ride_figure(ride, actual), str(out / "ride.png"))
     print(f"\nplot: {out / 'ride.png'}")
     return 1 if failed else 0
 

@@ -35,6 +35,10 @@ def exit_on_signal(status: int, line: str = "") -> None:
     after ``line`` on standard error."""
 
     def handler(_signum: int, _frame: FrameType | None) -> None:
+        # A file being written is not left half-written beside its name.
+        outputs = sys.modules.get("chain_model_py.outputs")
+        if outputs is not None:
+            outputs.remove_partials()
         if line:
             os.write(2, f"{line}\n".encode())
         os._exit(status)

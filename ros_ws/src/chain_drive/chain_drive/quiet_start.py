@@ -21,8 +21,9 @@ def _on_signal(signum: int, _frame: FrameType | None) -> None:
     if _spinning:
         return
     program = os.path.basename(sys.argv[0]) if sys.argv and sys.argv[0] else "node"
-    print(f"{program}: stopped by {signal.Signals(signum).name} during start-up", file=sys.stderr, flush=True)
-    sys.stdout.flush()
+    # os.write: print could meet the stream in the middle of the main thread's
+    # own write and fail ("reentrant call") before the exit.
+    os.write(2, f"{program}: stopped by {signal.Signals(signum).name} during start-up\n".encode())
     # At once: an exception raised here could be lost (an import's callback
     # or a C++ call of rclpy swallows it), and nothing started needs ending.
     os._exit(0)

@@ -11,7 +11,7 @@ from chain_model_py import ChainModel, ChainParams, ChainSimulator, ParameterErr
 
 from .bag import Bag
 from .compare import NUMERIC_TYPES
-from .scenarios import EXPECTED_PREFIX, OUTPUTS, base_params, output_values
+from .scenarios import OUTPUTS, base_params, expected_topic, output_values
 
 PARAMETER_EVENT = "rcl_interfaces/msg/ParameterEvent"
 INPUTS = ("/engine/speed", "/engine/torque")
@@ -54,7 +54,7 @@ def _streams(
             continue
         changes.append((t, values))
     for output in OUTPUTS:
-        topic = f"{EXPECTED_PREFIX}{output}"
+        topic = expected_topic(output)
         for t, msg in bag.decoded(topic, NUMERIC_TYPES):
             expected.setdefault(t, {})[output] = float(msg.data)
     return inputs, changes, expected

@@ -20,8 +20,6 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 
-from . import quiet_start
-
 
 class StartupError(Exception):
     """The node cannot start: a parameter or file is invalid.  One line."""
@@ -55,6 +53,10 @@ def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int
     0 after a clean shutdown or a signal during start-up, 2 when a parameter
     file or rclpy refuses the arguments, 1 when the node refuses its
     parameters (StartupError), each said in one line."""
+    # Here, not at the top: the demos import this module for interrupt_all,
+    # and their own Ctrl-C must stop what they started.
+    from . import quiet_start
+
     quiet_start.install()
     files = params_files(argv)
     try:
@@ -84,10 +86,10 @@ def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int
         if rclpy.ok():
             raise
         # A signal's rclpy handler shut the context down under the node's
-        # construction; quiet_start's handler, called after it, ends the
-        # program as soon as Python code runs (the sleep is interrupted).
-        time.sleep(5.0)
-        raise
+        # construction, and quiet_start's handler, which ends the program
+        # with its line, has not run yet: the same end.
+        print(f"{name}: stopped during start-up", file=sys.stderr)
+        return 0
     # A signal from here on shuts the context down (rclpy's handler): the loop below does not run or ends.
     quiet_start.spinning()
     # The events executor holds a 1 kHz timer far better than the default

@@ -45,6 +45,18 @@ OUTPUTS = {
     "chain/loss_power": "loss_power_W",
 }
 EXPECTED_PREFIX = "/expected/"
+
+
+def expected_topic(topic: str) -> str:
+    """Where a bag holds what ``topic`` (``/X`` or ``X``) should carry: ``/expected/X``."""
+    return EXPECTED_PREFIX + topic.lstrip("/")
+
+
+def expected_base(topic: str) -> str | None:
+    """The topic ``/X`` that ``/expected/X`` expects; None for a topic that expects none."""
+    return "/" + topic.removeprefix(EXPECTED_PREFIX) if topic.startswith(EXPECTED_PREFIX) else None
+
+
 OUTPUT_TOPICS = [f"/{topic}" for topic in OUTPUTS]
 """The node's float outputs as a bag records them."""
 
@@ -196,7 +208,7 @@ def write_bag(scenario: Scenario, path: Path) -> dict[str, Any]:
             bag.add_topic(topic, "std_msgs/msg/Float64")
         bag.add_topic("/scenario/phase", "std_msgs/msg/String")
         for topic in OUTPUTS:
-            bag.add_topic(EXPECTED_PREFIX + topic, "std_msgs/msg/Float64")
+            bag.add_topic(expected_topic(topic), "std_msgs/msg/Float64")
         changes = list(scenario.changes)
         phase = None
         for (t, speed, torque, name), (tick_ns, state, _) in zip(scenario.inputs(), expected, strict=True):
@@ -212,7 +224,7 @@ def write_bag(scenario: Scenario, path: Path) -> dict[str, Any]:
             bag.write("/engine/speed", Float64(data=speed), t_ns)
             bag.write("/engine/torque", Float64(data=torque), t_ns)
             for topic, value in output_values(state).items():
-                bag.write(EXPECTED_PREFIX + topic, Float64(data=value), tick_ns)
+                bag.write(expected_topic(topic), Float64(data=value), tick_ns)
     final = expected[-1][1]
     return {
         "bag": path.name,

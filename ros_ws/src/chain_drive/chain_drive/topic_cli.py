@@ -169,8 +169,10 @@ def _echo(tool: TopicTool, args: argparse.Namespace, stop: threading.Event) -> i
         if stop.wait(0.02):
             return 0
     tool.check_types(force=True)
-    # As ros2 topic echo: reliable and transient local if every publisher is.
-    reliable = all(o.qos_profile.reliability == ReliabilityPolicy.RELIABLE for o in offers)
+    # As ros2 topic echo: reliable and transient local if every publisher is;
+    # best effort with no publisher yet, which matches a node started later
+    # on either reliability.
+    reliable = bool(offers) and all(o.qos_profile.reliability == ReliabilityPolicy.RELIABLE for o in offers)
     latched = bool(offers) and all(o.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers)
     qos = QoSProfile(
         depth=10,

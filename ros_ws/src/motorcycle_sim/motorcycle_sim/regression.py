@@ -22,7 +22,7 @@ from typing import Any
 
 from chain_drive.bag import BagError, BagWriter
 from chain_drive.conductor import GRAPH_AWAITED
-from chain_drive.scenarios import EXPECTED_PREFIX
+from chain_drive.scenarios import expected_topic
 from std_msgs.msg import Float64
 
 from chain_model_py import ChainModel, ChainParams
@@ -105,7 +105,7 @@ def write_regression_bag(path: Path, pair: tuple[int, int] = PAIRS[0]) -> dict[s
         for topic in ("/throttle", "/clutch"):
             bag.add_topic(topic, "std_msgs/msg/Float64")
         for topic in EXPECTED:
-            bag.add_topic(EXPECTED_PREFIX + topic.lstrip("/"), "std_msgs/msg/Float64")
+            bag.add_topic(expected_topic(topic), "std_msgs/msg/Float64")
         for k, (sample, (throttle, clutch)) in enumerate(zip(samples, controls, strict=True)):
             t_ns = START_NS + k * 1_000_000
             # The rider's inputs where they change: the graph holds them between.
@@ -116,7 +116,7 @@ def write_regression_bag(path: Path, pair: tuple[int, int] = PAIRS[0]) -> dict[s
             last = (throttle, clutch)
             if k % DECIMATION == 0:
                 for topic, value in EXPECTED.items():
-                    bag.write(EXPECTED_PREFIX + topic.lstrip("/"), Float64(data=value(sample)), t_ns)
+                    bag.write(expected_topic(topic), Float64(data=value(sample)), t_ns)
     figures = ride_figures(traces(samples), RIDE)
     end = samples[-1]
     return {
