@@ -219,6 +219,25 @@ def test_a_file_for_other_nodes_only_is_named_with_the_keys_that_would_work(tmp_
     assert unmatched_file_warning(write(tmp_path, "# nothing yet\n{}\n"), "chain_drive", "/bike") is None
 
 
+def test_keys_of_many_wildcards_are_matched_by_how_many_names_they_take(tmp_path: Path) -> None:
+    """Forty /** in a row: rcl's pattern of each /** as (/\\w+)* would
+    backtrack for an hour on a namespace eight deep (twenty take 14 s).  The
+    answers are counted by hand: /* takes one name, /** any number."""
+    from chain_model_py.paramfile import unmatched_file_warning
+
+    ns = "/a/b/c/d/e/f/g/h"  # eight names, and the node's: nine
+    for key, matches in (
+        ("/**" * 20, True),
+        ("/**" * 40 + "/zz", False),
+        ("/**/*" * 9, True),
+        ("/**/*" * 10, False),
+        ("/*" * 8 + "/**/chain_drive", True),
+        ("/**/*/**" * 15 + "/chain_drive", False),
+    ):
+        path = write(tmp_path, f'"{key}":\n  ros__parameters:\n    pitch: 0.0127\n')
+        assert (unmatched_file_warning(path, "chain_drive", ns) is None) == matches, key
+
+
 def test_unknown_names_get_a_did_you_mean_only_when_one_is_close() -> None:
     from chain_model_py.paramfile import unknown_parameter_warning
 

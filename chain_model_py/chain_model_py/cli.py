@@ -28,6 +28,7 @@ from .cliargs import (
     MAX_TEETH_EVALUATIONS,
     OneLineParser,
     UsageError,
+    bounded_float,
     exit_status,
     finite_float,
     grid,
@@ -775,18 +776,6 @@ def _rounded(value: float, direction: Callable[[float], int]) -> float:
 
 def _mode(rad_s: float, hz: float, ratio: float) -> str:
     return f"{rad_s:.5g} rad/s, {hz:.4g} Hz, damping ratio {ratio:.3g}"
-
-
-def bounded_float(low: float, high: float) -> Callable[[str], float]:
-    """An argparse type: a finite number in [low, high]."""
-
-    def parse(text: str) -> float:
-        value = finite_float(text)
-        if not low <= value <= high:
-            raise argparse.ArgumentTypeError(f"must be between {low:g} and {high:g} (got {text})")
-        return value
-
-    return parse
 
 
 def _within_spec(name: str, value: float, text: str) -> float:

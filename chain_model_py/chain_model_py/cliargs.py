@@ -9,7 +9,7 @@ import itertools
 import math
 import re
 import sys
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any, NoReturn
 
 import numpy as np
@@ -29,37 +29,18 @@ class UsageError(Exception):
     """Bad command-line input: reported on one line, exit status 2."""
 
 
-# A value that starts with a minus and a digit: argparse takes "-30:10:9"
-# for an option, since it is not a plain negative number.
-_NEGATIVE_VALUE = re.compile(r"^-\.?[0-9]")
-
-
 class OneLineParser(argparse.ArgumentParser):
     """Reports bad arguments as a UsageError, for one line and exit 2, and
-    takes ``--angles -30:10:9`` as ``--angles=-30:10:9``."""
+    takes ``--angles -30:10:9`` as a value: whatever starts with a minus and
+    a digit is one, not only a plain negative number (argparse's own rule
+    before Python 3.13)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?[0-9]")
 
     def error(self, message: str) -> NoReturn:
         raise UsageError(f"{self.prog}: {message}")
-
-    def parse_known_args(  # type: ignore[override]
-        self, args: Sequence[str] | None = None, namespace: argparse.Namespace | None = None
-    ) -> tuple[argparse.Namespace, list[str]]:
-        return super().parse_known_args(self.joined_negative_values(sys.argv[1:] if args is None else args), namespace)
-
-    def joined_negative_values(self, args: Sequence[str]) -> list[str]:
-        """``args`` with each option that takes one value joined by ``=`` to a
-        following value that starts with a minus and a digit."""
-        joined: list[str] = []
-        pending = False
-        for arg in args:
-            if pending and _NEGATIVE_VALUE.match(arg):
-                joined[-1] = f"{joined[-1]}={arg}"
-                pending = False
-                continue
-            action = self._option_string_actions.get(arg)
-            pending = action is not None and action.nargs is None
-            joined.append(arg)
-        return joined
 
 
 def finite_float(text: str) -> float:
@@ -78,18 +59,22 @@ def bounded_float(low: float, high: float, low_open: bool = False) -> Callable[[
     def parse(text: str) -> float:
         value = finite_float(text)
         if value < low or value > high or (low_open and value == low):
-            left = "(" if low_open else "["
-            raise argparse.ArgumentTypeError(f"must be in {left}{low:g}, {high:g}] (got {text!r})")
+            within = f"in ({low:g}, {high:g}]" if low_open else f"between {low:g} and {high:g}"
+            raise argparse.ArgumentTypeError(f"must be {within} (got {text!r})")
         return value
 
     return parse
 
 
-def positive_count(text: str) -> int:
+def whole(text: str) -> int:
     try:
-        value = int(text)
+        return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+
+
+def positive_count(text: str) -> int:
+    value = whole(text)
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be 1 or more (got {text!r})")
     return value
@@ -107,13 +92,6 @@ def ranged(name: str, convert: Callable[[str], Any]) -> Callable[[str], Any]:
             raise argparse.ArgumentTypeError(exc.message) from None
 
     return parse
-
-
-def whole(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
 
 
 teeth_driving = ranged("driving_teeth", whole)

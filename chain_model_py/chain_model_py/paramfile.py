@@ -62,13 +62,29 @@ def fully_qualified_name(node_name: str, namespace: str) -> str:
     return namespace.rstrip("/") + "/" + node_name
 
 
+_STAR_RUN = re.compile(r"(?:/\*\*?)+(?=/|$)")
+
+
+def _star_runs_collapsed(key: str) -> str:
+    r"""``key`` with each run of whole ``*`` and ``**`` segments written as its
+    ``*`` segments and then at most one ``**``: the same names, but a
+    pattern that cannot backtrack for ages (twenty ``/**`` in a row, each
+    ``(/\w+)*``, take seconds against a deep namespace)."""
+
+    def collapsed(run: re.Match[str]) -> str:
+        segments = run.group(0).split("/")[1:]
+        return "/*" * segments.count("*") + ("/**" if "**" in segments else "")
+
+    return _STAR_RUN.sub(collapsed, key)
+
+
 def _matches(key: str, node_name: str, namespace: str) -> bool:
     """Whether a top-level key of a parameter file addresses the node
     ``namespace``/``node_name``, by rclpy's rule: a slash is put in front of
     a key without one, every ``/*`` becomes ``(/\\w+)`` (so ``/**`` is
     ``(/\\w+)*``: any number of namespaces) and the result must match the
     node's fully qualified name as a whole regular expression."""
-    pattern = node_key(key).replace("/*", r"(/\w+)")
+    pattern = _star_runs_collapsed(node_key(key)).replace("/*", r"(/\w+)")
     try:
         return re.fullmatch(pattern, fully_qualified_name(node_name, namespace), re.ASCII) is not None
     except re.error:  # rcl's own regex refuses such a key too: it matches nothing
