@@ -141,6 +141,10 @@ def test_sprocket_parameters_follow_the_model(graph: Graph) -> None:
     result = graph.probe.set_parameters_atomically(sprocket_set="16-40", driving_teeth=17)
     assert not result.successful and "contradicts" in result.reason
     assert graph.probe.get_parameters("sprocket_set", "driving_teeth") == ["15-36", 14]
+    # An empty list, which rclpy takes for bytes by its value, reaches the table's own check.
+    (result,) = graph.probe.set_parameters(**{"sprocket_sets.names": []})
+    assert not result.successful
+    assert result.reason.endswith("sprocket_sets.driving_teeth: has 7 entries but sprocket_sets.names has 0")
 
 
 def test_undecodable_and_oversized_joint_states_are_rejected(graph: Graph) -> None:

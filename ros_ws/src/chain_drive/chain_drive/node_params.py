@@ -28,6 +28,19 @@ _KINDS = {
     "str[]": "a list of strings",
 }
 
+PARAMETER_TYPES = {
+    "bool": Parameter.Type.BOOL,
+    "int": Parameter.Type.INTEGER,
+    "float": Parameter.Type.DOUBLE,
+    "str": Parameter.Type.STRING,
+    "bool[]": Parameter.Type.BOOL_ARRAY,
+    "int[]": Parameter.Type.INTEGER_ARRAY,
+    "float[]": Parameter.Type.DOUBLE_ARRAY,
+    "str[]": Parameter.Type.STRING_ARRAY,
+}
+"""The rclpy type of each kind: given, not guessed from the value, which
+takes an empty list for a byte array."""
+
 
 class ParameterTypeError(ValueError):
     """A value of the wrong type for its parameter: the message is one line
@@ -113,7 +126,8 @@ def plain_list(value: Any) -> Any:
 class TypedNode(Node):
     """A node whose parameters follow this module's rule: declared with
     :meth:`declare_typed`, set through :meth:`set_parameters_atomically`
-    and :meth:`set_parameters` (what the parameter services call)."""
+    (which both parameter services call) and :meth:`set_parameters` (the
+    node's own calls)."""
 
     def __init__(self, node_name: str, **kwargs: Any) -> None:
         self._parameter_kinds: dict[str, tuple[str, Any]] = {}
@@ -150,7 +164,7 @@ class TypedNode(Node):
             if p.name not in kinds or p.type_ == Parameter.Type.NOT_SET:
                 return p
             kind, default = kinds[p.name]
-            return Parameter(p.name, value=typed_value(p.name, kind, plain_list(p.value), default))
+            return Parameter(p.name, PARAMETER_TYPES[kind], typed_value(p.name, kind, plain_list(p.value), default))
 
         return [typed(p) for p in parameters]
 

@@ -9,8 +9,9 @@ from typing import Any
 
 from ament_index_python.packages import get_package_share_directory
 from chain_model_py.specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParamSpec
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
+from . import node_params
 from .timing import TIMING_SPECS, check_timing
 
 NODE_NAME = "chain_drive"
@@ -135,14 +136,8 @@ class NodeConfig:
         return config
 
 
-PARAMETER_TYPES = {
-    "bool": ParameterType.PARAMETER_BOOL,
-    "int": ParameterType.PARAMETER_INTEGER,
-    "float": ParameterType.PARAMETER_DOUBLE,
-    "str": ParameterType.PARAMETER_STRING,
-    "str[]": ParameterType.PARAMETER_STRING_ARRAY,
-    "int[]": ParameterType.PARAMETER_INTEGER_ARRAY,
-}
+PARAMETER_TYPES = {kind: rclpy_type.value for kind, rclpy_type in node_params.PARAMETER_TYPES.items()}
+"""Each kind's ParameterType, as a descriptor names it."""
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
