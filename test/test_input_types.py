@@ -12,7 +12,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import Twist
 from std_msgs.msg import Float32
 
-from .ros_graph import Probe, Process, executable, ros_domain, wait_for
+from .ros_graph import Probe, Process, executable, next_status, ros_domain, wait_for
 
 NODES = {
     # name: (package, executable, its diagnostics status, an input, a wrong type for it)
@@ -40,14 +40,7 @@ def test_a_publisher_of_the_wrong_type_is_named_once_and_in_diagnostics(tmp_path
             diagnostics = probe.inbox(DiagnosticArray, "/diagnostics")
             probe.publisher(wrong, resolved)
 
-            def reported() -> DiagnosticStatus | None:
-                for msg in diagnostics.messages:
-                    for status in msg.status:
-                        if status.name == status_name and line in status.message:
-                            return status
-                return None
-
-            status = wait_for(reported, 20.0, f"diagnostics naming {resolved}'s publisher")
+            status = next_status(diagnostics, status_name, lambda s: line in s.message, 20.0)
             assert status.level == DiagnosticStatus.WARN
             assert {kv.key: kv.value for kv in status.values}[f"wrong_type_publisher {resolved}"] == TYPE_NAMES[wrong]
             seen = diagnostics.count()

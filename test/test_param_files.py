@@ -272,6 +272,8 @@ def test_typos_are_warned_about_alike_by_the_node_and_chain_model(domain: int, t
         ("float", 2.5, 5000.0, 2.5, ""),
         ("float", "2000", 5000.0, None, "x is a number: write 2000.0, without quotes"),
         ("float", "fast", 5000.0, None, "x is a number: write a value such as 5000.0"),
+        ("float", "nan", 5000.0, None, "x is a number: write a value such as 5000.0"),
+        ("float", "1e400", 5000.0, None, "x is a number: write a value such as 5000.0"),
         ("float", True, 5000.0, None, "x is a number: write a value such as 5000.0"),
         ("int", 17, 16, 17, ""),
         ("int", 17.5, 16, None, "x is an integer: write a whole number, 17 or 18"),

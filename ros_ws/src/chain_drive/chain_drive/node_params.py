@@ -93,9 +93,11 @@ def _fix(kind: str, value: Any, default: Any) -> str:
         return f"a whole number, {math.floor(value)} or {math.ceil(value)}"
     if kind == "float" and isinstance(value, str):
         try:
-            return f"{float(value)!r}, without quotes"
+            number = float(value)
         except ValueError:
-            pass
+            number = math.nan
+        if math.isfinite(number):  # a bare nan or 1e400 is no number to YAML or the range
+            return f"{number!r}, without quotes"
     if kind == "str" and isinstance(value, bool | int | float):
         return "it in quotes (YAML reads y, yes, on and true as true, and numbers as numbers)"
     return f"a value such as {_written(kind, default)}"
