@@ -122,7 +122,20 @@ def unknown_parameter_warning(name: str, known: Iterable[str] = ()) -> str:
 # libyaml's parser where PyYAML was built with it: ten times faster than
 # the pure-Python one, so that a file at the size limit parses in a fraction
 # of a second.
-_SAFE_LOADER: type = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+_BASE_LOADER: type = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+class _Loader(_BASE_LOADER):  # type: ignore[misc]
+    """The safe loader, reading ``1e10``, ``2e-3`` and ``1.0e10`` as numbers,
+    as rcl does (strtod): YAML 1.1 wants a dot and a signed exponent, and
+    would give chain-model a string where the node gets a double."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)[eE][-+]?[0-9]+$"),
+    list("-+0123456789."),
+)
 
 
 def _check_cost(text: str) -> None:
@@ -131,7 +144,7 @@ def _check_cost(text: str) -> None:
     from it (the parser itself keeps no stack of its own)."""
     depth = 0
     aliases = 0
-    for event in yaml.parse(text, Loader=_SAFE_LOADER):
+    for event in yaml.parse(text, Loader=_Loader):
         if isinstance(event, yaml.CollectionStartEvent):
             depth += 1
             if depth > MAX_YAML_DEPTH:
@@ -165,7 +178,7 @@ def load_yaml(path: str) -> Any:
         raise ParameterFileError(str(exc)) from None
     try:
         _check_cost(text)
-        return yaml.load(text, Loader=_SAFE_LOADER)  # CSafeLoader or SafeLoader: no arbitrary objects
+        return yaml.load(text, Loader=_Loader)  # CSafeLoader or SafeLoader: no arbitrary objects
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
