@@ -282,3 +282,16 @@ def test_cli_bad_option_values_exit_2_with_one_line(option: str, value: str, fra
 def test_cli_needs_both_inertias() -> None:
     out = run("dynamics", "--engine-inertia", "0.3")
     assert out.returncode == 2 and out.stderr.count("\n") == 1 and "--vehicle-inertia" in out.stderr
+
+
+def test_a_step_no_settable_rate_fixes_is_said_so(tmp_path: Path) -> None:
+    """At the ranges' top (1e10 N/m, 1e7 N*s/m) the damped chain mode wants
+    a step of tens of microseconds: a rate past rate_hz's 10 kHz, which
+    the line must not offer."""
+    path = tmp_path / "stiff.yaml"
+    path.write_text(
+        "chain_drive:\n  ros__parameters:\n    drive:\n      chain_stiffness: 1e10\n      chain_damping: 1e7\n"
+    )
+    out = run("dynamics", *INERTIAS, "--params", str(path))
+    assert out.returncode == 1 and out.stderr.count("\n") == 1
+    assert "no rate_hz up to 10000 Hz will do" in out.stderr and "raise rate_hz" not in out.stderr

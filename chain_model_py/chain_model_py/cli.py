@@ -753,15 +753,18 @@ def _step_verdict(params: ChainParams, d: dynamics.DriveDynamics, rate_Hz: float
         if f.max_stable_stiffness is not None
     ]
     too_damped = [f.damping_parameter for f in fix.stiffness if f.max_stable_stiffness is None]
+    settable = rate <= RATE_RANGE_HZ[1]
+    faster = (
+        f"raise rate_hz to at least {rate:.5g} Hz" if settable else f"no rate_hz up to {RATE_RANGE_HZ[1]:g} Hz will do"
+    )
     if too_damped:
         alone = "alone is" if len(too_damped) == 1 else "are each alone"
         stiffness = f" (at {rate_Hz:g} Hz no stiffness would do: {' and '.join(too_damped)} {alone} too much)"
     else:
-        stiffness = ", or lower " + " and ".join(lowered)
+        stiffness = (", or lower " if settable else "; lower ") + " and ".join(lowered)
     print(
         f"chain-model dynamics: UNSTABLE: the {1e3 * d.tick_s:.4g} ms tick at {rate_Hz:g} Hz is beyond the largest "
-        f"stable step, {1e3 * d.max_stable_step_s:.4g} ms (set by the {d.step_limit_mode} mode): raise rate_hz to at "
-        f"least {rate:.5g} Hz{stiffness}",
+        f"stable step, {1e3 * d.max_stable_step_s:.4g} ms (set by the {d.step_limit_mode} mode): {faster}{stiffness}",
         file=sys.stderr,
     )
     return 1

@@ -21,7 +21,7 @@ import math
 from dataclasses import dataclass
 
 from .geometry import kinematic_radius_m
-from .parameters import ChainParams
+from .parameters import ChainParams, Drive
 
 
 def stiffness_at_hub_Nm_per_rad(stiffness_N_per_m: float, radius_m: float) -> float:
@@ -154,13 +154,28 @@ class StepFix:
     stiffness: tuple[StiffnessFix, ...]
 
 
+def _step_limits_s(
+    omega_rad_s: float, zeta: float, vehicle_inertia_kg_m2: float, q: Drive
+) -> tuple[float, float | None]:
+    """The largest stable steps, s, of the chain-alone mode and of the
+    vehicle on the cush drive (None without one)."""
+    j_v = vehicle_inertia_kg_m2
+    hub = (
+        max_stable_step_s(math.sqrt(q.cush_stiffness / j_v), damping_ratio(q.cush_damping, q.cush_stiffness, j_v))
+        if q.cush_stiffness > 0.0
+        else None
+    )
+    return max_stable_step_s(omega_rad_s, zeta), hub
+
+
 def step_fix(params: ChainParams, d: DriveDynamics) -> StepFix:
     """For the dynamics ``d`` of ``params``: the rate and the stiffnesses at
     which the explicit loop's step limits are met (see :func:`drive_dynamics`
     for the two modes)."""
     q = params.drive
     fixes = []
-    if max_stable_step_s(d.natural_frequency_rad_s, d.damping_ratio) <= d.tick_s:
+    chain_limit, hub_limit = _step_limits_s(d.natural_frequency_rad_s, d.damping_ratio, d.vehicle_inertia_kg_m2, q)
+    if chain_limit <= d.tick_s:
         k_hub = max_stable_stiffness_Nm_per_rad(
             d.equivalent_inertia_kg_m2, d.chain_damping_at_hub_Nms_per_rad, d.tick_s
         )
@@ -171,13 +186,8 @@ def step_fix(params: ChainParams, d: DriveDynamics) -> StepFix:
                 "drive.chain_damping",
             )
         )
-    j_v = d.vehicle_inertia_kg_m2
-    if (
-        q.cush_stiffness > 0.0
-        and max_stable_step_s(math.sqrt(q.cush_stiffness / j_v), damping_ratio(q.cush_damping, q.cush_stiffness, j_v))
-        <= d.tick_s
-    ):
-        k_h = max_stable_stiffness_Nm_per_rad(j_v, q.cush_damping, d.tick_s)
+    if hub_limit is not None and hub_limit <= d.tick_s:
+        k_h = max_stable_stiffness_Nm_per_rad(d.vehicle_inertia_kg_m2, q.cush_damping, d.tick_s)
         fixes.append(StiffnessFix("drive.cush_stiffness", k_h if k_h > 0.0 else None, "drive.cush_damping"))
     return StepFix(1.0 / d.max_stable_step_s, tuple(fixes))
 
@@ -295,13 +305,10 @@ def drive_dynamics(
             ),
             substeps=cush_substeps(omega_fast, tick),
         )
-    limit, limit_mode = max_stable_step_s(omega, zeta), "chain"
-    if q.cush_stiffness > 0.0:
-        hub_limit = max_stable_step_s(
-            math.sqrt(q.cush_stiffness / j_v), damping_ratio(q.cush_damping, q.cush_stiffness, j_v)
-        )
-        if hub_limit < limit:
-            limit, limit_mode = hub_limit, "vehicle on cush drive"
+    chain_limit, hub_limit = _step_limits_s(omega, zeta, j_v, q)
+    limit, limit_mode = chain_limit, "chain"
+    if hub_limit is not None and hub_limit < limit:
+        limit, limit_mode = hub_limit, "vehicle on cush drive"
     return DriveDynamics(
         driving_teeth=params.driving_teeth,
         driven_teeth=params.driven_teeth,
