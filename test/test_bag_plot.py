@@ -20,7 +20,7 @@ import numpy as np
 from chain_drive.bag import BagWriter, read_bag
 from chain_drive.bag_plot import bag_figure
 from chain_drive.demo import ride_figure
-from chain_drive.scenarios import EXPECTED_PREFIX, OUTPUT_TOPICS, RIDE_CYCLE
+from chain_drive.scenarios import EXPECTED_PREFIX, OUTPUT_TOPICS, RIDE_CYCLE, parameter_event
 from matplotlib.axis import Axis
 from matplotlib.figure import Figure
 from matplotlib.text import Text
@@ -234,3 +234,22 @@ def test_a_bag_of_hundreds_of_topics_is_refused_in_one_line(tmp_path: Path) -> N
     assert not out.exists()
     picked = chain_bag("plot", str(path), "--topics", "/t7", "/t9", "-o", str(out))
     assert picked.returncode == 0 and out.read_bytes().startswith(PNG_MAGIC)
+
+
+def test_a_flood_of_parameter_changes_names_ten_and_counts_the_rest(tmp_path: Path) -> None:
+    path = tmp_path / "flood.mcap"
+    with BagWriter(path) as bag:
+        bag.add_topic("/wheel/torque", "std_msgs/msg/Float64")
+        bag.add_topic("/parameter_events", "rcl_interfaces/msg/ParameterEvent")
+        for k in range(300):
+            t_ns = 1_000_000_000 + k * 1_000_000
+            bag.write("/wheel/torque", Float64(data=float(k)), t_ns)
+            bag.write("/parameter_events", parameter_event({"input_timeout": 0.5 + k * 1e-3}, t_ns), t_ns)
+    fig = bag_figure(read_bag(path))
+    try:
+        _, labels = fig.axes[0].get_legend_handles_labels()
+        changes = [label for label in labels if label.startswith("input_timeout=")]
+        assert len(changes) == 10 and changes[0] == "input_timeout=0.5 at 0 s"
+        assert "290 more parameter changes" in labels
+    finally:
+        plt.close(fig)

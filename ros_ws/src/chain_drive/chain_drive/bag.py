@@ -48,6 +48,8 @@ from mcap.stream_reader import breakup_chunk
 from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 from rclpy.serialization import deserialize_message, serialize_message
 
+from .msg_types import type_name
+
 PRIMITIVES = {
     "bool",
     "byte",
@@ -81,11 +83,6 @@ def message_class(type_name: str) -> type | None:
         return getattr(importlib.import_module(f"{pkg}.{kind}"), name)  # type: ignore[no-any-return]
     except (ValueError, ImportError, AttributeError):
         return None
-
-
-def type_name_of(msg_class: type) -> str:
-    module = msg_class.__module__.split(".")
-    return f"{module[0]}/{module[1]}/{msg_class.__name__}"
 
 
 def _interface_file(type_name: str, ext: str) -> Path:
@@ -293,7 +290,7 @@ class BagWriter:
         if self._closed:
             raise BagWriteError(self.path, "written after close")
         if topic not in self._channels:
-            self.add_topic(topic, type_name_of(type(msg)))
+            self.add_topic(topic, type_name(type(msg)))
         data = msg if isinstance(msg, bytes) else serialize_message(msg)
         channel = self._channels[topic][0]
         self._sequence[topic] += 1

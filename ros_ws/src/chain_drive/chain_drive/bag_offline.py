@@ -28,8 +28,8 @@ from .bag_damage import Damage
 from .bag_names import TopicNames, topic_names
 from .compare import NUMERIC_TYPES, compare_bags
 from .conductor import GRAPH_AWAITED
-from .replay import INPUTS, replay
-from .scenarios import OUTPUT_TOPICS, SCENARIOS, expected_base, expected_topic, write_bag
+from .replay import replay
+from .scenarios import INPUT_TOPICS, OUTPUT_TOPICS, SCENARIOS, expected_base, expected_topic, write_bag
 
 RIDER_TOPICS = ("/throttle", "/clutch")
 """The closed-loop graph's inputs from its rider."""
@@ -101,7 +101,7 @@ def _not_replayable(bag: Bag, names: TopicNames) -> str | None:
     """Why ``bag`` cannot be replayed through the model, and what to run
     instead; None if it can, or if damage may have taken what it lacks (the
     replay then finds nothing, exit 1)."""
-    missing = [names.recorded(t) for t in INPUTS if t not in bag.topics]
+    missing = [names.recorded(t) for t in INPUT_TOPICS if t not in bag.topics]
     rider = [t for t in RIDER_TOPICS if t in bag.topics]
     if missing and rider:
         # The tick from the rider's and the expected samples alone: the graph's
@@ -197,7 +197,7 @@ def cmd_duty(args: argparse.Namespace, damage: Damage) -> int:
     torque = [(t, m.data) for t, m in bag.decoded("/engine/torque", NUMERIC_TYPES)]
     damage.report()
     if len(speed) < 2 or len(torque) < 2:
-        wanted = " and ".join(names.recorded(t) for t in INPUTS)
+        wanted = " and ".join(names.recorded(t) for t in INPUT_TOPICS)
         raise UsageError(f"chain-bag duty: {args.bag} has no {wanted} samples")
     times = np.array(sorted({t for t, _ in speed} | {t for t, _ in torque}), dtype=np.float64)
     s_t, s_v = (np.array(x, dtype=np.float64) for x in zip(*speed, strict=True))

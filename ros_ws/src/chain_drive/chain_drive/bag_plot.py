@@ -79,12 +79,21 @@ def mark_phases(ax: Axes, marks: list[tuple[float, str]], t0: float, end_s: floa
         ax.axvline(start, color="grey", linewidth=0.5)
 
 
+NAMED_CHANGES = 10
+"""Parameter changes named in the legend; a bag of thousands (a flood of
+/parameter_events) gets one entry for the rest."""
+
+
 def mark_changes(axes: list[Axes], changes: list[tuple[float, str]], t0: float) -> None:
-    """A dashed line in every panel at each parameter change, named in the
-    first panel's legend."""
+    """A dashed line in every panel at each parameter change, the first
+    NAMED_CHANGES named in the first panel's legend."""
     for k, (t, text) in enumerate(changes):
         for i, ax in enumerate(axes):
-            label = f"{text} at {t - t0:.3g} s" if i == 0 else None
+            label = None
+            if i == 0 and k < NAMED_CHANGES:
+                label = f"{text} at {t - t0:.3g} s"
+            elif i == 0 and k == NAMED_CHANGES:
+                label = f"{len(changes) - NAMED_CHANGES} more parameter changes"
             ax.axvline(t - t0, color=f"C{3 + k % 7}", linestyle="--", linewidth=1.0, label=label)
 
 

@@ -42,9 +42,9 @@ from .bag_plot import mark_changes, mark_phases, parameter_changes, phases
 from .compare import RECORDED_WINDOW_S, compare_bags, series
 from .replay import replay
 from .runtime import interrupt_all
-from .scenarios import OUTPUT_TOPICS, expected_topic
+from .scenarios import INPUT_TOPICS, OUTPUT_TOPICS, expected_topic
 
-INPUT_TOPICS = ["/engine/speed", "/engine/torque", "/parameter_events"]
+PLAYED = [*INPUT_TOPICS, "/parameter_events"]
 Array = npt.NDArray[np.float64]
 
 
@@ -79,7 +79,7 @@ def run_graph(bag_path: Path, record_path: Path, env: dict[str, str], rate: floa
                 "--clock-subscribers",
                 "2",
                 "--topics",
-                *INPUT_TOPICS,
+                *PLAYED,
             ],
             env=env,
             check=True,
@@ -177,7 +177,7 @@ def ride_figure(ride: Bag, actual: Bag) -> Figure:
     for ax, lines, ylabel in panels:
         for k, (topic, label) in enumerate(lines):
             # The inputs come from the ride bag, the outputs from the node.
-            source = ride if topic in INPUT_TOPICS else actual
+            source = ride if topic in PLAYED else actual
             t, v = series(source, topic)
             ax.step(t - t0, v, where="post", label=label, linewidth=1.6, color=f"C{k}")
             expected = expected_topic(topic)

@@ -6,16 +6,11 @@ type, so without this a std_msgs/Float32 on engine/speed shows only as
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from typing import Any
 
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 
-
-def type_name(msg_type: Any) -> str:
-    """``std_msgs/msg/Float64`` for std_msgs.msg.Float64: the graph's spelling."""
-    package = msg_type.__module__.split(".", 1)[0]
-    return f"{package}/msg/{msg_type.__name__}"
+from .msg_types import type_name
 
 
 def short_type(name: str) -> str:

@@ -11,11 +11,9 @@ from chain_model_py import ChainModel, ChainParams, ChainSimulator, ParameterErr
 
 from .bag import Bag
 from .compare import NUMERIC_TYPES
-from .scenarios import OUTPUTS, base_params, expected_topic, output_values
+from .scenarios import INPUT_TOPICS, OUTPUTS, base_params, expected_topic, output_values
 
 PARAMETER_EVENT = "rcl_interfaces/msg/ParameterEvent"
-INPUTS = ("/engine/speed", "/engine/torque")
-"""The node's inputs a replay steps the model on, by their default names."""
 
 
 @dataclass
@@ -43,7 +41,7 @@ def _streams(
     inputs: list[tuple[int, str, float]] = []
     changes: list[tuple[int, dict[str, object]]] = []
     expected: dict[int, dict[str, float]] = {}
-    for topic in INPUTS:
+    for topic in INPUT_TOPICS:
         inputs.extend((t, topic, float(msg.data)) for t, msg in bag.decoded(topic, NUMERIC_TYPES))
     inputs.sort(key=lambda i: i[0])  # stable: the bag's order within an instant
     for t, event in bag.decoded("/parameter_events", {PARAMETER_EVENT}):

@@ -57,6 +57,8 @@ def expected_base(topic: str) -> str | None:
     return "/" + topic.removeprefix(EXPECTED_PREFIX) if topic.startswith(EXPECTED_PREFIX) else None
 
 
+INPUT_TOPICS = ("/engine/speed", "/engine/torque")
+"""The node's inputs as a bag records them."""
 OUTPUT_TOPICS = [f"/{topic}" for topic in OUTPUTS]
 """The node's float outputs as a bag records them."""
 
@@ -204,7 +206,7 @@ def write_bag(scenario: Scenario, path: Path) -> dict[str, Any]:
     """Write the scenario's bag; return its summary for review."""
     expected = list(simulate(scenario))
     with BagWriter(path) as bag:
-        for topic in ("/engine/speed", "/engine/torque"):
+        for topic in INPUT_TOPICS:
             bag.add_topic(topic, "std_msgs/msg/Float64")
         bag.add_topic("/scenario/phase", "std_msgs/msg/String")
         for topic in OUTPUTS:
