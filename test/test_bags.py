@@ -241,5 +241,10 @@ def test_record_finishes_the_file_on_sigterm(tmp_path: Path) -> None:
         finally:
             recorder.stop()
             probe.close()
-    values = [m.data for _, m in read_bag(path).decoded("/probe/value")]
+    bag = read_bag(path)
+    values = [m.data for _, m in bag.decoded("/probe/value")]
     assert values == [float(i) for i in range(2000)]  # none lost, in order
+    # One host clock: each was sent before it was received, and sent in order.
+    sent = [m.publish_time_ns for m in bag.messages]
+    assert all(m.publish_time_ns <= m.log_time_ns for m in bag.messages)
+    assert sent == sorted(sent)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import bisect
 import contextlib
-import functools
 import signal
 import sys
 import threading
@@ -53,7 +52,7 @@ RECORD_DEPTH = 100_000
 DRAIN_QUIET_S = 0.25
 DRAIN_S = 2.0
 TAKE_S = 0.005
-"""On sim time, how often the recorder takes what has come."""
+"""How often the recorder takes what has come."""
 
 
 class SendTimes:
@@ -122,13 +121,16 @@ class SendTimes:
 
 class Recorder(Node):
     """Subscribes raw (no decoding) and writes each message as it is taken:
-    at its receive time on wall time, at the simulated time it was sent on
+    at its receive time on wall time (published at its send time), at the simulated time it was sent on
     sim time (SendTimes).  A write error stops the recording: ``error``
     holds it and ``stop`` is set.
 
-    On sim time the subscriptions are taken by :meth:`take` with their
-    message info (the source timestamps), many at a time, rather than one
-    executor callback each, which costs five times as much."""
+    The subscriptions are taken by :meth:`take` with their message info
+    (the receive and source timestamps), many at a time, rather than one
+    executor callback each, which costs five times as much.  A poll cannot
+    miss a message that has reached the queue; an executor can, when the
+    notification came before it watched the subscription, and a burst just
+    after discovery then stayed in the queue unwritten."""
 
     def __init__(self, writer: BagWriter, topics: list[str], stop: threading.Event) -> None:
         super().__init__("chain_bag_recorder")
@@ -141,7 +143,6 @@ class Recorder(Node):
         self.before_clock = 0
         self._subscribed: set[str] = set()
         self.lock = threading.Lock()
-        self._time = self.get_clock()
         self.send_times: SendTimes | None = None
         self.bad_clocks = 0
         self._taken: list[tuple[str, Any]] = []
@@ -177,24 +178,28 @@ class Recorder(Node):
         self._guarded(self.writer.flush_if_due)
 
     def take(self) -> int:
-        """On sim time: take what has come on every subscription, the clock
-        first, and write what can be timed; the number taken."""
+        """Take what has come on every subscription, the clock first, and
+        write what can be timed; the number taken.  On wall time a message
+        is written at its receive time, the batch in the order received."""
         send_times = self.send_times
-        if send_times is None:
-            return 0
         count = 0
+        received: list[tuple[int, int, str, bytes]] = []
         for topic, sub in self._taken:
             take, msg_type = sub.handle.take_message, sub.msg_type
             while (taken := take(msg_type, True)) is not None:
                 data, info = taken
                 count += 1
-                if topic == "/clock":
+                if send_times is None:
+                    received.append((int(info["received_timestamp"]), int(info["source_timestamp"]), topic, data))
+                elif topic == "/clock":
                     try:
                         send_times.on_clock(int(info["source_timestamp"]), stamp_of(data, Clock))
                     except RuntimeError:  # bytes on /clock that are not a Clock: no clock
                         self.bad_clocks += 1
                 else:
                     send_times.hold(int(info["source_timestamp"]), topic, data)
+        for t_ns, sent_ns, topic, data in sorted(received, key=lambda r: r[0]):
+            self._write(topic, data, t_ns, sent_ns)
         if count:
             self.write_sent()
         return count
@@ -239,21 +244,12 @@ class Recorder(Node):
                     types[0],
                     qos_yaml("reliable" if reliable else "best_effort", "transient_local" if latched else "volatile"),
                 )
-            if self.send_times is None:
-                self.create_subscription(cls, name, functools.partial(self._on_message, name), qos, raw=True)
-            else:
-                self._taken.append((name, self.create_subscription(cls, name, _never_called, qos, raw=True)))
+            self._taken.append((name, self.create_subscription(cls, name, _never_called, qos, raw=True)))
             self._subscribed.add(name)
 
-    def _on_message(self, topic: str, data: bytes) -> None:
-        # publish_time is the receive time too: the events executor, which
-        # keeps up with thousands of messages a second, hands callbacks no
-        # message info.
-        self._write(topic, data, self._time.now().nanoseconds)
-
-    def _write(self, topic: str, data: bytes, t_ns: int) -> None:
+    def _write(self, topic: str, data: bytes, t_ns: int, sent_ns: int | None = None) -> None:
         def write() -> None:
-            self.writer.write(topic, data, t_ns)
+            self.writer.write(topic, data, t_ns, sent_ns)
             self.count += 1
             if t_ns == 0:
                 self.before_clock += 1
@@ -297,15 +293,11 @@ def cmd_record(args: argparse.Namespace, damage: Damage) -> int:
         writer.close()
         raise UsageError(f"chain-bag record: --ros-args: {str(exc).splitlines()[0]}") from None
     node = Recorder(writer, args.topics, stop)
-    # The events executor takes messages ten times faster than the default
-    # one; it hands callbacks no message info, which SendTimes needs on sim
-    # time, so there the data is taken by Recorder.take.
-    sim_time = node.get_parameter("use_sim_time").value
+    # The executor serves the discovery timer and the parameter services;
+    # the data is taken every TAKE_S by Recorder.take, between them.
     executor = EventsExecutor()
     executor.add_node(node)
-    # On sim time the data is taken every TAKE_S (Recorder.take), between
-    # the executor's timer and clock callbacks.
-    wait = TAKE_S if sim_time else 0.1
+    wait = TAKE_S
     try:
         while not stop.is_set():
             executor.spin_once(timeout_sec=wait)
