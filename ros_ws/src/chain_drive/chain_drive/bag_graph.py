@@ -53,6 +53,10 @@ DRAIN_QUIET_S = 0.25
 DRAIN_S = 2.0
 TAKE_S = 0.005
 """How often the recorder takes what has come."""
+TAKE_MAX = 10_000
+"""At most this many messages of one topic per take: a publisher faster
+than the take must not hold the loop (and the discovery, the flushing and
+the signals between takes) for ever, nor grow one batch without bound."""
 
 
 class SendTimes:
@@ -186,7 +190,9 @@ class Recorder(Node):
         received: list[tuple[int, int, str, bytes]] = []
         for topic, sub in self._taken:
             take, msg_type = sub.handle.take_message, sub.msg_type
-            while (taken := take(msg_type, True)) is not None:
+            for _ in range(TAKE_MAX):
+                if (taken := take(msg_type, True)) is None:
+                    break
                 data, info = taken
                 count += 1
                 if send_times is None:
