@@ -152,6 +152,33 @@ def test_energy_books_close_to_rounding_with_a_cush_drive(
     assert abs(books(state, stored)) <= 1e-9 * throughput + 1e-9
 
 
+@pytest.mark.parametrize("cush", [False, True], ids=["chain", "cush drive"])
+def test_the_total_loss_is_what_went_in_and_neither_came_out_nor_stays_stored(cush: bool) -> None:
+    """Driving, a lash crossing and engine braking in closed loop."""
+    drive = CoupledDrive(drive_model(**CUSH) if cush else MODEL)
+    w_p, w_w, dt = 300.0, 120.0, 1e-3
+    state = drive.step(0.0, w_p, w_w)
+    stored = state.stored_energy_J  # the rear sprocket's spin, with a cush drive
+    for i in range(2000):
+        state = drive.step(dt, w_p, w_w)
+        w_p += ((100.0 if i < 1000 else -30.0) - state.load_torque_Nm) / 0.3 * dt
+        w_w += (state.hub_torque_Nm - 2.0 * w_w) / 20.0 * dt
+    assert min(state.energy_lost_driving_J, state.energy_lost_driven_J, state.energy_lost_damping_J) > 0.0
+    assert (state.energy_lost_cush_J > 0.0) == cush
+    unaccounted = state.energy_in_J - state.energy_out_J - (state.stored_energy_J - stored)
+    # Without a cush drive the books close to the step's error, with one to rounding.
+    throughput = max(abs(state.energy_in_J), abs(state.energy_out_J))
+    assert state.energy_lost_J == pytest.approx(unaccounted, abs=(1e-9 if cush else 1e-3) * throughput)
+    # The bags' summaries hold this sum: its order is theirs, bit for bit.
+    assert state.energy_lost_J == (
+        state.energy_lost_driving_J
+        + state.energy_lost_driven_J
+        + state.energy_lost_damping_J
+        + state.energy_lost_cush_J
+        + state.energy_lost_break_J
+    )
+
+
 def ring_frequency(model: ChainModel, j_engine: float, j_vehicle: float, signal: str = "stretch_m") -> float:
     """The frequency of ``signal``'s ringing after a small torque step, rad/s."""
     dt = 1e-4
@@ -347,9 +374,13 @@ def test_partners_that_disagree_break_the_chain_and_nothing_is_transmitted(
         assert state.load_torque_Nm == state.hub_torque_Nm == state.chain_force_N == 0.0
         assert state.result.tight_tension_N == state.result.slack_tension_N == 0.0
     if cush:  # the cush path's books close to rounding, the break's loss included
-        throughput = max(abs(states[-1].energy_in_J), abs(states[-1].energy_out_J))
-        assert states[-1].energy_lost_break_J > 0.0
-        assert abs(books(states[-1], stored_at_start)) <= 1e-9 * throughput
+        end = states[-1]
+        throughput = max(abs(end.energy_in_J), abs(end.energy_out_J))
+        assert end.energy_lost_break_J > 0.0
+        assert abs(books(end, stored_at_start)) <= 1e-9 * throughput
+        # The total loss is what went in and did not come out or stay stored.
+        unaccounted = end.energy_in_J - end.energy_out_J - (end.stored_energy_J - stored_at_start)
+        assert end.energy_lost_J == pytest.approx(unaccounted, rel=1e-9, abs=1e-9 * throughput)
     assert states[-1].energy_in_J == states[broke_at].energy_in_J  # nothing flows once it has parted
     drive.reset()
     assert drive.broken == "" and drive.step(1e-3, 0.0, 0.0).hub_torque_Nm == 0.0

@@ -26,10 +26,12 @@ def ride(sim: ChainSimulator, n: int = 3000, dt: float = 1e-3) -> list[tuple[flo
 def test_energy_balances(default_model: ChainModel) -> None:
     sim = ChainSimulator(default_model)
     ride(sim)
-    lost = sim.energy_lost_driving_J + sim.energy_lost_driven_J
-    assert sim.energy_in_J > 1000.0
-    assert sim.energy_in_J == pytest.approx(sim.energy_out_J + lost, rel=1e-12)
-    assert min(sim.energy_out_J, sim.energy_lost_driving_J, sim.energy_lost_driven_J) > 0
+    state = sim.step(0.0, 0.0, 0.0)
+    assert state.energy_in_J > 1000.0
+    assert state.energy_in_J == pytest.approx(state.energy_out_J + state.energy_lost_J, rel=1e-12)
+    assert min(state.energy_out_J, state.energy_lost_driving_J, state.energy_lost_driven_J) > 0
+    # The bags' summaries hold this sum: its order is theirs, bit for bit.
+    assert state.energy_lost_J == state.energy_lost_driving_J + state.energy_lost_driven_J
 
 
 @given(st.lists(st.tuples(st.floats(0, 0.01), st.floats(-2000, 2000), st.floats(-400, 400)), max_size=50))

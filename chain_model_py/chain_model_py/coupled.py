@@ -142,6 +142,18 @@ class CoupledState(NamedTuple):
     result: ChainResult
     """The paper's model at (w_p, C_p): efficiencies, T_t, T_s, losses."""
 
+    @property
+    def energy_lost_J(self) -> float:
+        """The drive's whole loss so far, J: both sprockets' (eq. 5, 6), the
+        chain's and the cush drive's damping, and what a break took."""
+        return (
+            self.energy_lost_driving_J
+            + self.energy_lost_driven_J
+            + self.energy_lost_damping_J
+            + self.energy_lost_cush_J
+            + self.energy_lost_break_J
+        )
+
 
 @functools.cache
 def _brent() -> Callable[..., float]:

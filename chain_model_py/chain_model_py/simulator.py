@@ -37,6 +37,11 @@ class ChainState(NamedTuple):
     result: ChainResult
     """The model's steady-state result for this step's inputs."""
 
+    @property
+    def energy_lost_J(self) -> float:
+        """The chain's whole loss so far, J: both sprockets' (eq. 5, 6)."""
+        return self.energy_lost_driving_J + self.energy_lost_driven_J
+
 
 class ChainSimulator:
     """Steps a :class:`ChainModel`; deterministic for a given input sequence.
