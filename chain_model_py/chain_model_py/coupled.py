@@ -331,16 +331,20 @@ class CoupledDrive:
         v = self.r_p * w_p - self.r_c * w_w
         self.stretch_m += v * dt_s
         force = self._chain_force(self.stretch_m, v)
-        if force != 0.0:
-            self.energy_lost_damping_J += q.chain_damping * v * v * dt_s
+        # The damper works only while a span is taut (adding 0.0 leaves a total unchanged).
+        damping = q.chain_damping * v * v * dt_s if force != 0.0 else 0.0
         result = self._load(w_p, force)
         c_p, hub = self.load_torque_Nm, result.wheel_torque_Nm
         self.chain_force_N = force
         self.hub_torque_Nm = hub
-        self.energy_in_J += c_p * w_p * dt_s
-        self.energy_out_J += hub * w_w * dt_s
-        self.energy_lost_driving_J += (c_p - force * self.r_p) * w_p * dt_s
-        self.energy_lost_driven_J += (force * self.r_c - hub) * w_w * dt_s
+        self._book_energies(
+            c_p * w_p * dt_s,
+            hub * w_w * dt_s,
+            (c_p - force * self.r_p) * w_p * dt_s,
+            (force * self.r_c - hub) * w_w * dt_s,
+            damping,
+            0.0,
+        )
         return result
 
     def _chain_force(self, x: float, v: float) -> float:
@@ -374,14 +378,15 @@ class CoupledDrive:
         """The rear sprocket as a body between chain and cush drive.
 
         Over the step the paper's factors are those of the last step's
-        operating point: C_p = F r_p / eta_T and Q = F r_c eta' / eta_T, with
-        eta' the model's torque factor (eta, or 1 / eta back-driven), so the
-        sub-steps are pure arithmetic; the model is evaluated once, at the
-        step's end.  Each sub-step is implicit: the rear sprocket's mean speed
-        over it solves its momentum balance with the springs' mean forces
-        over their travel (``dead_band_mean_force``), so that the kinetic
-        and spring energies change by exactly the booked work, and no step
-        size makes it unstable."""
+        operating point: C_p = F r_p / eta_T and Q = F r_c eta' / eta_T
+        (eq. 3-4 and 2), with eta' the model's torque factor (eta, or 1 / eta
+        back-driven), so the sub-steps (:meth:`_cush_substeps`) are pure
+        arithmetic; the model is evaluated once, at the step's end.  Each
+        sub-step is implicit: the rear sprocket's mean speed over it solves
+        its momentum balance with the springs' mean forces over their travel
+        (``dead_band_mean_force``), so that the kinetic and spring energies
+        change by exactly the booked work, and no step size makes it
+        unstable."""
         previous = self._result if self._result is not None else self.model.evaluate(w_p, self.load_torque_Nm)
         if dt_s == 0.0:  # nothing moves: the torques of the last step
             return previous
@@ -389,13 +394,36 @@ class CoupledDrive:
         eta_t = previous.tension_efficiency
         factor = 1.0 / previous.efficiency if previous.flags & BACK_DRIVEN else previous.efficiency
         load_per_N = self.r_p / eta_t
-        sprocket_per_N = self.r_c * factor / eta_t
+        energies = self._cush_substeps(dt_s, w_p, w_w, load_per_N, self.r_c * factor / eta_t)
+        x, twist, w_c = self.stretch_m, self.twist_rad, self.sprocket_speed_rad_s
+        assert w_c is not None  # _cush_substeps has set it
+        # The torques that go out are the forces at the step's end, as without
+        # a cush drive: the last sub-step's mean lags by half a sub-step,
+        # which an explicit engine or vehicle model turns into energy gained.
+        drawn = self.r_p * w_p
+        self.chain_force_N = dead_band_spring_damper(
+            q.chain_stiffness, self.lash_m, q.chain_damping, x, drawn - self.r_c * w_c
+        )
+        self.hub_torque_Nm = dead_band_spring_damper(
+            q.cush_stiffness, q.cush_free_play, q.cush_damping, twist, w_c - w_w
+        )
+        self.load_torque_Nm = self.chain_force_N * load_per_N
+        self._book_energies(*energies)
+        return self.model.evaluate(w_p, self.load_torque_Nm)
+
+    def _cush_substeps(
+        self, dt_s: float, w_p: float, w_w: float, load_per_N: float, sprocket_per_N: float
+    ) -> tuple[float, float, float, float, float, float]:
+        """Advance the stretch, the twist and the rear sprocket's speed over
+        ``dt_s`` in ``cush_substeps`` implicit sub-steps, C_p and Q per N of
+        chain force given; the step's work for :meth:`_book_energies`, J."""
+        q = self.params
         steps = cush_substeps(self._local_mode_rad_s, dt_s)
         h = dt_s / steps
-        r_c, j_c = self.r_c, q.sprocket_inertia
+        r_p, r_c, j_c = self.r_p, self.r_c, q.sprocket_inertia
         k, lash, c = q.chain_stiffness, self.lash_m, q.chain_damping
         k_h, play, c_h = q.cush_stiffness, q.cush_free_play, q.cush_damping
-        drawn = self.r_p * w_p
+        drawn = r_p * w_p
         x, twist = self.stretch_m, self.twist_rad
         w_c = self.sprocket_speed_rad_s if self.sprocket_speed_rad_s is not None else w_w  # set by step()
         # d(residual)/d(mean speed): the inertia's, and each spring's while engaged.
@@ -432,7 +460,7 @@ class CoupledDrive:
             sprocket = force * sprocket_per_N
             e_in += c_p * w_p * h
             e_out += hub * w_w * h
-            e_drv += (c_p - force * self.r_p) * w_p * h
+            e_drv += (c_p - force * r_p) * w_p * h
             e_dvn += (force * r_c - sprocket) * mean * h
             e_damp += damping * v * h
             e_cush += cush_damping * rate * h
@@ -440,19 +468,20 @@ class CoupledDrive:
             twist += rate * h
             w_c = 2.0 * mean - w_c
         self.stretch_m, self.twist_rad, self.sprocket_speed_rad_s = x, twist, w_c
-        # The torques that go out are the forces at the step's end, as without
-        # a cush drive: the last sub-step's mean lags by half a sub-step,
-        # which an explicit engine or vehicle model turns into energy gained.
-        self.chain_force_N = dead_band_spring_damper(k, lash, c, x, drawn - r_c * w_c)
-        self.hub_torque_Nm = dead_band_spring_damper(k_h, play, c_h, twist, w_c - w_w)
-        self.load_torque_Nm = self.chain_force_N * load_per_N
+        return e_in, e_out, e_drv, e_dvn, e_damp, e_cush
+
+    def _book_energies(
+        self, e_in: float, e_out: float, e_drv: float, e_dvn: float, e_damp: float, e_cush: float
+    ) -> None:
+        """Add a step's work, J: in at the driving sprocket, out at the hub,
+        lost on the driving and the driven sprocket (eq. 5, 6), in the
+        chain's and in the cush drive's damper."""
         self.energy_in_J += e_in
         self.energy_out_J += e_out
         self.energy_lost_driving_J += e_drv
         self.energy_lost_driven_J += e_dvn
         self.energy_lost_damping_J += e_damp
         self.energy_lost_cush_J += e_cush
-        return self.model.evaluate(w_p, self.load_torque_Nm)
 
     @staticmethod
     def _root(
