@@ -283,32 +283,8 @@ def drive_dynamics(
     omega = two_inertia_frequency_rad_s(k_chain, j_e, j_v)
     zeta = damping_ratio(c_chain, k_chain, j_eq)
     tick = 1.0 / rate_Hz
-    cush = None
-    if q.cush_stiffness > 0.0:
-        k_eq = series_stiffness_Nm_per_rad(k_chain, q.cush_stiffness)
-        c_eq = series_damping_Nms_per_rad(k_chain, c_chain, q.cush_stiffness, q.cush_damping)
-        omega_slow = two_inertia_frequency_rad_s(k_eq, j_e, j_v)
-        omega_fast = local_mode_frequency_rad_s(k_chain, q.cush_stiffness, q.sprocket_inertia)
-        cush = CushMode(
-            cush_stiffness_Nm_per_rad=q.cush_stiffness,
-            cush_damping_Nms_per_rad=q.cush_damping,
-            series_stiffness_at_hub_Nm_per_rad=k_eq,
-            series_damping_at_hub_Nms_per_rad=c_eq,
-            natural_frequency_rad_s=omega_slow,
-            natural_frequency_Hz=omega_slow / (2.0 * math.pi),
-            damping_ratio=damping_ratio(c_eq, k_eq, j_eq),
-            sprocket_inertia_kg_m2=q.sprocket_inertia,
-            sprocket_frequency_rad_s=omega_fast,
-            sprocket_frequency_Hz=omega_fast / (2.0 * math.pi),
-            sprocket_damping_ratio=damping_ratio(
-                c_chain + q.cush_damping, k_chain + q.cush_stiffness, q.sprocket_inertia
-            ),
-            substeps=cush_substeps(omega_fast, tick),
-        )
-    chain_limit, hub_limit = _step_limits_s(omega, zeta, j_v, q)
-    limit, limit_mode = chain_limit, "chain"
-    if hub_limit is not None and hub_limit < limit:
-        limit, limit_mode = hub_limit, "vehicle on cush drive"
+    cush = _cush_mode(q, k_chain, c_chain, j_e, j_v, j_eq, tick) if q.cush_stiffness > 0.0 else None
+    limit, limit_mode = _step_limit(omega, zeta, j_v, q)
     return DriveDynamics(
         driving_teeth=params.driving_teeth,
         driven_teeth=params.driven_teeth,
@@ -332,3 +308,38 @@ def drive_dynamics(
         tick_is_stable=tick < limit,
         steps_per_period=2.0 * math.pi / (omega * tick),
     )
+
+
+def _cush_mode(
+    q: Drive, k_chain: float, c_chain: float, j_e: float, j_v: float, j_eq: float, tick_s: float
+) -> CushMode:
+    """The slow and the local mode of a drive with a cush drive, from the
+    chain's stiffness and damping at the hub (N*m/rad, N*m*s/rad), the
+    engine's inertia there, the vehicle's and their equivalent (kg*m^2)."""
+    k_eq = series_stiffness_Nm_per_rad(k_chain, q.cush_stiffness)
+    c_eq = series_damping_Nms_per_rad(k_chain, c_chain, q.cush_stiffness, q.cush_damping)
+    omega_slow = two_inertia_frequency_rad_s(k_eq, j_e, j_v)
+    omega_fast = local_mode_frequency_rad_s(k_chain, q.cush_stiffness, q.sprocket_inertia)
+    return CushMode(
+        cush_stiffness_Nm_per_rad=q.cush_stiffness,
+        cush_damping_Nms_per_rad=q.cush_damping,
+        series_stiffness_at_hub_Nm_per_rad=k_eq,
+        series_damping_at_hub_Nms_per_rad=c_eq,
+        natural_frequency_rad_s=omega_slow,
+        natural_frequency_Hz=omega_slow / (2.0 * math.pi),
+        damping_ratio=damping_ratio(c_eq, k_eq, j_eq),
+        sprocket_inertia_kg_m2=q.sprocket_inertia,
+        sprocket_frequency_rad_s=omega_fast,
+        sprocket_frequency_Hz=omega_fast / (2.0 * math.pi),
+        sprocket_damping_ratio=damping_ratio(c_chain + q.cush_damping, k_chain + q.cush_stiffness, q.sprocket_inertia),
+        substeps=cush_substeps(omega_fast, tick_s),
+    )
+
+
+def _step_limit(omega_rad_s: float, zeta: float, vehicle_inertia_kg_m2: float, q: Drive) -> tuple[float, str]:
+    """The explicit loop's largest stable step, s, and the mode that sets
+    it: 'chain' or 'vehicle on cush drive', the smaller of their limits."""
+    chain_limit, hub_limit = _step_limits_s(omega_rad_s, zeta, vehicle_inertia_kg_m2, q)
+    if hub_limit is not None and hub_limit < chain_limit:
+        return hub_limit, "vehicle on cush drive"
+    return chain_limit, "chain"
