@@ -395,17 +395,16 @@ class CoupledDrive:
         factor = 1.0 / previous.efficiency if previous.flags & BACK_DRIVEN else previous.efficiency
         load_per_N = self.r_p / eta_t
         energies = self._cush_substeps(dt_s, w_p, w_w, load_per_N, self.r_c * factor / eta_t)
-        x, twist, w_c = self.stretch_m, self.twist_rad, self.sprocket_speed_rad_s
+        w_c = self.sprocket_speed_rad_s
         assert w_c is not None  # _cush_substeps has set it
         # The torques that go out are the forces at the step's end, as without
         # a cush drive: the last sub-step's mean lags by half a sub-step,
         # which an explicit engine or vehicle model turns into energy gained.
-        drawn = self.r_p * w_p
         self.chain_force_N = dead_band_spring_damper(
-            q.chain_stiffness, self.lash_m, q.chain_damping, x, drawn - self.r_c * w_c
+            q.chain_stiffness, self.lash_m, q.chain_damping, self.stretch_m, self.r_p * w_p - self.r_c * w_c
         )
         self.hub_torque_Nm = dead_band_spring_damper(
-            q.cush_stiffness, q.cush_free_play, q.cush_damping, twist, w_c - w_w
+            q.cush_stiffness, q.cush_free_play, q.cush_damping, self.twist_rad, w_c - w_w
         )
         self.load_torque_Nm = self.chain_force_N * load_per_N
         self._book_energies(*energies)
