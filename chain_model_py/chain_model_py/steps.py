@@ -16,6 +16,7 @@ double, bit for bit.  Plain Python: the ROS layer feeds it times.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 from .specs import ParameterError
@@ -45,7 +46,7 @@ def max_step_error(max_step_s: float, rate_hz: float) -> str | None:
     return None
 
 
-def check_step_lengths(values: dict[str, Any]) -> None:
+def check_step_lengths(values: Mapping[str, Any]) -> None:
     """Raise ParameterError for ``max_step`` (s) and ``rate_hz`` (Hz) values
     that cannot run together (:func:`max_step_error`)."""
     error = max_step_error(float(values["max_step"]), float(values["rate_hz"]))
