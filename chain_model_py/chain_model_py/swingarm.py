@@ -23,17 +23,22 @@ theta) and return floats for floats and arrays for arrays.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
 
 from . import geometry
 
+if TYPE_CHECKING:  # the model's parameters import this module
+    from .model import ChainResult
+
 FloatArray = npt.NDArray[np.float64]
 Real = float | FloatArray
 """A float, or an array of them for a sweep."""
+Hypot = Callable[[Real, Real], Real]
 
 # Float noise in the links count at the taut point is ~1e-16 m of chain; a
 # picometre of "over-taut" there is rounding, not a chain that does not fit.
@@ -51,6 +56,87 @@ def _real(value: npt.ArrayLike) -> Real:
 
 def _degrees(angle_rad: float) -> str:
     return f"{angle_rad:.6g} rad ({math.degrees(angle_rad):.3f} deg)"
+
+
+# The kernels below use operators only, so one derivation serves a float (the
+# node's per-sample checks, in math's functions) and an array (a sweep): the
+# caller picks cos, sin and hypot, which keeps each result bit for bit.
+
+
+def _axle(length_m: float, cos_t: Real, sin_t: Real) -> tuple[Real, Real]:
+    """Rear axle A = (-L cos(theta), L sin(theta)) relative to the pivot, m."""
+    return -length_m * cos_t, length_m * sin_t
+
+
+def _reach(
+    axle_x_m: Real, axle_z_m: Real, countershaft_x_m: float, countershaft_z_m: float, hypot: Hypot = np.hypot
+) -> Real:
+    """Centre distance C = |A - S|, m."""
+    return hypot(axle_x_m - countershaft_x_m, axle_z_m - countershaft_z_m)
+
+
+def _overlap_error(
+    reach_m: float, driving_radius_m: float, driven_radius_m: float, angle_rad: float | None
+) -> str | None:
+    """Why sprockets ``reach_m`` apart collide, or None: their pitch
+    circles overlap (also for a NaN reach).  The message names the
+    swingarm angle (rad) when one is given."""
+    if reach_m > driving_radius_m + driven_radius_m:
+        return None
+    where = "" if angle_rad is None else f"at swingarm angle {_degrees(angle_rad)} "
+    return (
+        f"{where}the sprockets' pitch circles overlap: centres {reach_m * 1000:.1f} mm apart, radii "
+        f"{driving_radius_m * 1000:.1f} mm and {driven_radius_m * 1000:.1f} mm"
+    )
+
+
+def _axle_moment(axle_x_m: Real, axle_z_m: Real, force_x_N: Real, force_z_N: Real) -> Real:
+    """y moment about the pivot of a force at the axle, N*m: A_z F_x - A_x F_z."""
+    return axle_z_m * force_x_N - axle_x_m * force_z_N
+
+
+def _span_loads(
+    ux: Real,
+    uz: Real,
+    urx: Real,
+    urz: Real,
+    lx: Real,
+    lz: Real,
+    lrx: Real,
+    lrz: Real,
+    t_u: Real,
+    t_l: Real,
+    ax: Real,
+    az: Real,
+) -> tuple[Real, Real, Real, Real]:
+    """The chain's loads from the upper span (direction (ux, uz), rear
+    tangent point (urx, urz), tension t_u, N) and the lower one (l...,
+    t_l): the force on the axle (F_x, F_z), N; the moment of the span
+    forces on their lines about the pivot, N*m; that of the force moved to
+    the axle (ax, az), N*m."""
+    upper_x, upper_z = t_u * ux, t_u * uz
+    lower_x, lower_z = t_l * lx, t_l * lz
+    fx, fz = upper_x + lower_x, upper_z + lower_z
+    moment = (urz * upper_x - urx * upper_z) + (lrz * lower_x - lrx * lower_z)
+    return fx, fz, moment, _axle_moment(ax, az, fx, fz)
+
+
+def _loads_of(upper: Span, lower: Span, t_u: Real, t_l: Real, ax: Real, az: Real) -> tuple[Real, Real, Real, Real]:
+    """:func:`_span_loads` of two spans."""
+    return _span_loads(
+        upper.direction_x,
+        upper.direction_z,
+        upper.rear_x_m,
+        upper.rear_z_m,
+        lower.direction_x,
+        lower.direction_z,
+        lower.rear_x_m,
+        lower.rear_z_m,
+        t_u,
+        t_l,
+        ax,
+        az,
+    )
 
 
 class Span(NamedTuple):
@@ -139,13 +225,14 @@ class SwingarmGeometry:
 def rear_axle_position_m(swingarm_length_m: float, swingarm_angle_rad: npt.ArrayLike) -> tuple[Real, Real]:
     """Rear axle (x, z) relative to the pivot, m: (-L cos(theta), L sin(theta))."""
     theta = _array(swingarm_angle_rad)
-    return _real(-swingarm_length_m * np.cos(theta)), _real(swingarm_length_m * np.sin(theta))
+    x, z = _axle(swingarm_length_m, np.cos(theta), np.sin(theta))
+    return _real(x), _real(z)
 
 
 def swingarm_center_distance_m(layout: SwingarmLayout, swingarm_angle_rad: npt.ArrayLike) -> Real:
     """Centre distance C(theta) = |A(theta) - S|, m."""
     x, z = rear_axle_position_m(layout.swingarm_length_m, swingarm_angle_rad)
-    return _real(np.hypot(_array(x) - layout.countershaft_x_m, _array(z) - layout.countershaft_z_m))
+    return _real(_reach(_array(x), _array(z), layout.countershaft_x_m, layout.countershaft_z_m))
 
 
 def max_center_distance_angle_rad(layout: SwingarmLayout) -> float:
@@ -232,12 +319,10 @@ def chain_spans(
     fx, fz, rx, rz = np.broadcast_arrays(_array(front_x_m), _array(front_z_m), _array(rear_x_m), _array(rear_z_m))
     dx, dz = rx - fx, rz - fz
     c = np.hypot(dx, dz)
-    if np.any(~(c > front_radius_m + rear_radius_m)):
-        closest = float(np.nanmin(c)) if np.any(np.isfinite(c)) else float("nan")
-        raise ValueError(
-            f"the sprockets' pitch circles overlap: centres {closest * 1000:.1f} mm apart, radii "
-            f"{front_radius_m * 1000:.1f} mm and {rear_radius_m * 1000:.1f} mm"
-        )
+    # np.min keeps a NaN, which then counts as an overlap.
+    error = _overlap_error(float(np.min(c)), front_radius_m, rear_radius_m, None)
+    if error is not None:
+        raise ValueError(error)
     ux, uz = dx / c, dz / c
     wx, wz = uz, -ux
     sin_b = (rear_radius_m - front_radius_m) / c
@@ -262,6 +347,18 @@ def chain_spans(
         )
 
     return span(1.0), span(-1.0)
+
+
+def _spans_at(layout: SwingarmLayout, axle_x_m: npt.ArrayLike, axle_z_m: npt.ArrayLike) -> tuple[Span, Span]:
+    """:func:`chain_spans` of the layout's sprockets with the axle at (x, z), m."""
+    return chain_spans(
+        layout.countershaft_x_m,
+        layout.countershaft_z_m,
+        layout.driving_radius_m,
+        axle_x_m,
+        axle_z_m,
+        layout.driven_radius_m,
+    )
 
 
 def slack_span_sag_m(extra_length_m: npt.ArrayLike, span_length_m: npt.ArrayLike) -> Real:
@@ -300,9 +397,7 @@ def chain_force_on_axle_N(
     """The chain's force on the rear axle (x, z), N: T_t along the upper span
     plus T_s along the lower one, each from the rear tangent point to the
     front one."""
-    t_t, t_s = _array(tight_tension_N), _array(slack_tension_N)
-    fx = t_t * _array(upper.direction_x) + t_s * _array(lower.direction_x)
-    fz = t_t * _array(upper.direction_z) + t_s * _array(lower.direction_z)
+    fx, fz, _, _ = _loads_of(upper, lower, _array(tight_tension_N), _array(slack_tension_N), 0.0, 0.0)
     return _real(fx), _real(fz)
 
 
@@ -318,11 +413,7 @@ def chain_moment_about_pivot_Nm(
     (:func:`axle_force_moment_about_pivot_Nm`) by the rear sprocket's torque
     R_c (T_t - T_s), which on the swingarm alone the tyre reacts.
     """
-    moment = _array(0.0)
-    for span, tension in ((upper, tight_tension_N), (lower, slack_tension_N)):
-        t = _array(tension)
-        fx, fz = t * _array(span.direction_x), t * _array(span.direction_z)
-        moment = moment + _array(span.rear_z_m) * fx - _array(span.rear_x_m) * fz
+    _, _, moment, _ = _loads_of(upper, lower, _array(tight_tension_N), _array(slack_tension_N), 0.0, 0.0)
     return _real(moment)
 
 
@@ -330,7 +421,7 @@ def axle_force_moment_about_pivot_Nm(
     axle_x_m: npt.ArrayLike, axle_z_m: npt.ArrayLike, force_x_N: npt.ArrayLike, force_z_N: npt.ArrayLike
 ) -> Real:
     """y moment about the pivot of a force applied at the axle, N*m: A_z F_x - A_x F_z."""
-    return _real(_array(axle_z_m) * _array(force_x_N) - _array(axle_x_m) * _array(force_z_N))
+    return _real(_axle_moment(_array(axle_x_m), _array(axle_z_m), _array(force_x_N), _array(force_z_N)))
 
 
 def swingarm_geometry(
@@ -354,14 +445,7 @@ def swingarm_geometry(
     if np.any(t_t < 0.0) or np.any(t_s < 0.0):
         raise ValueError("span tensions must not be negative: a chain cannot push")
     axle_x, axle_z = rear_axle_position_m(layout.swingarm_length_m, theta)
-    upper, lower = chain_spans(
-        layout.countershaft_x_m,
-        layout.countershaft_z_m,
-        layout.driving_radius_m,
-        axle_x,
-        axle_z,
-        layout.driven_radius_m,
-    )
+    upper, lower = _spans_at(layout, axle_x, axle_z)
     center = swingarm_center_distance_m(layout, theta)
     extra = _array(chain_extra_length_m(layout, center))
     if np.any(extra < -_TAUT_TOLERANCE_M):
@@ -374,7 +458,7 @@ def swingarm_geometry(
         )
     extra = np.maximum(extra, 0.0)
     sag = slack_span_sag_m(extra, lower.length_m)
-    force_x, force_z = chain_force_on_axle_N(upper, lower, t_t, t_s)
+    force_x, force_z, moment, axle_moment = _loads_of(upper, lower, t_t, t_s, _array(axle_x), _array(axle_z))
     return SwingarmGeometry(
         swingarm_angle_rad=_real(theta),
         axle_x_m=axle_x,
@@ -387,10 +471,10 @@ def swingarm_geometry(
         clearance_m=chain_clearance_m(sag),
         tight_tension_N=_real(t_t),
         slack_tension_N=_real(t_s),
-        force_x_N=force_x,
-        force_z_N=force_z,
-        moment_about_pivot_Nm=chain_moment_about_pivot_Nm(upper, lower, t_t, t_s),
-        axle_force_moment_about_pivot_Nm=axle_force_moment_about_pivot_Nm(axle_x, axle_z, force_x, force_z),
+        force_x_N=_real(force_x),
+        force_z_N=_real(force_z),
+        moment_about_pivot_Nm=_real(moment),
+        axle_force_moment_about_pivot_Nm=_real(axle_moment),
     )
 
 
@@ -410,17 +494,10 @@ def swingarm_angle_error(layout: SwingarmLayout, swingarm_angle_rad: float) -> s
         return f"swingarm angle {theta} is not finite"
     if abs(theta) > MAX_SWINGARM_ANGLE_RAD:
         return f"swingarm angle {theta:.6g} rad is beyond +/-{MAX_SWINGARM_ANGLE_RAD:.6g} rad"
-    reach = math.hypot(
-        -layout.swingarm_length_m * math.cos(theta) - layout.countershaft_x_m,
-        layout.swingarm_length_m * math.sin(theta) - layout.countershaft_z_m,
-    )
-    radii = layout.driving_radius_m + layout.driven_radius_m
-    if not reach > radii:
-        return (
-            f"at swingarm angle {_degrees(theta)} the sprockets' pitch circles overlap: centres "
-            f"{reach * 1000:.1f} mm apart, radii adding up to {radii * 1000:.1f} mm"
-        )
-    return None
+    ax, az = _axle(layout.swingarm_length_m, math.cos(theta), math.sin(theta))
+    reach = _reach(ax, az, layout.countershaft_x_m, layout.countershaft_z_m, math.hypot)
+    assert isinstance(reach, float)
+    return _overlap_error(reach, layout.driving_radius_m, layout.driven_radius_m, theta)
 
 
 @dataclass(frozen=True)
@@ -457,12 +534,16 @@ class SwingarmPose:
         (:func:`chain_moment_about_pivot_Nm`), and that of the force moved to
         the axle, A x F (:func:`axle_force_moment_about_pivot_Nm`), N*m.
         The same sums as those functions, in float arithmetic."""
-        u, lo = self.upper, self.lower
-        ux, uz = upper_tension_N * float(u.direction_x), upper_tension_N * float(u.direction_z)
-        lx, lz = lower_tension_N * float(lo.direction_x), lower_tension_N * float(lo.direction_z)
-        fx, fz = ux + lx, uz + lz
-        moment = (float(u.rear_z_m) * ux - float(u.rear_x_m) * uz) + (float(lo.rear_z_m) * lx - float(lo.rear_x_m) * lz)
-        return fx, fz, moment, self.axle_z_m * fx - self.axle_x_m * fz
+        loads = _loads_of(self.upper, self.lower, upper_tension_N, lower_tension_N, self.axle_x_m, self.axle_z_m)
+        return loads  # type: ignore[return-value]  # floats in, floats out
+
+    def loads_for(self, result: ChainResult) -> tuple[float, float, float, float]:
+        """:meth:`loads` for a model result's span tensions: the upper span
+        carries T_t in drive (driving torque >= 0) and T_s under engine
+        braking, when the lower span is the tight one."""
+        if result.torque_Nm >= 0.0:
+            return self.loads(result.tight_tension_N, result.slack_tension_N)
+        return self.loads(result.slack_tension_N, result.tight_tension_N)
 
 
 def swingarm_pose(layout: SwingarmLayout, swingarm_angle_rad: float) -> SwingarmPose:
@@ -473,14 +554,7 @@ def swingarm_pose(layout: SwingarmLayout, swingarm_angle_rad: float) -> Swingarm
         raise ValueError(error)
     theta = float(swingarm_angle_rad)
     axle_x, axle_z = (float(v) for v in rear_axle_position_m(layout.swingarm_length_m, theta))
-    upper, lower = chain_spans(
-        layout.countershaft_x_m,
-        layout.countershaft_z_m,
-        layout.driving_radius_m,
-        axle_x,
-        axle_z,
-        layout.driven_radius_m,
-    )
+    upper, lower = _spans_at(layout, axle_x, axle_z)
     center = float(swingarm_center_distance_m(layout, theta))
     extra = float(chain_extra_length_m(layout, center))
     sag = float(slack_span_sag_m(extra, lower.length_m)) if extra > 0.0 else 0.0
