@@ -5,19 +5,23 @@ paper's rig; then `chain-model geometry --swingarm` run as a user runs it."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from chain_model_py.clearance import Verdict, pose_verdict
 from hypothesis import assume, given
 from hypothesis import strategies as st
 
-from chain_model_py import geometry, swingarm
+from chain_model_py import ChainModel, ChainParams, geometry, parameters, swingarm
 
 from .conftest import ROOT
 
@@ -226,9 +230,9 @@ def test_overlapping_sprockets_and_bad_lengths_are_refused() -> None:
         swingarm.swingarm_geometry(swingarm.SwingarmLayout(0.0, 0.0, 0.12, 16, 40, 120), 0.0)
     good = {"countershaft_x_m": 0.08, "countershaft_z_m": 0.02, "swingarm_length_m": 0.6, "pitch_m": P}
     for bad in ({"swingarm_length_m": 0.0}, {"pitch_m": -P}, {"links": 0}, {"countershaft_x_m": math.nan}):
-        values: dict[str, float] = {"links": 120, "driving_teeth": 16, "driven_teeth": 40, **good, **bad}
+        values: dict[str, Any] = {"links": 120, "driving_teeth": 16, "driven_teeth": 40, **good, **bad}
         with pytest.raises(ValueError, match="must be"):
-            swingarm.SwingarmLayout(**values)  # type: ignore[arg-type]
+            swingarm.SwingarmLayout(**values)
     with pytest.raises(ValueError, match="over-taut"):
         swingarm.swingarm_geometry(swingarm.SwingarmLayout(0.08, 0.02, 0.6, 16, 40, 80), 0.0)
     with pytest.raises(ValueError, match="cannot push"):
@@ -348,6 +352,98 @@ def test_a_sweep_is_the_angles_one_by_one() -> None:
         for name in ("center_distance_m", "clearance_m", "force_x_N", "moment_about_pivot_Nm"):
             assert isinstance(getattr(one, name), float)
             assert float(np.asarray(getattr(sweep, name))[i]) == pytest.approx(getattr(one, name), rel=1e-12)
+
+
+# --- the clearance verdict and the loads of a model result -------------------
+
+EXAMPLE_ARM_M = 0.645  # docs/geometry.md's worked example, the swingarm.* defaults
+
+
+def clearance_oracle_m(arm_m: float, angle_rad: float) -> tuple[float, float, float]:
+    """(centre distance, extra length, clearance 2 h), m, from the rotated
+    axle, the exact belt length of the kinematic circles and a parabola
+    whose arc length is integrated."""
+    a = rotated_about_y(np.array([-arm_m, 0.0, 0.0]), angle_rad)
+    center = float(np.linalg.norm(a - xyz(*COUNTERSHAFT)))
+    r1, r2 = 16 * P / (2 * math.pi), 40 * P / (2 * math.pi)
+    extra = 120 * P - belt_length_m(center, r1, r2)
+    rp, rc = geometry.pitch_radius_m(16, P), geometry.pitch_radius_m(40, P)
+    chord = math.sqrt(center**2 - (rc - rp) ** 2)
+    return center, extra, 2 * parabola_sag_m(extra, chord) if extra > 0.0 else 0.0
+
+
+def band(low_m: float, high_m: float) -> parameters.Swingarm:
+    return dataclasses.replace(ChainParams.defaults().swingarm, clearance_min=low_m, clearance_max=high_m)
+
+
+def millimetres(message: str) -> list[float]:
+    """The numbers of a message that has millimetres in it, in order."""
+    return [float(x) for x in re.findall(r"-?\d+(?:\.\d+)?(?= mm| to )", message)]
+
+
+def test_clearance_inside_the_band_has_no_verdict_and_outside_a_warning() -> None:
+    layout = rig_layout(EXAMPLE_ARM_M)
+    angle = math.radians(-20.0)
+    _, _, clearance = clearance_oracle_m(EXAMPLE_ARM_M, angle)
+    assert clearance == pytest.approx(0.0377, abs=2e-4)  # the worked example's 37.7 mm
+    pose = swingarm.swingarm_pose(layout, angle)
+    # The oracle holds to 0.6 % (the standard formula's dropped term), so
+    # bands 5 % either side of it decide.
+    assert pose_verdict(pose, band(0.95 * clearance, 1.05 * clearance)) is None
+    for low, high in ((0.010, 0.030), (0.040, 0.050)):
+        verdict = pose_verdict(pose, band(low, high))
+        assert verdict is not None and verdict.level == "warning"
+        assert verdict.message.startswith("clearance ") and "outside the clearance the fit assumes" in verdict.message
+        got, lo_mm, hi_mm = millimetres(verdict.message)
+        assert got == pytest.approx(clearance * 1000, rel=0.01)
+        assert (lo_mm, hi_mm) == (low * 1000, high * 1000)
+    assert pose_verdict(pose, band(0.010, 0.030)) == Verdict(
+        "warning", "clearance 37.7 mm outside the clearance the fit assumes (10 to 30 mm)"
+    )
+    # The band's edges are inside it.
+    assert pose_verdict(pose, band(pose.clearance_m, 0.05)) is None
+    assert pose_verdict(pose, band(0.01, pose.clearance_m)) is None
+
+
+def test_a_chain_without_slack_is_an_error_whatever_the_band() -> None:
+    # docs/geometry.md: a 0.66 m swingarm is over-taut from -50.8 to 22.7 degrees.
+    arm, angle = 0.66, -0.244346
+    center, extra, _ = clearance_oracle_m(arm, angle)
+    assert extra < 0.0
+    pose = swingarm.swingarm_pose(rig_layout(arm), angle)
+    verdict = pose_verdict(pose, band(0.0, 0.5))
+    assert verdict is not None and verdict.level == "error"
+    assert verdict.message.startswith("chain over-taut at swingarm angle -0.244346 rad: ")
+    short_mm, center_mm = millimetres(verdict.message)
+    assert short_mm == pytest.approx(-extra * 1000, abs=0.05)
+    assert center_mm == pytest.approx(center * 1000, abs=0.005)
+    # Exactly no chain to spare is taut: no slack span, so no clearance to judge.
+    taut = dataclasses.replace(pose, extra_length_m=0.0, sag_m=0.0, clearance_m=0.0)
+    verdict = pose_verdict(taut, band(0.0, 0.5))
+    assert verdict is not None and verdict.level == "error"
+    assert verdict.message.startswith("chain taut at swingarm angle -0.244346 rad: ")
+    assert verdict.message.endswith(f" mm short of the {center * 1000:.2f} mm centre distance")
+
+
+def test_loads_for_a_result_put_the_tight_tension_on_the_span_that_pulls() -> None:
+    layout = rig_layout(EXAMPLE_ARM_M)
+    pose = swingarm.swingarm_pose(layout, -0.25)
+    model = ChainModel(ChainParams.defaults())
+    drive, braking = model.evaluate(300.0, 100.0), model.evaluate(300.0, -60.0)
+    assert pose.loads_for(drive) == pose.loads(drive.tight_tension_N, drive.slack_tension_N)
+    # Under engine braking the wheel drives the countershaft through the lower span.
+    assert pose.loads_for(braking) == pose.loads(braking.slack_tension_N, braking.tight_tension_N)
+    upper = braking.slack_tension_N * np.array([f(pose.upper.direction_x), 0.0, f(pose.upper.direction_z)])
+    lower = braking.tight_tension_N * np.array([f(pose.lower.direction_x), 0.0, f(pose.lower.direction_z)])
+    on_lines = np.cross(xyz(f(pose.upper.rear_x_m), f(pose.upper.rear_z_m)), upper) + np.cross(
+        xyz(f(pose.lower.rear_x_m), f(pose.lower.rear_z_m)), lower
+    )
+    fx, fz, moment, _ = pose.loads_for(braking)
+    assert (fx, fz) == pytest.approx(((upper + lower)[0], (upper + lower)[2]), abs=1e-9)
+    assert moment == pytest.approx(on_lines[1], abs=1e-9)
+    # docs/geometry.md's example: the lower span's 1714.28 N turns the swingarm axle down.
+    assert braking.tight_tension_N == pytest.approx(1714.28, abs=5e-3)
+    assert (fx, fz, moment) == pytest.approx((1807.37, 591.20, -73.18), abs=5e-3)
 
 
 # --- the command line ----------------------------------------------------------
