@@ -536,6 +536,34 @@ def test_cli_tensions_default_to_the_papers_model(tmp_path: Path) -> None:
     assert given_t["over_taut_angles_deg"] is None
 
 
+def test_cli_under_engine_braking_the_upper_span_is_the_slack_one(tmp_path: Path) -> None:
+    arm = ("--swingarm", f"{EXAMPLE_ARM_M!r}", "--countershaft", "0.08,0.02", "--angles=-20,0")
+    data = json.loads(cli(*SWEEP, *arm, "--speed", "300", "--torque", "-60", "--json", cwd=tmp_path).stdout)
+    model = ChainModel(ChainParams.defaults()).evaluate(300.0, -60.0)
+    assert (data["tight_tension_N"], data["slack_tension_N"]) == (model.tight_tension_N, model.slack_tension_N)
+    assert (data["upper_tension_N"], data["lower_tension_N"]) == (model.slack_tension_N, model.tight_tension_N)
+    given = json.loads(
+        cli(
+            *SWEEP,
+            *arm,
+            "--tight-tension",
+            repr(model.slack_tension_N),
+            "--slack-tension",
+            repr(model.tight_tension_N),
+            "--json",
+        ).stdout
+    )
+    for key in ("force_x_N", "force_z_N", "moment_about_pivot_Nm"):
+        assert data[key] == pytest.approx(given[key], rel=1e-12), key
+    # Pulled through the lower span, the swingarm turns axle down.
+    assert all(m < 0.0 for m in data["moment_about_pivot_Nm"])
+    text = cli(*SWEEP, *arm, "--speed", "300", "--torque", "-60", cwd=tmp_path).stdout
+    assert (
+        f"span tensions: T_t {model.tight_tension_N:.2f} N (lower), T_s {model.slack_tension_N:.2f} N (upper), "
+        "from the paper's model at 300 rad/s, -60 N*m (engine braking: the lower span is the tight one)"
+    ) in text
+
+
 @pytest.mark.parametrize(
     ("extra", "fragment"),
     [
@@ -546,7 +574,6 @@ def test_cli_tensions_default_to_the_papers_model(tmp_path: Path) -> None:
         (("--swingarm", "0.6", "--countershaft", "0.08"), "--countershaft: '0.08' is not X,Z"),
         (("--swingarm", "0.6", "--countershaft", "0.08,0.02", "--tight-tension", "-5"), "a chain cannot push"),
         (("--swingarm", "0.6", "--countershaft", "0.08,0.02", "--tight-tension", "5"), "give both"),
-        (("--swingarm", "0.6", "--countershaft", "0.08,0.02", "--torque", "-20"), "--torque must be positive"),
         (("--swingarm", "0.6", "--countershaft", "0.08,0.02", "--angles", "5:1:3"), "increasing"),
         (("--swingarm", "0.6", "--countershaft", "0.08,0.02", "--angles", "0:1:20000"), "at most 10000"),
         (("--swingarm", "0.1", "--countershaft", "0,0"), "overlap"),

@@ -16,7 +16,7 @@ import math
 import os
 import sys
 from collections.abc import Callable, Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import numpy.typing as npt
@@ -191,9 +191,32 @@ SWINGARM_COLUMNS = (
 )
 
 
-def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout) -> tuple[float, float, str]:
-    """(T_t, T_s, where they come from): the options, or the paper's model
-    with the built-in constants at the driving sprocket's speed and torque."""
+class SpanTensions(NamedTuple):
+    """The tensions a sweep applies: on the upper and lower span, N, and
+    where they come from.  Under engine braking the lower span is the
+    tight one."""
+
+    upper_N: float
+    lower_N: float
+    braking: bool
+    source: str
+
+    @property
+    def tight_N(self) -> float:
+        """T_t, N: the tension of the span that pulls."""
+        return self.lower_N if self.braking else self.upper_N
+
+    @property
+    def slack_N(self) -> float:
+        """T_s, N."""
+        return self.upper_N if self.braking else self.lower_N
+
+
+def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout) -> SpanTensions:
+    """The span tensions: the options (upper and lower span), or the paper's
+    model with the built-in constants at the driving sprocket's speed and
+    torque, which puts T_t on the lower span under engine braking (torque
+    < 0) as the node does."""
     given = (args.tight_tension is not None, args.slack_tension is not None)
     if any(given):
         if not all(given):
@@ -204,14 +227,9 @@ def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout
             )
         if args.tight_tension + args.slack_tension <= 0.0:
             raise UsageError("chain-model geometry: the span tensions must not both be zero (no force, no line)")
-        return args.tight_tension, args.slack_tension, "given"
+        return SpanTensions(args.tight_tension, args.slack_tension, False, "given")
     speed = SWINGARM_SPEED_RAD_S if args.speed is None else args.speed
     torque = SWINGARM_TORQUE_NM if args.torque is None else args.torque
-    if torque <= 0.0:
-        raise UsageError(
-            "chain-model geometry: --torque must be positive (drive): under engine braking the lower span is the "
-            "tight one; give --tight-tension and --slack-tension (upper and lower span) instead"
-        )
     params = ChainParams.from_values(
         {
             "sprocket_set": "",
@@ -227,7 +245,12 @@ def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout
     if error is not None:
         raise UsageError(f"chain-model geometry: {error}")
     r = model.evaluate(speed, torque)
-    return r.tight_tension_N, r.slack_tension_N, f"the paper's model at {speed:g} rad/s, {torque:g} N*m"
+    braking = r.torque_Nm < 0.0
+    upper, lower = (r.slack_tension_N, r.tight_tension_N) if braking else (r.tight_tension_N, r.slack_tension_N)
+    source = f"the paper's model at {speed:g} rad/s, {torque:g} N*m" + (
+        " (engine braking: the lower span is the tight one)" if braking else ""
+    )
+    return SpanTensions(upper, lower, braking, source)
 
 
 def _swingarm_sweep(args: argparse.Namespace) -> int:
@@ -235,6 +258,25 @@ def _swingarm_sweep(args: argparse.Namespace) -> int:
     swingarm angle: the chain-growth plot.  Angles where the chain is
     over-taut are marked and get no slack or force (a chain that does not
     reach has no sag, and its tension is not the model's)."""
+    layout, angles_deg = _sweep_layout(args)
+    try:
+        tensions = _swingarm_tensions(args, layout)
+        columns, over = _sweep_columns(layout, angles_deg, tensions)
+    except ValueError as exc:
+        raise UsageError(f"chain-model geometry: {exc}") from None
+    summary = _sweep_summary(layout, tensions, over)
+    _write_sweep(args, layout, columns, summary, tensions)
+    if args.json:
+        finite = {k: [float(x) if math.isfinite(x) else None for x in v] for k, v in columns.items()}
+        finite["over_taut"] = [bool(x) for x in over]
+        print(json.dumps({**summary, **finite}, indent=2))
+        return 0
+    _print_sweep(args, layout, columns, over, tensions)
+    return 0
+
+
+def _sweep_layout(args: argparse.Namespace) -> tuple[swingarm.SwingarmLayout, npt.NDArray[np.float64]]:
+    """The swingarm's layout and the angles to sweep, degrees, from the options."""
     if args.links is None or args.countershaft is None:
         raise UsageError("chain-model geometry: --swingarm needs --links and --countershaft X,Z")
     angles_deg = np.array(args.angles if args.angles is not None else grid(SWINGARM_ANGLES_DEG))
@@ -245,7 +287,6 @@ def _swingarm_sweep(args: argparse.Namespace) -> int:
         raise UsageError(
             f"chain-model geometry: swingarm angles must be within +-{limit_deg:g} deg (the axle behind the pivot)"
         )
-    theta = np.radians(angles_deg)
     try:
         layout = swingarm.SwingarmLayout(
             args.countershaft[0],
@@ -256,19 +297,28 @@ def _swingarm_sweep(args: argparse.Namespace) -> int:
             args.links,
             args.pitch,
         )
-        tight, slack, source = _swingarm_tensions(args, layout)
-        over = swingarm.over_taut(layout, theta)
-        band = swingarm.over_taut_angles_rad(layout)
-        if np.all(over):
-            assert band is not None  # over-taut somewhere means a band
-            raise UsageError(
-                f"chain-model geometry: the chain of {layout.links} links is over-taut (too short to reach) at every "
-                f"angle swept; it is over-taut from {math.degrees(band[0]):.2f} to {math.degrees(band[1]):.2f} deg: "
-                "sweep other angles, or give more --links"
-            )
-        g = swingarm.swingarm_geometry(layout, theta[~over], tight, slack)
     except ValueError as exc:
         raise UsageError(f"chain-model geometry: {exc}") from None
+    return layout, angles_deg
+
+
+def _sweep_columns(
+    layout: swingarm.SwingarmLayout, angles_deg: npt.NDArray[np.float64], tensions: SpanTensions
+) -> tuple[dict[str, npt.NDArray[np.float64]], npt.NDArray[np.bool_]]:
+    """The sweep's columns by name, SI units, and where the chain is
+    over-taut (NaN in the slack and force columns there).  Raises
+    ValueError for a layout the geometry refuses."""
+    theta = np.radians(angles_deg)
+    over = swingarm.over_taut(layout, theta)
+    if np.all(over):
+        band = swingarm.over_taut_angles_rad(layout)
+        assert band is not None  # over-taut somewhere means a band
+        raise UsageError(
+            f"chain-model geometry: the chain of {layout.links} links is over-taut (too short to reach) at every "
+            f"angle swept; it is over-taut from {math.degrees(band[0]):.2f} to {math.degrees(band[1]):.2f} deg: "
+            "sweep other angles, or give more --links"
+        )
+    g = swingarm.swingarm_geometry(layout, theta[~over], tensions.upper_N, tensions.lower_N)
 
     def swept(values: Any) -> npt.NDArray[np.float64]:
         """Values of the angles where the chain reaches, NaN where it is over-taut."""
@@ -280,7 +330,7 @@ def _swingarm_sweep(args: argparse.Namespace) -> int:
     center = np.asarray(swingarm.swingarm_center_distance_m(layout, theta))
     force_x, force_z = swept(g.force_x_N), swept(g.force_z_N)
     moment = swept(g.moment_about_pivot_Nm)
-    columns: dict[str, Any] = {
+    columns = {
         "swingarm_angle_deg": angles_deg,
         "axle_x_m": np.asarray(axle_x),
         "axle_z_m": np.asarray(axle_z),
@@ -297,48 +347,81 @@ def _swingarm_sweep(args: argparse.Namespace) -> int:
         "axle_force_moment_about_pivot_Nm": swept(g.axle_force_moment_about_pivot_Nm),
         "over_taut": over.astype(np.float64),
     }
-    tightest = swingarm.max_center_distance_angle_rad(layout)
-    taut_c = geometry.center_distance_m(layout.links, layout.driving_teeth, layout.driven_teeth, layout.pitch_m)
-    max_c = swingarm.max_center_distance_m(layout)
-    summary: dict[str, Any] = {
-        "tight_tension_N": tight,
-        "slack_tension_N": slack,
-        "tensions_from": source,
-        "taut_center_distance_m": taut_c,
-        "max_center_distance_m": max_c,
-        "max_center_distance_angle_deg": math.degrees(tightest),
+    return columns, over
+
+
+def _sweep_summary(
+    layout: swingarm.SwingarmLayout, tensions: SpanTensions, over: npt.NDArray[np.bool_]
+) -> dict[str, Any]:
+    """What holds for the whole sweep: the tensions, the taut and largest
+    centre distances, the over-taut band, degrees."""
+    band = swingarm.over_taut_angles_rad(layout)
+    return {
+        "tight_tension_N": tensions.tight_N,
+        "slack_tension_N": tensions.slack_N,
+        "upper_tension_N": tensions.upper_N,
+        "lower_tension_N": tensions.lower_N,
+        "tensions_from": tensions.source,
+        "taut_center_distance_m": geometry.center_distance_m(
+            layout.links, layout.driving_teeth, layout.driven_teeth, layout.pitch_m
+        ),
+        "max_center_distance_m": swingarm.max_center_distance_m(layout),
+        "max_center_distance_angle_deg": math.degrees(swingarm.max_center_distance_angle_rad(layout)),
         "over_taut_angles_deg": None if band is None else [math.degrees(a) for a in band],
         "over_taut_count": int(np.count_nonzero(over)),
     }
+
+
+def _write_sweep(
+    args: argparse.Namespace,
+    layout: swingarm.SwingarmLayout,
+    columns: dict[str, npt.NDArray[np.float64]],
+    summary: dict[str, Any],
+    tensions: SpanTensions,
+) -> None:
+    """The --csv and --png files, each whole or not at all."""
     if args.csv:
         with output_file(args.csv) as path, open(path, "w", encoding="utf-8") as f:
             f.write(f"# written by: chain-model {' '.join(args.argv)}\n")
             f.write("# over_taut 1: the chain is too short to reach there; its slack and force columns are nan\n")
             f.write(",".join(columns) + "\n")
-            for i in range(angles_deg.size):
+            for i in range(columns["swingarm_angle_deg"].size):
                 f.write(",".join(f"{float(v[i]):.9g}" for v in columns.values()) + "\n")
     if args.png:
         from .plots import swingarm_figure, written_png
 
         title = (
-            f"{layout.driving_teeth}/{layout.driven_teeth}, {layout.links} links; T_t {tight:.0f} N, T_s {slack:.0f} N"
+            f"{layout.driving_teeth}/{layout.driven_teeth}, {layout.links} links; "
+            f"T_t {tensions.tight_N:.0f} N, T_s {tensions.slack_N:.0f} N"
         )
         with output_file(args.png) as path:
             written_png(swingarm_figure(columns, summary, title), path)
-    if args.json:
-        finite = {k: [float(x) if math.isfinite(x) else None for x in v] for k, v in columns.items()}
-        finite["over_taut"] = [bool(x) for x in over]
-        print(json.dumps({**summary, **finite}, indent=2))
-        return 0
+
+
+def _print_sweep(
+    args: argparse.Namespace,
+    layout: swingarm.SwingarmLayout,
+    columns: dict[str, npt.NDArray[np.float64]],
+    over: npt.NDArray[np.bool_],
+    tensions: SpanTensions,
+) -> None:
+    """The sweep as a table, under the drive, its tensions and its tightest point."""
     print(
         f"{layout.driving_teeth}/{layout.driven_teeth} sprockets, {layout.links} links of "
         f"{layout.pitch_m * 1000:g} mm; countershaft ({layout.countershaft_x_m:g}, {layout.countershaft_z_m:g}) m "
         f"from the pivot, swingarm {layout.swingarm_length_m:g} m"
     )
-    print(f"span tensions: T_t {tight:.2f} N (upper), T_s {slack:.2f} N (lower), from {source}")
-    print(_tightest_point_line(layout, tightest, max_c, taut_c, band))
+    tight, slack = ("lower", "upper") if tensions.braking else ("upper", "lower")
+    print(
+        f"span tensions: T_t {tensions.tight_N:.2f} N ({tight}), T_s {tensions.slack_N:.2f} N ({slack}), "
+        f"from {tensions.source}"
+    )
+    tightest = swingarm.max_center_distance_angle_rad(layout)
+    taut_c = geometry.center_distance_m(layout.links, layout.driving_teeth, layout.driven_teeth, layout.pitch_m)
+    band = swingarm.over_taut_angles_rad(layout)
+    print(_tightest_point_line(layout, tightest, swingarm.max_center_distance_m(layout), taut_c, band))
     print("  ".join(f"{label:>{int(fmt.split('.')[0])}}" for _, label, _, fmt in SWINGARM_COLUMNS))
-    for i in range(angles_deg.size):
+    for i in range(over.size):
         row = "  ".join(
             f"{value * scale:{fmt}}"
             if math.isfinite(value := float(columns[key][i]))
@@ -351,7 +434,6 @@ def _swingarm_sweep(args: argparse.Namespace) -> int:
     for path in (args.csv, args.png):
         if path:
             print(f"wrote {path}")
-    return 0
 
 
 def _tightest_point_line(
@@ -902,7 +984,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--torque",
         type=finite_float,
         metavar="C",
-        help=f"driving-sprocket torque, N*m, > 0 (default {SWINGARM_TORQUE_NM:g})",
+        help=f"driving-sprocket torque, N*m, < 0 for engine braking (then the lower span is the tight one; "
+        f"default {SWINGARM_TORQUE_NM:g})",
     )
     sw.add_argument(
         "--tight-tension", type=tension_type, metavar="N", help="upper-span tension T_t, N, instead of the model"
