@@ -107,7 +107,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     rows = [
         (
             "sprockets",
-            f"{p.driving_teeth}/{p.driven_teeth}" + (f" (set {p['sprocket_set']})" if p["sprocket_set"] else ""),
+            f"{p.driving_teeth}/{p.driven_teeth}" + (f" (set {p.sprocket_set})" if p.sprocket_set else ""),
         ),
         ("driving speed", f"{r.speed_rad_s:.3f} rad/s"),
         ("driving torque", f"{r.torque_Nm:.3f} N*m"),
@@ -749,12 +749,20 @@ def cmd_dynamics(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(dataclasses.asdict(d), indent=2))
         return _step_verdict(params, d, args.rate_hz)
+    rows = _dynamics_rows(params, d, args.rate_hz)
+    width = max(len(k) for k, _ in rows)
+    for key, value in rows:
+        print(f"{key:<{width}}  {value}")
+    return _step_verdict(params, d, args.rate_hz)
+
+
+def _dynamics_rows(params: ChainParams, d: dynamics.DriveDynamics, rate_hz: float) -> list[tuple[str, str]]:
+    """`chain-model dynamics`' table, (label, value) by row."""
     lash_mm = 1e3 * params.drive.lash
-    rows = [
+    rows: list[tuple[str, str]] = [
         (
             "sprockets",
-            f"{d.driving_teeth}/{d.driven_teeth}"
-            + (f" (set {params['sprocket_set']})" if params["sprocket_set"] else ""),
+            f"{d.driving_teeth}/{d.driven_teeth}" + (f" (set {params.sprocket_set})" if params.sprocket_set else ""),
         ),
         (
             "kinematic radii",
@@ -776,28 +784,7 @@ def cmd_dynamics(args: argparse.Namespace) -> int:
         ),
         ("two-inertia mode", _mode(d.natural_frequency_rad_s, d.natural_frequency_Hz, d.damping_ratio)),
     ]
-    if d.cush is None:
-        rows.append(("cush drive", "none (drive.cush_stiffness 0: the rear sprocket turns with the hub)"))
-    else:
-        c = d.cush
-        rows += [
-            (
-                "cush drive",
-                f"k_h {c.cush_stiffness_Nm_per_rad:.4g} N*m/rad, c_h {c.cush_damping_Nms_per_rad:.4g} N*m*s/rad",
-            ),
-            (
-                "chain + cush in series",
-                f"{c.series_stiffness_at_hub_Nm_per_rad:.4g} N*m/rad, "
-                f"{c.series_damping_at_hub_Nms_per_rad:.4g} N*m*s/rad",
-            ),
-            ("two-inertia mode, cush", _mode(c.natural_frequency_rad_s, c.natural_frequency_Hz, c.damping_ratio)),
-            (
-                "rear sprocket mode",
-                _mode(c.sprocket_frequency_rad_s, c.sprocket_frequency_Hz, c.sprocket_damping_ratio)
-                + f" (J_c {c.sprocket_inertia_kg_m2:.4g} kg*m^2)",
-            ),
-            ("coupled step", f"{c.substeps} implicit sub-steps a tick for the rear sprocket"),
-        ]
+    rows += _cush_rows(d.cush)
     rows += [
         (
             "lash",
@@ -811,15 +798,35 @@ def cmd_dynamics(args: argparse.Namespace) -> int:
         ),
         (
             "node tick",
-            f"{1e3 * d.tick_s:.4g} ms at {args.rate_hz:g} Hz: "
+            f"{1e3 * d.tick_s:.4g} ms at {rate_hz:g} Hz: "
             + ("stable" if d.tick_is_stable else "UNSTABLE, beyond the largest stable step")
             + f", {d.steps_per_period:.3g} steps a period of the two-inertia mode",
         ),
     ]
-    width = max(len(k) for k, _ in rows)
-    for key, value in rows:
-        print(f"{key:<{width}}  {value}")
-    return _step_verdict(params, d, args.rate_hz)
+    return rows
+
+
+def _cush_rows(c: dynamics.CushMode | None) -> list[tuple[str, str]]:
+    """The cush drive's rows of `chain-model dynamics`' table."""
+    if c is None:
+        return [("cush drive", "none (drive.cush_stiffness 0: the rear sprocket turns with the hub)")]
+    return [
+        (
+            "cush drive",
+            f"k_h {c.cush_stiffness_Nm_per_rad:.4g} N*m/rad, c_h {c.cush_damping_Nms_per_rad:.4g} N*m*s/rad",
+        ),
+        (
+            "chain + cush in series",
+            f"{c.series_stiffness_at_hub_Nm_per_rad:.4g} N*m/rad, {c.series_damping_at_hub_Nms_per_rad:.4g} N*m*s/rad",
+        ),
+        ("two-inertia mode, cush", _mode(c.natural_frequency_rad_s, c.natural_frequency_Hz, c.damping_ratio)),
+        (
+            "rear sprocket mode",
+            _mode(c.sprocket_frequency_rad_s, c.sprocket_frequency_Hz, c.sprocket_damping_ratio)
+            + f" (J_c {c.sprocket_inertia_kg_m2:.4g} kg*m^2)",
+        ),
+        ("coupled step", f"{c.substeps} implicit sub-steps a tick for the rear sprocket"),
+    ]
 
 
 def _step_verdict(params: ChainParams, d: dynamics.DriveDynamics, rate_Hz: float) -> int:
