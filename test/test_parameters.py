@@ -102,7 +102,7 @@ def test_bad_values_name_file_and_key(tmp_path: Path, text: str, key: str, fragm
 def test_unknown_names_in_the_models_groups_are_ignored_and_reported(tmp_path: Path) -> None:
     params = load_params(write(tmp_path, replaced("      c: 98.687", "      cc: 98.687")))
     assert params.ignored == ("efficiency.cc",)
-    assert params["efficiency.c"] == PARAMETER_SPECS["efficiency.c"].default
+    assert params.efficiency.c == PARAMETER_SPECS["efficiency.c"].default
     assert load_params(str(PARAMS_FILE)).ignored == ()
 
 
@@ -178,7 +178,7 @@ def test_with_values_validates_as_a_whole() -> None:
         base.with_values({"driving_teeth": 17, "efficiency.m2": 3.0})
     assert base.driving_teeth == 16  # untouched
     custom = base.with_values({"driving_teeth": 17})
-    assert custom["sprocket_set"] == "" and (custom.driving_teeth, custom.driven_teeth) == (17, 40)
+    assert custom.sprocket_set == "" and (custom.driving_teeth, custom.driven_teeth) == (17, 40)
     switched = custom.with_values({"sprocket_set": "15-36"})
     assert (switched.driving_teeth, switched.driven_teeth, switched.chain_links) == (15, 36, 118)
 
@@ -210,7 +210,7 @@ def test_every_spec_has_one_typed_home() -> None:
     params = ChainParams.defaults()
     for name in typed:
         prefix, key = name.split(".")
-        assert getattr(getattr(params, prefix), key) == params[name]
+        assert getattr(getattr(params, prefix), key) == params.values[name]
 
 
 def test_a_file_for_other_nodes_only_is_named_with_the_keys_that_would_work(tmp_path: Path) -> None:

@@ -123,8 +123,7 @@ def test_resolving_twice_changes_nothing(current: dict[str, Any], change: dict[s
 def test_with_values_and_the_node_use_the_same_rule() -> None:
     base = ChainParams.defaults()
     edited = base.with_values({"sprocket_sets.driving_teeth": [17, 15, 20, 16, 16, 18, 18]})
-    assert (edited["sprocket_set"], edited.driving_teeth) == ("16-40", 17)
-    names = base["sprocket_sets.names"]
-    assert isinstance(names, tuple)
-    both = base.with_values({"sprocket_set": "15-36", "sprocket_sets.names": list(names)})
+    assert (edited.sprocket_set, edited.driving_teeth) == ("16-40", 17)
+    names = [s.name for s in base.sprocket_sets]
+    both = base.with_values({"sprocket_set": "15-36", "sprocket_sets.names": names})
     assert (both.driving_teeth, both.driven_teeth, both.chain_links) == (15, 36, 118)
