@@ -504,7 +504,7 @@ def swingarm_angle_error(layout: SwingarmLayout, swingarm_angle_rad: float) -> s
 class SwingarmPose:
     """What depends on the swingarm angle alone, at one angle, in floats:
     the node computes it when the angle or the layout changes (about
-    100 us) and the chain's loads from it at every tick (:meth:`loads`,
+    100 us) and the chain's loads from it at every tick (:meth:`loads_for`,
     about a microsecond).
 
     Unlike :func:`swingarm_geometry` an over-taut chain is not an error:
