@@ -207,9 +207,6 @@ class ChainParams:
     ignored: tuple[str, ...] = ()
     """Names that are neither the model's nor the node's parameters, ignored (typos to warn about)."""
 
-    def __getitem__(self, name: str) -> ParameterValue:
-        return self.values[name]
-
     @classmethod
     def defaults(cls) -> ChainParams:
         """The paper's constants, the 16/40 validation rig and the default sets."""
