@@ -37,8 +37,8 @@ from .bag import (
 from .bag_damage import Damage
 from .cdr import stamp_of
 from .conductor import Conductor, LockstepError, LockstepTicks
-from .entry import raise_on_signal
 from .replay import PARAMETER_EVENT
+from .signals import raise_on_signal
 
 # -- record ---------------------------------------------------------------------
 

@@ -33,7 +33,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from std_msgs.msg import Float64
 
-from .entry import stop_on_signal
+from .signals import stop_on_signal
 
 TYPE_NAME = "std_msgs/msg/Float64"
 DISCOVERY_S = 2.0
