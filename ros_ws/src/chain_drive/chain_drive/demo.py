@@ -206,7 +206,7 @@ def ride_figure(ride: Bag, actual: Bag) -> Figure:
     return fig
 
 
-def main(argv: Sequence[str] | None = None) -> int:
+def _build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="chain-drive-demo", description=__doc__.split("\n\n")[0])
     parser.add_argument("--bag", default="bags/ride_cycle.mcap", help="ride bag (default bags/ride_cycle.mcap)")
     parser.add_argument("--out", default="out", help="output folder (default out)")
@@ -220,31 +220,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         action="store_true",
         help="play at the bag's pace without lockstep: the recording then matches within a timing window",
     )
-    args = parser.parse_args(argv)
-    rate = args.rate if args.rate is not None else (1.0 if args.realtime else 1e9)
-    if not 1e-3 <= rate <= 1e9:
-        parser.error("--rate must be within 1e-3 to 1e9")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    record = out / "ride_record.mcap"
-    ride = read_bag(args.bag)
-    print(f"ride: {args.bag}, {ride.duration_s:.1f} s; starting chain_drive_node on sim time ...", flush=True)
+    return parser
+
+
+def _record_ride(bag_path: Path, record: Path, rate: float, realtime: bool) -> bool:
+    """Whether the node's outputs for the ride were recorded to ``record``,
+    on a domain of their own; if not, the reason is said."""
     with domain_id() as domain:
         env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
         try:
-            run_graph(Path(args.bag), record, env, rate, lockstep=not args.realtime)
+            run_graph(bag_path, record, env, rate, lockstep=not realtime)
         except RuntimeError as exc:
             print(f"chain-drive-demo: {exc}", file=sys.stderr)
-            return 2
+            return False
         except subprocess.CalledProcessError as exc:
             print(
                 f"chain-drive-demo: chain-bag play failed with exit status {exc.returncode} (see above)",
                 file=sys.stderr,
             )
-            return 2
-    actual = read_bag(record)
-    print(f"recorded {len(actual.messages)} output messages to {record}\n")
-    if args.realtime:
+            return False
+    return True
+
+
+def _print_comparison(ride: Bag, actual: Bag, realtime: bool) -> bool:
+    """Whether every output topic matched the ride bag's expected outputs:
+    within a timing window played at its pace, sample for sample in
+    lockstep; the count and each topic off are printed."""
+    if realtime:
         reports = compare_bags(ride, actual, window_s=RECORDED_WINDOW_S)
         how = "within a timing window"
     else:
@@ -257,9 +259,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     for report in failed:
         note = f"; {report.note}" if report.note else ""
         print(f"  {report.topic}: {report.mismatches} of {report.compared} samples off{note}")
-    rep = replay(ride)
-    outside = (np.array(rep.tick_times_s), np.array(rep.extrapolated, dtype=np.float64))
-    rows = phase_table(ride, actual, outside)
+    return not failed
+
+
+def _print_phases(rows: list[dict[str, Any]]) -> None:
     print()
     print(
         f"{'phase':<16} {'time s':>7} {'mean eff %':>10} {'in kJ':>9} {'out kJ':>9} {'lost kJ':>8} "
@@ -272,9 +275,30 @@ def main(argv: Sequence[str] | None = None) -> int:
             f"{float(r['energy_lost_J']) / 1e3:8.3f} {r['peak_tight_tension_N']:10.1f} "
             f"{r['outside_envelope_s']:9.2f}"
         )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = _build_parser()
+    args = parser.parse_args(argv)
+    rate = args.rate if args.rate is not None else (1.0 if args.realtime else 1e9)
+    if not 1e-3 <= rate <= 1e9:
+        parser.error("--rate must be within 1e-3 to 1e9")
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    record = out / "ride_record.mcap"
+    ride = read_bag(args.bag)
+    print(f"ride: {args.bag}, {ride.duration_s:.1f} s; starting chain_drive_node on sim time ...", flush=True)
+    if not _record_ride(Path(args.bag), record, rate, args.realtime):
+        return 2
+    actual = read_bag(record)
+    print(f"recorded {len(actual.messages)} output messages to {record}\n")
+    matched = _print_comparison(ride, actual, args.realtime)
+    rep = replay(ride)
+    outside = (np.array(rep.tick_times_s), np.array(rep.extrapolated, dtype=np.float64))
+    _print_phases(phase_table(ride, actual, outside))
     written_png(ride_figure(ride, actual), str(out / "ride.png"))
     print(f"\nplot: {out / 'ride.png'}")
-    return 1 if failed else 0
+    return 0 if matched else 1
 
 
 if __name__ == "__main__":

@@ -58,6 +58,90 @@ def _streams(
     return inputs, changes, expected
 
 
+class _ReplayInputs:
+    """The bag's inputs and parameter changes, applied up to each tick as
+    the node applies them: an input the model refuses is counted and the
+    last one held; a parameter change it refuses is a warning on the bag."""
+
+    def __init__(
+        self,
+        bag: Bag,
+        sim: ChainSimulator,
+        params: ChainParams,
+        inputs: list[tuple[int, str, float]],
+        changes: list[tuple[int, dict[str, object]]],
+    ) -> None:
+        self.bag = bag
+        self.sim = sim
+        self.params = params
+        self.inputs = inputs
+        self.changes = changes
+        self.held = {"/engine/speed": 0.0, "/engine/torque": 0.0}
+        self.rejected: dict[str, list[str]] = {topic: [] for topic in self.held}
+        self._i = self._c = 0
+
+    def advance_to(self, tick_ns: int) -> None:
+        """Take every input, then every parameter change, at or before ``tick_ns``."""
+        inputs, changes = self.inputs, self.changes
+        while self._i < len(inputs) and inputs[self._i][0] <= tick_ns:
+            _, topic, value = inputs[self._i]
+            model = self.sim.model
+            error = model.speed_error(value) if topic == "/engine/speed" else model.torque_error(value)
+            if error is None:
+                self.held[topic] = value
+            else:
+                self.rejected[topic].append(error)
+            self._i += 1
+        while self._c < len(changes) and changes[self._c][0] <= tick_ns:
+            t, values = changes[self._c]
+            try:
+                self.params = self.params.with_values(values)
+                self.sim.set_model(ChainModel(self.params))
+            except ParameterError as exc:
+                self.bag.warnings.append(f"{self.bag.path}: parameter change at {t * 1e-9:.3f} s rejected: {exc}")
+            self._c += 1
+
+    def warn_rejected(self) -> None:
+        """One warning on the bag for each input topic with refused values."""
+        for topic, errors in self.rejected.items():
+            if errors:
+                self.bag.warnings.append(
+                    f"{self.bag.path}: {len(errors)} inputs on {self.bag.recorded_name(topic)} refused, "
+                    f"as the node refuses them ({errors[0]})"
+                )
+
+
+@dataclass
+class _OutputComparison:
+    """The replay's outputs against the bag's expected ones, tick by tick."""
+
+    rtol: float
+    atol: float
+    compared: int = 0
+    failures: int = 0
+    worst: float = 0.0
+    """The largest relative error seen."""
+    mismatches: list[str] = field(default_factory=list)
+    """The first 20 mismatches, enough to see the pattern."""
+
+    def check(self, tick_ns: int, expected: dict[str, float], outputs: dict[str, float]) -> None:
+        for topic, value in expected.items():
+            got = outputs[topic]
+            self.compared += 1
+            err = abs(got - value)
+            if err > self.atol + self.rtol * abs(value):
+                self.failures += 1
+                if self.failures <= 20:
+                    self.mismatches.append(f"{topic} at {tick_ns * 1e-9:.3f} s: expected {value!r}, replay {got!r}")
+            self.worst = max(self.worst, err / max(abs(value), 1e-300))
+
+    def listed(self) -> list[str]:
+        """The mismatches, with a count of those left out."""
+        if self.failures > len(self.mismatches):
+            return [*self.mismatches, f"... {self.failures - len(self.mismatches)} more"]
+        return self.mismatches
+
+
 def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol: float = 1e-9) -> ReplayReport:
     """A topic of another type than the node's and a message that does not
     decode are damage: left out, with a warning on the bag; so are a
@@ -66,59 +150,27 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
     params = params or base_params()
     sim = ChainSimulator(ChainModel(params))
     inputs, changes, expected = _streams(bag)
-    held = {"/engine/speed": 0.0, "/engine/torque": 0.0}
-    rejected: dict[str, list[str]] = {topic: [] for topic in held}
-    i = c = 0
+    feed = _ReplayInputs(bag, sim, params, inputs, changes)
+    comparison = _OutputComparison(rtol, atol)
     last = None
-    mismatches: list[str] = []
-    worst = 0.0
-    compared = failures = 0
     times: list[float] = []
     ticks: list[int] = []
     series: dict[str, list[float]] = {}
     outside: list[bool] = []
     for tick_ns in sorted(expected):
-        while i < len(inputs) and inputs[i][0] <= tick_ns:
-            _, topic, value = inputs[i]
-            model = sim.model
-            error = model.speed_error(value) if topic == "/engine/speed" else model.torque_error(value)
-            if error is None:
-                held[topic] = value
-            else:
-                rejected[topic].append(error)
-            i += 1
-        while c < len(changes) and changes[c][0] <= tick_ns:
-            try:
-                params = params.with_values(changes[c][1])
-                sim.set_model(ChainModel(params))
-            except ParameterError as exc:
-                bag.warnings.append(f"{bag.path}: parameter change at {changes[c][0] * 1e-9:.3f} s rejected: {exc}")
-            c += 1
+        feed.advance_to(tick_ns)
         # The step in whole nanoseconds, divided once: what the node steps by.
         dt = 0.0 if last is None else (tick_ns - last) / 1e9
         last = tick_ns
-        state = sim.step(dt, held["/engine/speed"], held["/engine/torque"])
+        state = sim.step(dt, feed.held["/engine/speed"], feed.held["/engine/torque"])
         times.append(tick_ns * 1e-9)
         ticks.append(tick_ns)
         outside.append(state.result.extrapolated)
         outputs = output_values(state)
         for topic, value in outputs.items():
             series.setdefault(topic, []).append(value)
-        for topic, value in expected[tick_ns].items():
-            got = outputs[topic]
-            compared += 1
-            err = abs(got - value)
-            if err > atol + rtol * abs(value):
-                failures += 1
-                if failures <= 20:  # enough to see the pattern
-                    mismatches.append(f"{topic} at {tick_ns * 1e-9:.3f} s: expected {value!r}, replay {got!r}")
-            worst = max(worst, err / max(abs(value), 1e-300))
-    for topic, errors in rejected.items():
-        if errors:
-            bag.warnings.append(
-                f"{bag.path}: {len(errors)} inputs on {bag.recorded_name(topic)} refused, as the node refuses them "
-                f"({errors[0]})"
-            )
-    if failures > len(mismatches):
-        mismatches.append(f"... {failures - len(mismatches)} more")
-    return ReplayReport(len(expected), compared, mismatches, worst, times, outside, ticks, series)
+        comparison.check(tick_ns, expected[tick_ns], outputs)
+    feed.warn_rejected()
+    return ReplayReport(
+        len(expected), comparison.compared, comparison.listed(), comparison.worst, times, outside, ticks, series
+    )

@@ -48,30 +48,34 @@ def params_files(argv: Sequence[str]) -> list[str]:
     return [argv[i + 1] for i, arg in enumerate(argv[:-1]) if arg == "--params-file"]
 
 
-def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int:
-    """Start rclpy and the node from ``factory``, spin it until a signal:
-    0 after a clean shutdown or a signal during start-up, 2 when a parameter
-    file or rclpy refuses the arguments, 1 when the node refuses its
-    parameters (StartupError), each said in one line."""
-    # Here, not at the top: the demos import this module for interrupt_all,
-    # and their own Ctrl-C must stop what they started.
-    from . import quiet_start
-
-    quiet_start.install()
-    files = params_files(argv)
+def _check_files(name: str, files: Sequence[str]) -> bool:
+    """Whether every parameter file reads; if not, the one-line reason is
+    said.  rcl's own parse error is a paragraph, and rcl reads a file with
+    no bound on its size or nesting: this says what is wrong first."""
     try:
-        # rcl's own parse error is a paragraph, and rcl reads a file with no
-        # bound on its size or nesting: say what is wrong in one line first.
         for path in files:
             load_yaml(path)
     except ParameterFileError as exc:
         print(f"{name}: cannot start: {exc}", file=sys.stderr)
-        return 2
+        return False
+    return True
+
+
+def _start_rclpy(name: str, argv: Sequence[str]) -> bool:
+    """Whether rclpy took the arguments; if not, the first line of its
+    error is said."""
     try:
         rclpy.init(args=list(argv))
     except Exception as exc:  # rclpy raises RCLError subclasses for bad --ros-args or parameter files
         print(f"{name}: cannot start: {str(exc).splitlines()[0]}", file=sys.stderr)
-        return 2
+        return False
+    return True
+
+
+def _construct(name: str, factory: Callable[[], Node], files: Sequence[str]) -> Node | int:
+    """The node from ``factory``, with a warning for each parameter file that
+    has no entry for it; or the exit status when it cannot be built: 1 for
+    a StartupError, 0 for a signal during construction."""
     try:
         node = factory()
         for path in files:
@@ -90,8 +94,12 @@ def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int
         # with its line, has not run yet: the same end.
         print(f"{name}: stopped during start-up", file=sys.stderr)
         return 0
-    # A signal from here on shuts the context down (rclpy's handler): the loop below does not run or ends.
-    quiet_start.spinning()
+    return node
+
+
+def _spin(node: Node) -> None:
+    """Spin ``node`` until its context is shut down, then destroy it and
+    shut rclpy down."""
     # The events executor holds a 1 kHz timer far better than the default
     # one; its spin() does not return on SIGINT/SIGTERM, spin_once() does.
     executor = EventsExecutor()
@@ -115,6 +123,27 @@ def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def run_node(name: str, factory: Callable[[], Node], argv: Sequence[str]) -> int:
+    """Start rclpy and the node from ``factory``, spin it until a signal:
+    0 after a clean shutdown or a signal during start-up, 2 when a parameter
+    file or rclpy refuses the arguments, 1 when the node refuses its
+    parameters (StartupError), each said in one line."""
+    # Here, not at the top: the demos import this module for interrupt_all,
+    # and their own Ctrl-C must stop what they started.
+    from . import quiet_start
+
+    quiet_start.install()
+    files = params_files(argv)
+    if not _check_files(name, files) or not _start_rclpy(name, argv):
+        return 2
+    node = _construct(name, factory, files)
+    if isinstance(node, int):
+        return node
+    # A signal from here on shuts the context down (rclpy's handler): the loop below does not run or ends.
+    quiet_start.spinning()
+    _spin(node)
     return 0
 
 
