@@ -1039,7 +1039,7 @@ class ChainDriveNode(TypedNode):
 
     @staticmethod
     def _set_label(p: ChainParams) -> str:
-        return f"set {p['sprocket_set']}" if p["sprocket_set"] else "custom"
+        return f"set {p.sprocket_set}" if p.sprocket_set else "custom"
 
     # -- diagnostics -------------------------------------------------------------
 
@@ -1073,9 +1073,9 @@ class ChainDriveNode(TypedNode):
     def diagnostic_status(self, now_ns: int) -> DiagnosticStatus:
         p = self._model.params
         cfg = self._config
-        hardware = str(p["sprocket_set"]) or f"custom {p.driving_teeth}/{p.driven_teeth}"
+        hardware = p.sprocket_set or f"custom {p.driving_teeth}/{p.driven_teeth}"
         kv: list[tuple[str, str]] = [
-            ("sprocket_set", str(p["sprocket_set"])),
+            ("sprocket_set", p.sprocket_set),
             ("driving_teeth", str(p.driving_teeth)),
             ("driven_teeth", str(p.driven_teeth)),
             ("ticks", str(self._ticks)),

@@ -235,7 +235,7 @@ def write_bag(scenario: Scenario, path: Path) -> dict[str, Any]:
         "ticks": len(expected),
         "energy_in_J": round(final.energy_in_J, 3),
         "energy_out_J": round(final.energy_out_J, 3),
-        "energy_lost_J": round(final.energy_lost_driving_J + final.energy_lost_driven_J, 3),
+        "energy_lost_J": round(final.energy_lost_J, 3),
         "peak_tight_tension_N": round(max(s.result.tight_tension_N for _, s, _ in expected), 3),
         "min_wheel_torque_Nm": round(min(s.wheel_torque_Nm for _, s, _ in expected), 3),
         "max_wheel_torque_Nm": round(max(s.wheel_torque_Nm for _, s, _ in expected), 3),

@@ -131,14 +131,7 @@ def write_regression_bag(path: Path, pair: tuple[int, int] = PAIRS[0]) -> dict[s
         "speed_at_chop_kmh": round(max(s.vehicle.speed_m_s for s in samples if s.time_s <= RIDE.chop_s) / KMH, 3),
         "final_gear": end.engine.gear,
         "engine_work_J": round(end.engine.engine_work_J, 3),
-        "chain_loss_J": round(
-            end.drive.energy_lost_driving_J
-            + end.drive.energy_lost_driven_J
-            + end.drive.energy_lost_damping_J
-            + end.drive.energy_lost_cush_J
-            + end.drive.energy_lost_break_J,
-            3,
-        ),
+        "chain_loss_J": round(end.drive.energy_lost_J, 3),
         "peak_tight_tension_N": round(figures.peak_tight_tension_N, 3),
         "all_finite": all(math.isfinite(f(s)) for s in samples for f in EXPECTED.values()),
     }
