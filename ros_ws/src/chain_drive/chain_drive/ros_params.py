@@ -1,5 +1,5 @@
-"""ROS 2 parameters of the node: the model's specs plus the node's own, as
-descriptors with units and ranges, and their defaults."""
+"""ROS 2 parameters of the node: the model's specs plus the node's own, and
+their defaults (their descriptors are chain_drive.descriptors')."""
 
 from __future__ import annotations
 
@@ -9,17 +9,24 @@ from typing import Any
 
 from ament_index_python.packages import get_package_share_directory
 from chain_model_py.specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParamSpec
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 
-from . import node_params
+from .descriptors import PARAMETER_TYPES, RCLPY_PARAMETERS, descriptor, to_ros_value
 from .timing import TIMING_SPECS, check_timing
 
-NODE_NAME = "chain_drive"
+__all__ = [
+    "ALL_SPECS",
+    "DEFAULTS",
+    "NODE_NAME",
+    "NODE_SPECS",
+    "PARAMETER_TYPES",
+    "RCLPY_PARAMETERS",
+    "NodeConfig",
+    "default_params_file",
+    "descriptor",
+    "to_ros_value",
+]
 
-RCLPY_PARAMETERS = frozenset({"use_sim_time", "start_type_description_service"})
-"""Parameters every rclpy node declares itself: ``ros2 param dump`` writes
-them, so a dump passed back with --params-file or ``ros2 param load`` must
-find them known.  rclpy's own descriptors and callbacks govern them."""
+NODE_NAME = "chain_drive"
 
 NODE_SPECS: dict[str, ParamSpec] = {
     **TIMING_SPECS,
@@ -136,27 +143,6 @@ class NodeConfig:
         return config
 
 
-PARAMETER_TYPES = {kind: rclpy_type.value for kind, rclpy_type in node_params.PARAMETER_TYPES.items()}
-"""Each kind's ParameterType, as a descriptor names it."""
-
-
-def descriptor(spec: ParamSpec) -> ParameterDescriptor:
-    """The parameter descriptor `ros2 param describe` shows for a spec."""
-    d = ParameterDescriptor(
-        name=spec.name,
-        type=PARAMETER_TYPES[spec.kind],
-        description=spec.describe(),
-        additional_constraints=f"unit: {spec.unit}" if spec.unit else "",
-        read_only=spec.read_only,
-    )
-    if spec.low is not None and spec.high is not None:
-        if spec.kind == "float":
-            d.floating_point_range = [FloatingPointRange(from_value=spec.low, to_value=spec.high, step=0.0)]
-        elif spec.kind == "int":
-            d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
-    return d
-
-
 def default_params_file() -> str:
     """params/chain_drive.yaml as installed in the package's share folder."""
     return os.path.join(get_package_share_directory("chain_drive"), "params", "chain_drive.yaml")
@@ -165,8 +151,3 @@ def default_params_file() -> str:
 DEFAULTS: dict[str, Any] = {**DEFAULT_VALUES, **{name: spec.default for name, spec in NODE_SPECS.items()}}
 """Every parameter's default, from the spec tables: the installed
 params/chain_drive.yaml holds the same values (it is written from them)."""
-
-
-def to_ros_value(spec: ParamSpec, value: Any) -> Any:
-    """A value in the type rclpy declares for the spec (lists for arrays)."""
-    return list(value) if spec.kind.endswith("[]") else value

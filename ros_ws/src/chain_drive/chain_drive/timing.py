@@ -25,6 +25,7 @@ double, bit for bit.
 from __future__ import annotations
 
 import bisect
+import math
 from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
@@ -36,6 +37,9 @@ LATE_STEP_PERIODS = 1.5
 many periods: 1.5 ms at 1 kHz, a margin of 1.35 on the reference graph's
 tightest explicit step limit (2.02 ms, the engine's slipping clutch; see
 ``chain-model dynamics`` for the chain's)."""
+OWN_TIMER_LATE_PERIODS = 1.0
+"""A model that sub-steps a late tick of its own timer does so in steps of at
+most this many periods."""
 NS_PER_S = 1_000_000_000
 LOCKSTEP_HISTORY = 1000
 """Outputs in lockstep keep this many ticks for a late-matched recorder
@@ -94,6 +98,24 @@ def check_timing(values: dict[str, Any]) -> None:
     error = max_step_error(float(values["max_step"]), float(values["rate_hz"]))
     if error is not None:
         raise ParameterError("max_step", error)
+
+
+def late_limit_s(dynamic: bool, lockstep: bool, rate_hz: float) -> float | None:
+    """The longest step a late tick integrates on a node's own clock, s: a
+    dynamic element integrates at most LATE_STEP_PERIODS periods (the rest is
+    lost time); a static one integrates any step, and in lockstep the clock
+    sets every step (None: no limit)."""
+    if dynamic and not lockstep:
+        return LATE_STEP_PERIODS / rate_hz
+    return None
+
+
+def substeps(dt_s: float, rate_hz: float, late_periods: float | None) -> int:
+    """How many equal sub-steps integrate a step of ``dt_s`` (s): one, unless
+    it is over ``late_periods`` periods, then steps of at most one period."""
+    if late_periods is not None and dt_s > late_periods / rate_hz:
+        return math.ceil(dt_s * rate_hz - 1e-6)
+    return 1
 
 
 def lockstep_qos(depth: int = LOCKSTEP_HISTORY) -> QoSProfile:

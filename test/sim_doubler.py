@@ -1,0 +1,66 @@
+"""A simulation node of the smallest kind, for test_sim_base: x in, 2 x out
+(gain times x), and its integral over the simulation's time; run as a
+script: ``python test/sim_doubler.py --ros-args ...``."""
+
+from __future__ import annotations
+
+from chain_drive import quiet_start  # noqa: F401  first: a signal during the imports below ends the program quietly
+
+# isort: split
+import sys
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+from chain_drive.sim import Findings, SimulationNode, Step, run, spec, spec_table, within
+from geometry_msgs.msg import TwistStamped
+
+NODE_NAME = "doubler"
+SPECS = spec_table(
+    spec("gain", 2.0, "y = gain * x", "", 0.0, 10.0),
+    spec("limit", 100.0, "x beyond +-this is rejected", "m", 1.0, 1000.0),
+)
+HELP = "usage: sim_doubler.py [--ros-args ...]\n\nx in, y = gain * x out, and y_stamped (angular.<axis>) answered.\n"
+
+
+class Doubler(SimulationNode):
+    TASK = "double"
+
+    def __init__(self) -> None:
+        super().__init__(NODE_NAME, SPECS, dynamic=False)
+        v = self.values
+        self._x = self.float_input("x", 0.0, within(lambda: -float(v["limit"]), lambda: float(v["limit"]), "m"))
+        self._p_y, self._m_y = self.float_output("y")
+        self._p_answer = self.output(TwistStamped, "y_stamped", answer=True)
+        self._m_answer = TwistStamped()
+        self._integral = 0.0
+        self._time_s = 0.0
+
+    def configure(self, values: Mapping[str, Any], startup: bool) -> None:
+        self._gain = float(values["gain"])
+
+    def validate(self, values: Mapping[str, Any]) -> None:
+        if float(values["gain"]) == 3.0:
+            raise ValueError("gain: 3 is unlucky")
+
+    def advance(self, step: Step, t_ns: int) -> None:
+        y = self._gain * self._x.value
+        for _ in range(self.ticker.substeps(step.dt_s)):
+            self._integral += y * step.dt_s
+        self._time_s += step.dt_s
+        self._m_y.data = y
+        answer = self._m_answer
+        setattr(answer.twist.angular, str(self.values["axis"]), y)
+        answer.twist.linear.x = self._time_s
+        self.publish_finite(((self._p_y, self._m_y, y), (self._p_answer, answer, y)))
+
+    def findings(self, now_ns: int) -> Findings:
+        waiting = [] if self._x.received else ["x"]
+        return Findings([("x", f"{self._x.value:g}"), ("integral", f"{self._integral:.9g}")], waiting=waiting)
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return run(NODE_NAME, Doubler, HELP, args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
