@@ -1,6 +1,8 @@
-"""A simulation node of the smallest kind, for test_sim_base: x in, 2 x out
-(gain times x), and its integral over the simulation's time; run as a
-script: ``python test/sim_doubler.py --ros-args ...``."""
+"""A simulation node of the smallest kind, for test_sim_base: x, a coupling
+u (u_stamped paces it, and is awaited in lockstep) and joint w's position
+(taken by the tick) in, y = gain * x + u + w out, and y's integral over the
+simulation's time; run as a script:
+``python test/sim_doubler.py --ros-args ...``."""
 
 from __future__ import annotations
 
@@ -19,16 +21,20 @@ SPECS = spec_table(
     spec("gain", 2.0, "y = gain * x", "", 0.0, 10.0),
     spec("limit", 100.0, "x beyond +-this is rejected", "m", 1.0, 1000.0),
 )
-HELP = "usage: sim_doubler.py [--ros-args ...]\n\nx in, y = gain * x out, and y_stamped (angular.<axis>) answered.\n"
+HELP = "usage: sim_doubler.py [--ros-args ...]\n\nx, u and w in; y = gain * x + u + w out, and answered on y_stamped.\n"
 
 
 class Doubler(SimulationNode):
     TASK = "double"
+    COUPLING = ("u", "u_stamped")
 
     def __init__(self) -> None:
         super().__init__(NODE_NAME, SPECS, dynamic=False)
         v = self.values
         self._x = self.float_input("x", 0.0, within(lambda: -float(v["limit"]), lambda: float(v["limit"]), "m"))
+        self._u = self.coupling_input(0.0, within(lambda: -10.0, lambda: 10.0, "N*m"))
+        self._w = self.held_input("w", 0.0, within(lambda: -1.0, lambda: 1.0, "rad"))
+        self.joint_input("w", lambda: "w", {"position": self._w})
         self._p_y, self._m_y = self.float_output("y")
         self._p_answer = self.output(TwistStamped, "y_stamped", answer=True)
         self._m_answer = TwistStamped()
@@ -43,7 +49,7 @@ class Doubler(SimulationNode):
             raise ValueError("gain: 3 is unlucky")
 
     def advance(self, step: Step, t_ns: int) -> None:
-        y = self._gain * self._x.value
+        y = self._gain * self._x.value + self._u.value + self._w.value
         for _ in range(self.ticker.substeps(step.dt_s)):
             self._integral += y * step.dt_s
         self._time_s += step.dt_s
@@ -55,7 +61,8 @@ class Doubler(SimulationNode):
 
     def findings(self, now_ns: int) -> Findings:
         waiting = [] if self._x.received else ["x"]
-        return Findings([("x", f"{self._x.value:g}"), ("integral", f"{self._integral:.9g}")], waiting=waiting)
+        kv = [("x", f"{self._x.value:g}"), ("u", f"{self._u.value:g}"), ("integral", f"{self._integral:.9g}")]
+        return Findings(kv, waiting=waiting)
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import math
 import sys
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 from chain_model_py.specs import ParameterError, ParamSpec
@@ -321,7 +321,7 @@ class SimulationNode(TypedNode):
         take_all((s for s in self._inputs.values() if s.subscription in self._polled), self.input_depth, now_ns)
 
     @property
-    def subscriptions(self) -> Any:
+    def subscriptions(self) -> Iterator[Subscription]:
         """The subscriptions executors serve: all but the polled inputs, which
         the tick takes itself (chain_drive.polled)."""
         polled = self._polled
