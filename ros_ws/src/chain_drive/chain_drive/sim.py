@@ -165,7 +165,6 @@ class SimulationNode(TypedNode):
         self.input_depth = MAX_INPUT_SAMPLES_PER_TICK
         self._inputs: dict[str, PolledInput] = {}
         self._polled: frozenset[Subscription] = frozenset()
-        self._held: dict[str, HeldInput] = {}
         self._awaited: list[tuple[HeldInput, StampedInput]] = []
         self._outputs: list[Publisher] = []
         self._answers: dict[Publisher, tuple[Any, int] | None] = {}
@@ -330,11 +329,9 @@ class SimulationNode(TypedNode):
     # -- inputs --------------------------------------------------------------
 
     def held_input(self, topic: str, initial: float, check: Check) -> HeldInput:
-        """An input held and checked here, counted in diagnostics; the caller
-        feeds it through :meth:`accept`."""
-        held = HeldInput(topic, initial, check)
-        self._held[topic] = held
-        return held
+        """An input held and checked here; the caller feeds it through
+        :meth:`accept` (or :meth:`vector_input`, :meth:`joint_input`)."""
+        return HeldInput(topic, initial, check)
 
     def subscribe(
         self, msg_type: type, topic: str, handler: Handler, qos: QoSProfile | int, *, raw: bool, polled: bool
@@ -360,7 +357,6 @@ class SimulationNode(TypedNode):
     def remove_input(self, topic: str) -> None:
         """Stop reading ``topic`` (an input that goes with a parameter)."""
         source = self._inputs.pop(topic, None)
-        self._held.pop(topic, None)
         if source is not None:
             self._polled = self._polled - {source.subscription}
             self.destroy_subscription(source.subscription)
@@ -377,7 +373,8 @@ class SimulationNode(TypedNode):
         return held
 
     def _awaits(self, held: HeldInput, awaited: StampedInput | None) -> None:
-        if awaited is not None and self.ticker.lockstep:
+        # Two topics may answer for one input (a twist and a joint state).
+        if awaited is not None and self.ticker.lockstep and (held, awaited) not in self._awaited:
             self._awaited.append((held, awaited))
             self.ticker.await_input(awaited)
 

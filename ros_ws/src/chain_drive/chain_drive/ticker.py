@@ -86,7 +86,7 @@ class Ticker:
 
     def await_input(self, stamped: StampedInput) -> None:
         """In lockstep, a tick also waits for ``stamped``'s sample of the tick before."""
-        if self.gate is not None:
+        if self.gate is not None and stamped not in self.gate.awaited:
             self.gate.awaited = (*self.gate.awaited, stamped)
 
     @property
