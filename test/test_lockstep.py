@@ -23,7 +23,8 @@ from chain_drive.compare import compare_bags
 from chain_drive.conductor import LockstepTicks
 from chain_drive.replay import replay
 from chain_drive.scenarios import OUTPUT_TOPICS
-from chain_drive.timing import CLOCK_QOS, LockstepGate, SimulationTime, StampedInput, Step
+from chain_drive.timing import CLOCK_QOS, LockstepGate, StampedInput
+from chain_model_py.steps import SimulationTime, Step
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from hypothesis import given
 from hypothesis import strategies as st

@@ -19,7 +19,8 @@ from builtin_interfaces.msg import Time
 from chain_drive.diagnostics import OK, STALE, WARN, Findings, verdict
 from chain_drive.held import HeldInput, within
 from chain_drive.raw_inputs import MAX_JOINT_STATE_BYTES, missing_fields, read_joint, read_vector
-from chain_drive.timing import CLOCK_QOS, NS_PER_S, awaited_qos, late_limit_s, substeps
+from chain_drive.timing import CLOCK_QOS, awaited_qos
+from chain_model_py.steps import NS_PER_S, late_limit_s, substeps
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rclpy.serialization import serialize_message

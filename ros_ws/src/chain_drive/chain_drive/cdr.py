@@ -18,9 +18,8 @@ from __future__ import annotations
 import struct
 from typing import Any
 
+from chain_model_py.steps import NS_PER_S
 from rclpy.serialization import deserialize_message
-
-from .timing import NS_PER_S
 
 CDR_LE = b"\x00\x01"
 """The encapsulation of little-endian plain CDR, what Fast DDS writes."""

@@ -18,12 +18,13 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterator, Sequence
 
+from chain_model_py.steps import NS_PER_S
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
 from .cdr import stamp_of
-from .timing import CONDUCTOR_CLOCK_DEPTH, NS_PER_S, awaited_qos, set_stamp
+from .timing import CONDUCTOR_CLOCK_DEPTH, awaited_qos, set_stamp
 
 RESEND_S = 0.5
 """A clock unanswered this long is published again."""

@@ -25,6 +25,7 @@ from chain_model_py.paramfile import read_parameter_file
 from chain_model_py.simulator import ChainState
 from chain_model_py.specs import PARAMETER_SPECS
 from chain_model_py.sprockets import SET_KEYS, resolved_values
+from chain_model_py.steps import LATE_STEP_PERIODS, SimulationTime, Step
 from chain_model_py.swingarm import SwingarmLayout, SwingarmPose, swingarm_angle_error, swingarm_pose
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
@@ -62,18 +63,7 @@ from .ros_params import (
     to_ros_value,
 )
 from .runtime import StartupError, params_files, run_node, shutting_down, user_args
-from .timing import (
-    CLOCK_QOS,
-    LATE_STEP_PERIODS,
-    LockstepGate,
-    SimulationTime,
-    StampedInput,
-    Step,
-    awaited_qos,
-    lockstep_qos,
-    set_stamp,
-    stamp_ns,
-)
+from .timing import CLOCK_QOS, LockstepGate, StampedInput, awaited_qos, lockstep_qos, set_stamp, stamp_ns
 
 OK, WARN, ERROR, STALE = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR, DiagnosticStatus.STALE)
 RCLError = _rclpy.RCLError

@@ -9,9 +9,10 @@ from typing import Any
 
 from ament_index_python.packages import get_package_share_directory
 from chain_model_py.specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParamSpec
+from chain_model_py.steps import check_step_lengths
 
 from .descriptors import PARAMETER_TYPES, RCLPY_PARAMETERS, descriptor, to_ros_value
-from .timing import TIMING_SPECS, check_timing
+from .timing import TIMING_SPECS
 
 __all__ = [
     "ALL_SPECS",
@@ -137,7 +138,7 @@ class NodeConfig:
     def from_values(cls, values: dict[str, Any]) -> NodeConfig:
         """Raises ParameterError naming the parameter."""
         config = cls(**{name: spec.check(values[name]) for name, spec in NODE_SPECS.items()})  # type: ignore[arg-type]
-        check_timing(values)
+        check_step_lengths(values)
         if config.lockstep and config.qos_profile != "reliable":
             raise ParameterError("lockstep", "needs qos_profile 'reliable': a best-effort output could lose a tick")
         return config

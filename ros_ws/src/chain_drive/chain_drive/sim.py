@@ -23,6 +23,7 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
 
 from chain_model_py.specs import ParameterError, ParamSpec
+from chain_model_py.steps import SimulationTime, Step, check_step_lengths, late_limit_s
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
@@ -45,18 +46,7 @@ from .raw_inputs import missing_fields, read_joint, read_stamp, read_vector
 from .rejections import Rejections
 from .runtime import StartupError, run_node, shutting_down, user_args
 from .ticker import Ticker
-from .timing import (
-    TIMING_SPECS,
-    SimulationTime,
-    StampedInput,
-    Step,
-    awaited_qos,
-    check_timing,
-    late_limit_s,
-    lockstep_qos,
-    set_stamp,
-    stamp_ns,
-)
+from .timing import TIMING_SPECS, StampedInput, awaited_qos, lockstep_qos, set_stamp, stamp_ns
 
 __all__ = [
     "BASE_SPECS",
@@ -245,7 +235,7 @@ class SimulationNode(TypedNode):
     def check_values(self, values: Mapping[str, Any]) -> None:
         """The base's rules (timing, choices), then :meth:`validate`'s."""
         try:
-            check_timing(dict(values))
+            check_step_lengths(dict(values))
         except ParameterError as exc:
             raise ValueError(f"{exc.key}: {exc.message}") from None
         for key, s in self.specs.items():

@@ -8,6 +8,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from chain_model_py.messages import brief
+from chain_model_py.steps import LATE_STEP_PERIODS, OWN_TIMER_LATE_PERIODS, SimulationTime, Step, substeps
 from rclpy.node import Node
 from rclpy.subscription import Subscription
 from rclpy.timer import Timer
@@ -15,16 +16,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 
 from .cdr import stamp_of
 from .runtime import shutting_down
-from .timing import (
-    CLOCK_QOS,
-    LATE_STEP_PERIODS,
-    OWN_TIMER_LATE_PERIODS,
-    LockstepGate,
-    SimulationTime,
-    StampedInput,
-    Step,
-    substeps,
-)
+from .timing import CLOCK_QOS, LockstepGate, StampedInput
 
 TickHandler = Callable[[Step, int, int | None], None]
 """A tick: the step, the tick's time (ns: the node's clock, or the /clock

@@ -25,22 +25,17 @@ double, bit for bit.
 from __future__ import annotations
 
 import bisect
-import math
 from collections.abc import Callable, Sequence
-from typing import Any, NamedTuple
+from typing import Any
 
-from chain_model_py.specs import ParameterError, ParamSpec
+from chain_model_py.specs import ParamSpec
+from chain_model_py.steps import (
+    NS_PER_S,
+    SimulationTime,
+    Step,
+)
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-LATE_STEP_PERIODS = 1.5
-"""A late tick of a dynamic model on its own clock integrates at most this
-many periods: 1.5 ms at 1 kHz, a margin of 1.35 on the reference graph's
-tightest explicit step limit (2.02 ms, the engine's slipping clutch; see
-``chain-model dynamics`` for the chain's)."""
-OWN_TIMER_LATE_PERIODS = 1.0
-"""A model that sub-steps a late tick of its own timer does so in steps of at
-most this many periods."""
-NS_PER_S = 1_000_000_000
 LOCKSTEP_HISTORY = 1000
 """Outputs in lockstep keep this many ticks for a late-matched recorder
 (transient local): a reader whose match the writer learns of a moment
@@ -84,40 +79,6 @@ TIMING_SPECS: dict[str, ParamSpec] = {
 }
 
 
-def max_step_error(max_step_s: float, rate_hz: float) -> str | None:
-    """Why ``max_step_s`` cannot run at ``rate_hz``: under two periods every
-    tick would be a jump and nothing would ever be stepped."""
-    least = 2.0 / rate_hz
-    if max_step_s < least:
-        return f"{max_step_s:g} s is under two tick periods (2 / rate_hz = {least:g} s): every step would be dropped"
-    return None
-
-
-def check_timing(values: dict[str, Any]) -> None:
-    """Raise ParameterError for timing values that cannot run together."""
-    error = max_step_error(float(values["max_step"]), float(values["rate_hz"]))
-    if error is not None:
-        raise ParameterError("max_step", error)
-
-
-def late_limit_s(dynamic: bool, lockstep: bool, rate_hz: float) -> float | None:
-    """The longest step a late tick integrates on a node's own clock, s: a
-    dynamic element integrates at most LATE_STEP_PERIODS periods (the rest is
-    lost time); a static one integrates any step, and in lockstep the clock
-    sets every step (None: no limit)."""
-    if dynamic and not lockstep:
-        return LATE_STEP_PERIODS / rate_hz
-    return None
-
-
-def substeps(dt_s: float, rate_hz: float, late_periods: float | None) -> int:
-    """How many equal sub-steps integrate a step of ``dt_s`` (s): one, unless
-    it is over ``late_periods`` periods, then steps of at most one period."""
-    if late_periods is not None and dt_s > late_periods / rate_hz:
-        return math.ceil(dt_s * rate_hz - 1e-6)
-    return 1
-
-
 def lockstep_qos(depth: int = LOCKSTEP_HISTORY) -> QoSProfile:
     """The outputs' QoS in lockstep: reliable, and transient local so that
     a recorder matched late still receives the first ticks."""
@@ -158,115 +119,6 @@ def stamp_ns(stamp: Any) -> int:
 def set_stamp(stamp: Any, t_ns: int) -> None:
     """Write ``t_ns`` into a builtin_interfaces/Time."""
     stamp.sec, stamp.nanosec = divmod(t_ns, NS_PER_S)
-
-
-class Step(NamedTuple):
-    """What one tick integrates."""
-
-    dt_s: float
-    """The step, s (0 at the first tick and across a jump)."""
-    lost_s: float
-    """Elapsed time not integrated at this tick (a late tick's excess), s."""
-    jump: str
-    """'' or what jumped ('back by 0.5 s', 'forward by 3 s')."""
-
-
-class SimulationTime:
-    """The time a node has integrated and what it has not: the one home of
-    the step-length rules.
-
-    ``time_ns`` is the simulation's time, the stamp of the node's outputs:
-    the clock's time while nothing is lost, behind it by the lost time
-    otherwise (re-joined at a jump)."""
-
-    def __init__(self, max_step_s: float, late_limit_s: float | None = None) -> None:
-        self.max_step_s = max_step_s
-        self.late_limit_ns = None if late_limit_s is None else round(late_limit_s * NS_PER_S)
-        self.reset()
-
-    def reset(self) -> None:
-        self.last_ns: int | None = None
-        """The clock (or stamp) at the last tick."""
-        self.time_ns = 0
-        self.ticks = 0
-        self.lost_s = 0.0
-        self.late_ticks = 0
-        self.jumps_back = 0
-        self.jumps_forward = 0
-        self.jumps_since_report: list[str] = []
-
-    def configure(self, max_step_s: float, late_limit_s: float | None) -> None:
-        """New limits between ticks (a parameter change)."""
-        self.max_step_s = max_step_s
-        self.late_limit_ns = None if late_limit_s is None else round(late_limit_s * NS_PER_S)
-
-    def restart(self) -> None:
-        """The next tick is a first one (a new time source): nothing is
-        stepped across the switch, and it is not counted as a jump."""
-        self.last_ns = None
-
-    def advance(self, now_ns: int) -> Step:
-        """A tick of the node's own clock at ``now_ns``."""
-        last = self.last_ns
-        self.last_ns = now_ns
-        self.ticks += 1
-        if last is None:
-            self.time_ns = now_ns
-            return Step(0.0, 0.0, "")
-        gap = now_ns - last
-        jump = self._jump(gap)
-        if jump:
-            self.time_ns = now_ns
-            return Step(0.0, 0.0, jump)
-        limit = self.late_limit_ns
-        if limit is not None and gap > limit:
-            self.late_ticks += 1
-            lost = (gap - limit) / NS_PER_S
-            self.lost_s += lost
-            self.time_ns += limit
-            return Step(limit / NS_PER_S, lost, "")
-        self.time_ns += gap
-        return Step(gap / NS_PER_S, 0.0, "")
-
-    def follow(self, t_ns: int) -> Step:
-        """A tick at a time someone else set (a partner's stamp, a /clock
-        tick): stepped as long as it says, nothing lost, jumps as on the
-        own clock."""
-        last = self.last_ns
-        self.last_ns = t_ns
-        self.time_ns = t_ns
-        self.ticks += 1
-        if last is None:
-            return Step(0.0, 0.0, "")
-        gap = t_ns - last
-        jump = self._jump(gap)
-        return Step(0.0, 0.0, jump) if jump else Step(gap / NS_PER_S, 0.0, "")
-
-    def _jump(self, gap_ns: int) -> str:
-        if gap_ns < 0:
-            self.jumps_back += 1
-            jump = f"back by {-gap_ns / NS_PER_S:.3g} s"
-        elif gap_ns > self.max_step_s * NS_PER_S:
-            self.jumps_forward += 1
-            jump = f"forward by {gap_ns / NS_PER_S:.3g} s"
-        else:
-            return ""
-        self.jumps_since_report.append(jump)
-        return jump
-
-    def behind_s(self, clock_ns: int) -> float:
-        """How far the simulation's time is behind ``clock_ns``, s."""
-        return (clock_ns - self.time_ns) / NS_PER_S if self.last_ns is not None else 0.0
-
-    def diagnostic_values(self, clock_ns: int) -> list[tuple[str, str]]:
-        return [
-            ("sim_time_s", f"{self.time_ns / NS_PER_S:.9g}"),
-            ("lost_s", f"{self.lost_s:.6g}"),
-            ("late_ticks", str(self.late_ticks)),
-            ("behind_clock_s", f"{self.behind_s(clock_ns):.6g}"),
-            ("clock_jumps_back", str(self.jumps_back)),
-            ("clock_jumps_forward", str(self.jumps_forward)),
-        ]
 
 
 class StampedInput:

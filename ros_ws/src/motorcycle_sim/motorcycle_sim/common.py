@@ -17,20 +17,9 @@ from chain_drive.cdr import stamp_of, vector_component
 from chain_drive.input_types import InputTypeWatch
 from chain_drive.node_params import ParameterTypeError, TypedNode, kind_of
 from chain_drive.runtime import StartupError, run_node, shutting_down, user_args
-from chain_drive.timing import (
-    CLOCK_QOS,
-    LATE_STEP_PERIODS,
-    TIMING_SPECS,
-    LockstepGate,
-    SimulationTime,
-    StampedInput,
-    Step,
-    awaited_qos,
-    check_timing,
-    lockstep_qos,
-    set_stamp,
-)
+from chain_drive.timing import CLOCK_QOS, TIMING_SPECS, LockstepGate, StampedInput, awaited_qos, lockstep_qos, set_stamp
 from chain_model_py.specs import ParameterError, ParamSpec
+from chain_model_py.steps import LATE_STEP_PERIODS, SimulationTime, Step, check_step_lengths
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
@@ -421,7 +410,7 @@ class SimNode(TypedNode):
     def _check_step(values: dict[str, Any]) -> None:
         """The timing values (chain_drive.timing's rules) and the axis."""
         try:
-            check_timing(values)
+            check_step_lengths(values)
         except ParameterError as exc:
             raise ValueError(f"{exc.key}: {exc.message}") from None
         if values["axis"] not in AXES:
