@@ -11,8 +11,9 @@ neither sprocket gains energy.
 The continuation is the eight rules of docs/model.md ("Outside the fitted
 envelope"): held torque, efficiency limits, loss share, low-power blend,
 power direction (LossyGear's rule when the wheel drives), loss split and
-the slack torque floor.  :meth:`ChainModel.evaluate` takes them as numbered
-steps; :meth:`ChainModel._evaluate_block` mirrors it on arrays.
+the slack torque floor.  They are written once, in :mod:`.continuation`;
+:meth:`ChainModel.evaluate` applies them to one operating point and
+:meth:`ChainModel.evaluate_array` to arrays of them.
 
 ``tight_tension_N`` is the loaded span and ``slack_tension_N`` the unloaded
 one, whichever strand that is; ``tension_efficiency`` is eq. 3's
@@ -29,13 +30,36 @@ import numpy as np
 import numpy.typing as npt
 
 from . import geometry
+from .continuation import (
+    ARRAY,
+    BACK_DRIVEN,
+    DRIVEN_TEETH_OUTSIDE,
+    DRIVING_TEETH_OUTSIDE,
+    EFFICIENCY_CEILING,
+    EFFICIENCY_FLOOR,
+    EXTRAPOLATED_MASK,
+    LIMITED_MASK,
+    LOSS_SHARE_LIMITED,
+    LOW_POWER_BLEND,
+    MAP_EDGE,
+    REVERSE,
+    SCALAR,
+    SLACK_TORQUE_FLOOR,
+    SPEED_ABOVE_ENVELOPE,
+    TORQUE_BELOW_ENVELOPE,
+    held_torque,
+    limited_efficiency,
+    loss_share,
+    low_power_blend,
+    power_direction,
+    slack_torque,
+)
 from .efficiency import (
     efficiency_offset_percent,
     efficiency_percent,
     reduced_tension_efficiency_coefficients,
     teeth_angle_difference_rad,
     tension_efficiency_coefficients,
-    tension_loss,
 )
 from .efficiency_map import EfficiencyMap
 from .parameters import ChainParams, Continuation, Envelope
@@ -49,23 +73,32 @@ from .tension import (
 
 FloatArray = npt.NDArray[np.float64]
 
-# Flags: why a result is extrapolated (outside the fitted envelope) ...
-DRIVING_TEETH_OUTSIDE = 1 << 0
-DRIVEN_TEETH_OUTSIDE = 1 << 1
-TORQUE_BELOW_ENVELOPE = 1 << 2
-SPEED_ABOVE_ENVELOPE = 1 << 3
-REVERSE = 1 << 4
-BACK_DRIVEN = 1 << 5
-MAP_EDGE = 1 << 6
-# ... or limited (the continuation changed what the equations give).
-SLACK_TORQUE_FLOOR = 1 << 7
-EFFICIENCY_CEILING = 1 << 8
-EFFICIENCY_FLOOR = 1 << 9
-LOSS_SHARE_LIMITED = 1 << 10
-LOW_POWER_BLEND = 1 << 11
-
-EXTRAPOLATED_MASK = (1 << 7) - 1
-LIMITED_MASK = ((1 << 12) - 1) & ~EXTRAPOLATED_MASK
+# The flags are the model's public vocabulary; they live with the rules that set them.
+__all__ = [
+    "BACK_DRIVEN",
+    "DRIVEN_TEETH_OUTSIDE",
+    "DRIVING_TEETH_OUTSIDE",
+    "EFFICIENCY_CEILING",
+    "EFFICIENCY_FLOOR",
+    "EXTRAPOLATED_MASK",
+    "LIMITED_MASK",
+    "LOSS_SHARE_LIMITED",
+    "LOW_POWER_BLEND",
+    "MAP_EDGE",
+    "REVERSE",
+    "SLACK_TORQUE_FLOOR",
+    "SPEED_ABOVE_ENVELOPE",
+    "TORQUE_BELOW_ENVELOPE",
+    "ChainArrays",
+    "ChainModel",
+    "ChainResult",
+    "NoteTable",
+    "friction_torque_Nm_array",
+    "load_efficiency_map",
+    "note_table",
+    "notes_for",
+    "tabulate_efficiency",
+]
 
 NoteTable = tuple[tuple[int, str], ...]
 
@@ -131,6 +164,25 @@ class ChainResult(NamedTuple):
         """Why the result is extrapolated or limited, one sentence each."""
         return notes_for(self.flags, self.note_table)
 
+    @property
+    def span_tensions(self) -> tuple[float, float]:
+        """(upper, lower) span tensions, N: the upper span is the tight one
+        when the driving torque is forward (torque_Nm >= 0), the lower one
+        under engine braking, whichever way the chain runs."""
+        if self.torque_Nm >= 0.0:
+            return self.tight_tension_N, self.slack_tension_N
+        return self.slack_tension_N, self.tight_tension_N
+
+    @property
+    def upper_tension_N(self) -> float:
+        """Tension of the upper span, N (see :attr:`span_tensions`)."""
+        return self.tight_tension_N if self.torque_Nm >= 0.0 else self.slack_tension_N
+
+    @property
+    def lower_tension_N(self) -> float:
+        """Tension of the lower span, N (see :attr:`span_tensions`)."""
+        return self.slack_tension_N if self.torque_Nm >= 0.0 else self.tight_tension_N
+
 
 class ChainArrays(NamedTuple):
     """:class:`ChainResult` for many operating points.  The stored fields are
@@ -178,6 +230,22 @@ class ChainArrays(NamedTuple):
         return friction_torque_Nm_array(self.driven_loss_power_W, np.abs(self.wheel_speed_rad_s))
 
     @property
+    def span_tensions(self) -> tuple[FloatArray, FloatArray]:
+        """(upper, lower) span tensions, N, point by point as
+        :attr:`ChainResult.span_tensions`."""
+        tight, slack = self.tight_tension_N, self.slack_tension_N
+        forward = self.torque_Nm >= 0.0
+        return np.where(forward, tight, slack), np.where(forward, slack, tight)
+
+    @property
+    def upper_tension_N(self) -> FloatArray:
+        return self.span_tensions[0]
+
+    @property
+    def lower_tension_N(self) -> FloatArray:
+        return self.span_tensions[1]
+
+    @property
     def extrapolated(self) -> npt.NDArray[np.bool_]:
         mask: npt.NDArray[np.bool_] = (self.flags & EXTRAPOLATED_MASK) != 0
         return mask
@@ -189,6 +257,7 @@ class ChainArrays(NamedTuple):
 
 
 _COMPUTED_FLOATS = 7  # efficiency .. driving_loss_power_W
+_new_result = tuple.__new__
 
 
 def friction_torque_Nm_array(loss_power_W: FloatArray, speed_rad_s: FloatArray) -> FloatArray:
@@ -258,7 +327,20 @@ class ChainModel:
         self.center_distance_m = geometry.center_distance_m(params.chain_links, n1, n2, pitch)
         self.velocity_ratio = geometry.velocity_ratio(n1, n2)
         self._inv_velocity_ratio = 1.0 / self.velocity_ratio
+        self._efficiency_terms(params, efficiency_map)
 
+        ts = params.slack_tension
+        self._ts_n = ts.n
+        # A Python float: numpy's scalar arithmetic would double the step's cost.
+        self._ts_a = float(slack_speed_coefficient(ts.a, n1))
+        self._ts_b = ts.b
+        self._ts_c = ts.c
+        self._ts_teeth = n1 - ts.d
+        self._continuation_terms(params)
+
+    def _efficiency_terms(self, params: ChainParams, efficiency_map: EfficiencyMap | None) -> None:
+        """The teeth terms of eq. 8 (or the map and its shift) and k1, k2 of eq. 11."""
+        n1, n2 = params.driving_teeth, params.driven_teeth
         n1_ref, n2_ref = params.reference_driving_teeth, params.reference_driven_teeth
         eff, options = params.efficiency, params.model
         a1, a2 = (eff.a, eff.a) if options.teeth_coefficient_form == "shared" else (eff.a1, eff.a2)
@@ -283,14 +365,10 @@ class ChainModel:
         else:
             self.k1, self.k2 = tension_efficiency_coefficients(te.c01, te.c1, te.c2, te.c02, te.c3, te.c4, n1, n2)
 
-        ts = params.slack_tension
-        self._ts_n = ts.n
-        # A Python float: numpy's scalar arithmetic would double the step's cost.
-        self._ts_a = float(slack_speed_coefficient(ts.a, n1))
-        self._ts_b = ts.b
-        self._ts_c = ts.c
-        self._ts_teeth = n1 - ts.d
-
+    def _continuation_terms(self, params: ChainParams) -> None:
+        """The envelope, the continuation's limits, the input limits and the
+        flags that depend on the teeth alone."""
+        n1, n2 = params.driving_teeth, params.driven_teeth
         envelope, continuation = params.envelope, params.continuation
         self.torque_min_Nm = envelope.torque_min
         self.speed_max_rad_s = envelope.speed_max
@@ -301,7 +379,7 @@ class ChainModel:
         self.slack_torque_floor_Nm = continuation.slack_torque_floor
         self.max_speed_rad_s = params.limits.max_speed
         self.max_torque_Nm = params.limits.max_torque
-        self.chordal_ripple = options.chordal_ripple
+        self.chordal_ripple = params.model.chordal_ripple
 
         flags = 0
         if not envelope.driving_teeth_min <= n1 <= envelope.driving_teeth_max:
@@ -327,14 +405,8 @@ class ChainModel:
             return None
         return self.speed_error(speed_rad_s) or self.torque_error(torque_Nm)
 
-    def _bare_efficiency(self, speed: float, torque: float) -> float:
-        """Eq. 8 (or the shifted map) as a fraction at a positive torque."""
-        if self.efficiency_map is None:
-            return efficiency_percent(self._eta_offset, self._m1, self._m2, torque, speed) * 0.01
-        return self.efficiency_map.efficiency_at(speed, torque) + self._map_shift
-
     def _bare_efficiency_array(self, speed: FloatArray, torque: FloatArray) -> FloatArray:
-        """:meth:`_bare_efficiency` on arrays."""
+        """Eq. 8 (or the shifted map) as a fraction at positive torques."""
         if self.efficiency_map is None:
             bare = efficiency_percent(self._eta_offset, self._m1, self._m2, torque, speed)
             bare *= 0.01
@@ -353,10 +425,8 @@ class ChainModel:
     def evaluate(self, speed_rad_s: float, torque_Nm: float) -> ChainResult:
         """The drive at one operating point (the scalar fast path).
 
-        Inputs must be finite (see :meth:`input_error`).  The steps are the
-        continuation rules of docs/model.md, in order and by number;
-        :meth:`_evaluate_block` mirrors them line for line on arrays.  They
-        stay in one function: a call costs a tenth of the step's budget.
+        Inputs must be finite (see :meth:`input_error`).  The continuation's
+        rules are applied in their order, by number.
         """
         flags = self.static_flags
         # Rule 6 (power direction) begins here: the equations see magnitudes.
@@ -366,82 +436,58 @@ class ChainModel:
             flags |= REVERSE
         if speed > self.speed_max_rad_s:
             flags |= SPEED_ABOVE_ENVELOPE
-        # Rule 2, held torque: eq. 8 at no less than the envelope's torque.
-        if torque < self.torque_min_Nm:
-            held_torque = self.torque_min_Nm
-            flags |= TORQUE_BELOW_ENVELOPE
+        held, flags = held_torque(SCALAR, torque, self.torque_min_Nm, flags)
+        # Rule 1, eq. 8 (or the shifted map), then rule 3.
+        if self.efficiency_map is None:
+            bare = efficiency_percent(self._eta_offset, self._m1, self._m2, held, speed) * 0.01
         else:
-            held_torque = torque
-        if self.efficiency_map is not None and not self.efficiency_map.contains(speed, held_torque):
-            flags |= MAP_EDGE
-        # Rule 1: eq. 8 (or the map).  Rule 3, efficiency limits.
-        efficiency = self._bare_efficiency(speed, held_torque)
-        if efficiency > self.efficiency_max:
-            efficiency = self.efficiency_max
-            flags |= EFFICIENCY_CEILING
-        elif efficiency < self.efficiency_min:
-            efficiency = self.efficiency_min
-            flags |= EFFICIENCY_FLOOR
-        # Rule 4, loss share: the driving sprocket's (1 - eta_T) / (1 - eta) (eq. 9), in [0, 1].
+            bare = self.efficiency_map.efficiency_at(speed, held) + self._map_shift
+            if not self.efficiency_map.contains(speed, held):
+                flags |= MAP_EDGE
+        efficiency, flags = limited_efficiency(SCALAR, bare, self.efficiency_min, self.efficiency_max, flags)
         loss_fraction = 1.0 - efficiency
-        share = tension_loss(self.k1, self.k2, efficiency) / loss_fraction
-        if share < 0.0:
-            share = 0.0
-            flags |= LOSS_SHARE_LIMITED
-        elif share > 1.0:
-            share = 1.0
-            flags |= LOSS_SHARE_LIMITED
-        # Rule 5, low-power blend: the loss fraction goes to zero with a smoothstep.
+        share, flags = loss_share(SCALAR, self.k1, self.k2, efficiency, loss_fraction, flags)
         power = speed_rad_s * torque_Nm
         power_magnitude = power if power >= 0.0 else -power
-        if power_magnitude < self.power_threshold_W:
-            x = power_magnitude * self._inv_power_threshold
-            loss_fraction *= x * x * (3.0 - 2.0 * x)
-            flags |= LOW_POWER_BLEND
+        loss_fraction, flags = low_power_blend(
+            SCALAR, loss_fraction, power_magnitude, self.power_threshold_W, self._inv_power_threshold, flags
+        )
         transmitted = 1.0 - loss_fraction
-        # Rule 6, power direction: back-driven, the efficiency applies on the engine side.
-        if power >= 0.0:
-            loss_per_input = loss_fraction
-            torque_factor = transmitted
-            tension_efficiency = 1.0 - share * loss_per_input
-        else:
+        torque_factor, tension_efficiency, lost, driving_lost, back_driven = power_direction(
+            SCALAR, power, power_magnitude, loss_fraction, transmitted, share
+        )
+        if back_driven:
             flags |= BACK_DRIVEN
-            loss_per_input = loss_fraction / transmitted
-            torque_factor = 1.0 / transmitted
-            tension_efficiency = 1.0 + share * loss_per_input
-        # Rule 7, loss split: (1 - eta_T) : (eta_T - eta) between the sprockets (eq. 5, 6).
-        lost = power_magnitude * loss_per_input
-        driving_lost = share * lost
-        # Rule 8, slack torque floor: eq. 12 at no less than the floor.
-        if torque < self.slack_torque_floor_Nm:
-            slack_torque = self.slack_torque_floor_Nm
-            flags |= SLACK_TORQUE_FLOOR
-        else:
-            slack_torque = torque
-        slack = slack_tension_N(slack_torque, speed, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth)
+        slack_torque_Nm, flags = slack_torque(SCALAR, torque, self.slack_torque_floor_Nm, flags)
+        slack = slack_tension_N(slack_torque_Nm, speed, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth)
         ideal = ideal_tension_N(torque, self.driving_pitch_radius_m)
-        return ChainResult(
-            speed_rad_s,
-            torque_Nm,
-            transmitted,
-            tension_efficiency,
-            slack,
-            tight_tension_N(slack, tension_efficiency, ideal),
-            ideal,
-            torque_factor * torque_Nm * self._inv_velocity_ratio,  # eq. 2 (and its mirror when back-driven)
-            speed_rad_s * self.velocity_ratio,
-            power_magnitude + lost if power < 0.0 else power_magnitude,
-            power_magnitude if power < 0.0 else power_magnitude - lost,
-            lost,
-            driving_lost,
-            lost - driving_lost,
-            # Eq. 5, 6: each sprocket's loss over its own speed, zero where that
-            # is zero (a speed of 5e-324 rad/s makes a wheel speed of 0), as
-            # friction_torque_Nm_array.
-            driving_lost / speed if speed > 0.0 else 0.0,
-            (lost - driving_lost) / wheel_speed if (wheel_speed := speed * self.velocity_ratio) > 0.0 else 0.0,
-            flags,
-            self.note_table,
+        wheel_speed = speed * self.velocity_ratio
+        # NamedTuple's own __new__ would bind 18 parameters: a sixth of the step.
+        return _new_result(
+            ChainResult,
+            (
+                speed_rad_s,
+                torque_Nm,
+                transmitted,
+                tension_efficiency,
+                slack,
+                tight_tension_N(slack, tension_efficiency, ideal),
+                ideal,
+                torque_factor * torque_Nm * self._inv_velocity_ratio,  # eq. 2 (and its mirror when back-driven)
+                speed_rad_s * self.velocity_ratio,
+                power_magnitude + lost if back_driven else power_magnitude,
+                power_magnitude if back_driven else power_magnitude - lost,
+                lost,
+                driving_lost,
+                lost - driving_lost,
+                # Eq. 5, 6: each sprocket's loss over its own speed, zero where that
+                # is zero (a speed of 5e-324 rad/s makes a wheel speed of 0), as
+                # friction_torque_Nm_array.
+                driving_lost / speed if speed > 0.0 else 0.0,
+                (lost - driving_lost) / wheel_speed if wheel_speed > 0.0 else 0.0,
+                flags,
+                self.note_table,
+            ),
         )
 
     def evaluate_array(self, speed_rad_s: npt.ArrayLike, torque_Nm: npt.ArrayLike) -> ChainArrays:
@@ -478,9 +524,8 @@ class ChainModel:
     def _evaluate_block(
         self, s: FloatArray, t: FloatArray, out: list[FloatArray], flags: npt.NDArray[np.uint16]
     ) -> None:
-        """:meth:`evaluate`'s steps on arrays, line for line under the same
-        names; the 0/1 masks blend instead of np.where, which is several
-        times slower when the mask changes from point to point."""
+        """:meth:`evaluate` on one block of arrays, written into ``out`` and
+        ``flags``, which the rules update in place."""
         o_eff, o_eta_t, o_slack, o_wheel, o_in, o_loss, o_drv = out
         u16 = np.uint16
         flags[...] = self.static_flags
@@ -489,51 +534,30 @@ class ChainModel:
         torque = np.abs(t)
         flags |= (s < 0.0) * u16(REVERSE)
         flags |= (speed > self.speed_max_rad_s) * u16(SPEED_ABOVE_ENVELOPE)
-        # Rule 2, held torque: eq. 8 at no less than the envelope's torque.
-        held_torque = np.maximum(torque, self.torque_min_Nm)
-        flags |= (torque < self.torque_min_Nm) * u16(TORQUE_BELOW_ENVELOPE)
+        held, _ = held_torque(ARRAY, torque, self.torque_min_Nm, flags)
         if self.efficiency_map is not None:
-            flags |= ~self.efficiency_map.inside_array(speed, held_torque) * u16(MAP_EDGE)
-        # Rule 1: eq. 8 (or the map).  Rule 3, efficiency limits.
-        bare = self._bare_efficiency_array(speed, held_torque)
-        efficiency = np.clip(bare, self.efficiency_min, self.efficiency_max)
-        flags |= (bare > self.efficiency_max) * u16(EFFICIENCY_CEILING)
-        flags |= (bare < self.efficiency_min) * u16(EFFICIENCY_FLOOR)
+            flags |= ~self.efficiency_map.inside_array(speed, held) * u16(MAP_EDGE)
+        # Rule 1, eq. 8 (or the shifted map), then rule 3.
+        bare = self._bare_efficiency_array(speed, held)
+        efficiency, _ = limited_efficiency(ARRAY, bare, self.efficiency_min, self.efficiency_max, flags)
         loss_fraction = 1.0 - efficiency
-        # Rule 4, loss share: the driving sprocket's (1 - eta_T) / (1 - eta) (eq. 9), in [0, 1].
-        raw_share = tension_loss(self.k1, self.k2, efficiency) / loss_fraction
-        share = np.clip(raw_share, 0.0, 1.0)
-        flags |= (raw_share != share) * u16(LOSS_SHARE_LIMITED)
-        # Rule 5, low-power blend: the loss fraction goes to zero with a smoothstep.
+        share, _ = loss_share(ARRAY, self.k1, self.k2, efficiency, loss_fraction, flags)
         power = s * t
         power_magnitude = np.abs(power)
-        blend = power_magnitude < self.power_threshold_W
-        # The blend touches few points; doing it on those alone saves passes.
-        blend_at = np.flatnonzero(blend)
-        if blend_at.size:
-            x = power_magnitude[blend_at] * self._inv_power_threshold
-            loss_fraction[blend_at] *= x * x * (3.0 - 2.0 * x)
-        flags |= blend * u16(LOW_POWER_BLEND)
+        loss_fraction, _ = low_power_blend(
+            ARRAY, loss_fraction, power_magnitude, self.power_threshold_W, self._inv_power_threshold, flags
+        )
         transmitted = np.subtract(1.0, loss_fraction, out=o_eff)
-        # Rule 6, power direction: back-driven, the efficiency applies on the engine side.
-        back_driven = power < 0.0
+        torque_factor, o_eta_t[...], o_loss[...], o_drv[...], back_driven = power_direction(
+            ARRAY, power, power_magnitude, loss_fraction, transmitted, share
+        )
         flags |= back_driven * u16(BACK_DRIVEN)
-        back = back_driven.astype(np.float64)
-        loss_per_input = loss_fraction * (1.0 + back * (1.0 / transmitted - 1.0))
-        torque_factor = transmitted + back * (1.0 / transmitted - transmitted)
-        # +share*loss back-driven, -share*loss driving; at zero power both are zero.
-        np.add(1.0, np.copysign(share * loss_per_input, -power), out=o_eta_t)
-        # Rule 7, loss split: (1 - eta_T) : (eta_T - eta) between the sprockets (eq. 5, 6).
-        lost = np.multiply(power_magnitude, loss_per_input, out=o_loss)
-        np.multiply(share, lost, out=o_drv)
-        # Rule 8, slack torque floor: eq. 12 at no less than the floor.
-        slack_torque = np.maximum(torque, self.slack_torque_floor_Nm)
-        flags |= (torque < self.slack_torque_floor_Nm) * u16(SLACK_TORQUE_FLOOR)
+        slack_torque_Nm, _ = slack_torque(ARRAY, torque, self.slack_torque_floor_Nm, flags)
         o_slack[...] = slack_tension_N(
-            slack_torque, speed, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth
+            slack_torque_Nm, speed, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth
         )
         np.multiply(torque_factor * t, self._inv_velocity_ratio, out=o_wheel)  # eq. 2 (and its mirror when back-driven)
-        np.add(power_magnitude, back * lost, out=o_in)
+        np.add(power_magnitude, back_driven * o_loss, out=o_in)
 
 
 _BLOCK = 16384
