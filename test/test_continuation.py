@@ -12,7 +12,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from chain_model_py import ChainModel, ChainParams
+from chain_model_py import ChainModel, ChainParams, continuation
 from chain_model_py import model as flags
 
 from .conftest import model_for
@@ -247,3 +247,69 @@ def test_the_smallest_speed_is_finite_and_equal_in_both_paths(default_model: Cha
         value = getattr(r, name)
         assert math.isfinite(value), name
         assert getattr(arrays, name)[0] == pytest.approx(value, rel=1e-12, abs=1e-300), name
+
+
+@given(driving, driven, speeds, torques)
+def test_span_tensions_follow_the_torque_sign(n1: int, n2: int, w: float, c: float) -> None:
+    """The upper span is the tight one under forward torque and the slack
+    one under engine braking, whichever way the chain runs."""
+    r = model(n1, n2).evaluate(w, c)
+    tight_upper = (r.tight_tension_N, r.slack_tension_N)
+    assert r.span_tensions == (tight_upper if c >= 0.0 else tight_upper[::-1])
+    assert (r.upper_tension_N, r.lower_tension_N) == r.span_tensions
+    assert r.upper_tension_N >= r.lower_tension_N if c >= 0.0 else r.upper_tension_N <= r.lower_tension_N
+
+
+def test_braking_swaps_the_spans(default_model: ChainModel) -> None:
+    """Closing the throttle at speed: the same torque magnitude loads the
+    same span tension, now in the lower span."""
+    drive, braking = default_model.evaluate(500.0, 30.0), default_model.evaluate(500.0, -30.0)
+    assert braking.flags & flags.BACK_DRIVEN
+    assert braking.upper_tension_N == braking.slack_tension_N
+    assert braking.lower_tension_N == braking.tight_tension_N
+    assert drive.upper_tension_N == drive.tight_tension_N
+    assert braking.slack_tension_N == drive.slack_tension_N
+    assert braking.lower_tension_N > drive.upper_tension_N  # back-driven eta_T > 1
+    # Reverse rotation does not change which span the torque loads.
+    assert default_model.evaluate(-500.0, -30.0).span_tensions == drive.span_tensions[::-1]
+    assert default_model.evaluate(-500.0, 30.0).upper_tension_N == default_model.evaluate(-500.0, 30.0).tight_tension_N
+
+
+def test_span_tensions_on_arrays_match_the_scalar_path(default_model: ChainModel) -> None:
+    w = np.array([500.0, 500.0, -500.0, 0.0, 0.0, 300.0])
+    c = np.array([30.0, -30.0, -30.0, 0.0, -0.0, -1e-9])
+    arrays = default_model.evaluate_array(w, c)
+    upper, lower = arrays.span_tensions
+    assert np.array_equal(arrays.upper_tension_N, upper)
+    assert np.array_equal(arrays.lower_tension_N, lower)
+    for i, (wi, ci) in enumerate(zip(w.tolist(), c.tolist(), strict=True)):
+        r = default_model.evaluate(wi, ci)
+        assert upper[i] == pytest.approx(r.upper_tension_N, rel=1e-12)
+        assert lower[i] == pytest.approx(r.lower_tension_N, rel=1e-12)
+
+
+@given(
+    st.lists(st.floats(-10.0, 10.0, allow_nan=False), min_size=1, max_size=30),
+    st.lists(st.floats(0.1, 10.0), min_size=1, max_size=30),
+    st.lists(st.booleans(), min_size=1, max_size=30),
+)
+def test_scalar_and_array_ops_agree(xs: list[float], ds: list[float], masks: list[bool]) -> None:
+    """Each of the rules' branching steps gives the same flags on floats and
+    on arrays, and the same numbers: exactly for floors, clamps and the
+    blend, to rounding for the 0/1 blends of select and divide_where."""
+    k = min(len(xs), len(ds), len(masks))
+    x, d, m = np.array(xs[:k]), np.array(ds[:k]), np.array(masks[:k])
+    flags = np.zeros(k, dtype=np.uint16)
+    floor, floor_flags = continuation.ARRAY.floor(x, -1.0, flags.copy(), 1)
+    clamp, clamp_flags = continuation.ARRAY.clamp(x, -1.0, 2.0, flags.copy(), 2, 4)
+    select = continuation.ARRAY.select(m, d, x)
+    divided = continuation.ARRAY.divide_where(m, x, d)
+    scaled, scaled_flags = continuation.ARRAY.scale_where(m, x.copy(), continuation.smoothstep, d, 0.5, flags.copy(), 8)
+    s = continuation.SCALAR
+    for i in range(k):
+        xi, di, mi = xs[i], ds[i], masks[i]
+        assert (floor[i], floor_flags[i]) == s.floor(xi, -1.0, 0, 1)
+        assert (clamp[i], clamp_flags[i]) == s.clamp(xi, -1.0, 2.0, 0, 2, 4)
+        assert select[i] == pytest.approx(s.select(mi, di, xi), rel=1e-15, abs=1e-15)
+        assert divided[i] == pytest.approx(s.divide_where(mi, xi, di), rel=1e-15, abs=1e-300)
+        assert (scaled[i], scaled_flags[i]) == s.scale_where(mi, xi, continuation.smoothstep, di, 0.5, 0, 8)

@@ -78,3 +78,18 @@ def test_envelope_edge_value(default_model: ChainModel, speed: float, torque: fl
     """worked-values.md: eta is 86.4 % at 500 rad/s and 20 N*m (the edge of
     the fitted torque range, where the equations still stand)."""
     assert 100 * default_model.evaluate(speed, torque).efficiency == pytest.approx(eta_pct, abs=0.05)
+
+
+@pytest.mark.parametrize(("speed", "torque", "eta_pct", "eta_t", "slack", "tight"), REFERENCE_PAIR)
+def test_reference_pair_spans(
+    default_model: ChainModel, speed: float, torque: float, eta_pct: float, eta_t: float, slack: float, tight: float
+) -> None:
+    """In drive the worked T_t is the upper span's tension; under engine
+    braking at the same torque magnitude the worked T_s moves to the upper
+    span and the tight span, now the lower, carries more than T_t."""
+    upper, lower = default_model.evaluate(speed, torque).span_tensions
+    assert upper == pytest.approx(tight, abs=half_unit(2))
+    assert lower == pytest.approx(slack, abs=half_unit(2))
+    upper, lower = default_model.evaluate(speed, -torque).span_tensions
+    assert upper == pytest.approx(slack, abs=half_unit(2))
+    assert lower > tight

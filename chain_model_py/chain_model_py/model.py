@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import os
-from typing import NamedTuple
+from typing import NamedTuple, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -405,6 +405,14 @@ class ChainModel:
             return None
         return self.speed_error(speed_rad_s) or self.torque_error(torque_Nm)
 
+    def _map_efficiency(self, speed: float, torque: float, flags: int) -> tuple[float, int]:
+        """The shifted map's efficiency as a fraction at a positive torque, and
+        MAP_EDGE added to ``flags`` outside its grid."""
+        efficiency_map = cast(EfficiencyMap, self.efficiency_map)
+        if not efficiency_map.contains(speed, torque):
+            flags |= MAP_EDGE
+        return efficiency_map.efficiency_at(speed, torque) + self._map_shift, flags
+
     def _bare_efficiency_array(self, speed: FloatArray, torque: FloatArray) -> FloatArray:
         """Eq. 8 (or the shifted map) as a fraction at positive torques."""
         if self.efficiency_map is None:
@@ -423,17 +431,12 @@ class ChainModel:
         return eta
 
     def evaluate(self, speed_rad_s: float, torque_Nm: float) -> ChainResult:
-        """The drive at one operating point (the scalar fast path).
-
-        Inputs must be finite (see :meth:`input_error`).  The continuation's
-        rules are applied in their order, by number.
-        """
-        flags = self.static_flags
+        """The drive at one operating point, the scalar fast path: finite inputs
+        (see :meth:`input_error`), the continuation's rules in their order."""
         # Rule 6 (power direction) begins here: the equations see magnitudes.
         speed = speed_rad_s if speed_rad_s >= 0.0 else -speed_rad_s
         torque = torque_Nm if torque_Nm >= 0.0 else -torque_Nm
-        if speed_rad_s < 0.0:
-            flags |= REVERSE
+        flags = self.static_flags if speed_rad_s >= 0.0 else self.static_flags | REVERSE
         if speed > self.speed_max_rad_s:
             flags |= SPEED_ABOVE_ENVELOPE
         held, flags = held_torque(SCALAR, torque, self.torque_min_Nm, flags)
@@ -441,9 +444,7 @@ class ChainModel:
         if self.efficiency_map is None:
             bare = efficiency_percent(self._eta_offset, self._m1, self._m2, held, speed) * 0.01
         else:
-            bare = self.efficiency_map.efficiency_at(speed, held) + self._map_shift
-            if not self.efficiency_map.contains(speed, held):
-                flags |= MAP_EDGE
+            bare, flags = self._map_efficiency(speed, held, flags)
         efficiency, flags = limited_efficiency(SCALAR, bare, self.efficiency_min, self.efficiency_max, flags)
         loss_fraction = 1.0 - efficiency
         share, flags = loss_share(SCALAR, self.k1, self.k2, efficiency, loss_fraction, flags)
@@ -462,7 +463,7 @@ class ChainModel:
         slack = slack_tension_N(slack_torque_Nm, speed, self._ts_n, self._ts_a, self._ts_b, self._ts_c, self._ts_teeth)
         ideal = ideal_tension_N(torque, self.driving_pitch_radius_m)
         wheel_speed = speed * self.velocity_ratio
-        # NamedTuple's own __new__ would bind 18 parameters: a sixth of the step.
+        # NamedTuple's own __new__ binds 18 parameters by name: an eighth of the step.
         return _new_result(
             ChainResult,
             (
@@ -480,9 +481,7 @@ class ChainModel:
                 lost,
                 driving_lost,
                 lost - driving_lost,
-                # Eq. 5, 6: each sprocket's loss over its own speed, zero where that
-                # is zero (a speed of 5e-324 rad/s makes a wheel speed of 0), as
-                # friction_torque_Nm_array.
+                # Eq. 5, 6, zero at zero speed (5e-324 rad/s makes a wheel speed of 0).
                 driving_lost / speed if speed > 0.0 else 0.0,
                 (lost - driving_lost) / wheel_speed if wheel_speed > 0.0 else 0.0,
                 flags,
