@@ -246,7 +246,7 @@ def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout
         raise UsageError(f"chain-model geometry: {error}")
     r = model.evaluate(speed, torque)
     braking = r.torque_Nm < 0.0
-    upper, lower = (r.slack_tension_N, r.tight_tension_N) if braking else (r.tight_tension_N, r.slack_tension_N)
+    upper, lower = r.span_tensions
     source = f"the paper's model at {speed:g} rad/s, {torque:g} N*m" + (
         " (engine braking: the lower span is the tight one)" if braking else ""
     )

@@ -541,9 +541,7 @@ class SwingarmPose:
         """:meth:`loads` for a model result's span tensions: the upper span
         carries T_t in drive (driving torque >= 0) and T_s under engine
         braking, when the lower span is the tight one."""
-        if result.torque_Nm >= 0.0:
-            return self.loads(result.tight_tension_N, result.slack_tension_N)
-        return self.loads(result.slack_tension_N, result.tight_tension_N)
+        return self.loads(*result.span_tensions)
 
 
 def swingarm_pose(layout: SwingarmLayout, swingarm_angle_rad: float) -> SwingarmPose:
