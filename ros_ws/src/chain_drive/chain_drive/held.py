@@ -14,7 +14,7 @@ class HeldInput:
     """The latest accepted sample of an input, when it arrived (node clock,
     ns) and the header stamp it carried (0 for an unstamped one)."""
 
-    __slots__ = ("check", "header_ns", "received", "rejected", "stamp_ns", "topic", "value")
+    __slots__ = ("check", "header_ns", "received", "rejected", "source", "stamp_ns", "topic", "value")
 
     def __init__(self, topic: str, initial: float = 0.0, check: Check | None = None) -> None:
         self.topic = topic
@@ -25,6 +25,9 @@ class HeldInput:
         self.received = 0
         """Samples held so far (0: none has come, the initial value holds)."""
         self.rejected = 0
+        self.source = ""
+        """The topic of the sample held ('' before the first): an input may
+        be answered on two topics."""
 
     def hold(self, value: float, stamp_ns: int = 0, header_ns: int = 0) -> None:
         self.value = value

@@ -6,6 +6,7 @@ ahead of the timer."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterable
 from typing import Any
 
@@ -59,3 +60,22 @@ def take_all(inputs: Iterable[PolledInput], depth: int, now_ns: int) -> None:
                 break
             source.received += 1
             source.handler(taken[0], now_ns)
+
+
+class InputRates:
+    """Samples taken per second on each input since the last report."""
+
+    def __init__(self) -> None:
+        self._start_s = time.monotonic()
+        self._at_report: dict[PolledInput, int] = {}
+
+    def values(self, inputs: Iterable[PolledInput]) -> list[tuple[str, str]]:
+        """``input_rate_hz <topic>`` for each input, samples/s."""
+        period = max(time.monotonic() - self._start_s, 1e-3)
+        at = self._at_report
+        return [(f"input_rate_hz {s.topic}", f"{(s.received - at.get(s, 0)) / period:.1f}") for s in inputs]
+
+    def report_done(self, inputs: Iterable[PolledInput]) -> None:
+        """A report went out: the counts from here on."""
+        self._start_s = time.monotonic()
+        self._at_report = {s: s.received for s in inputs}

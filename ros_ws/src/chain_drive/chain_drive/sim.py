@@ -147,8 +147,9 @@ class SimulationNode(TypedNode):
     def __init__(self, name: str, specs: Mapping[str, ParamSpec], *, dynamic: bool, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.specs: dict[str, ParamSpec] = {**BASE_SPECS, **(PACED_SPECS if self.COUPLING[1] else {}), **specs}
-        self.values: dict[str, Any] = self.declare_specs()
         self.dynamic = dynamic
+        """A node whose dynamics a parameter picks may set this in :meth:`declare_specs`."""
+        self.values: dict[str, Any] = self.declare_specs()
         self.rejections = Rejections(self.get_logger())
         self.input_qos: QoSProfile | int = 10
         """The data inputs' QoS; polled ones keep ``input_depth`` samples."""
@@ -304,6 +305,16 @@ class SimulationNode(TypedNode):
                     held.hold(value, t_ns, previous_ns)
         self.advance(step, t_ns)
         self.ticks += 1
+
+    @property
+    def inputs(self) -> tuple[PolledInput, ...]:
+        """Every input subscription, polled and served, in the order made."""
+        return tuple(self._inputs.values())
+
+    @property
+    def input_types(self) -> InputTypeWatch:
+        """The publishers of the inputs' topics whose type is not the one read."""
+        return self._input_types
 
     def take_polled(self, now_ns: int) -> None:
         """Take the polled inputs' samples since the last tick."""
@@ -483,6 +494,7 @@ class SimulationNode(TypedNode):
             awaited.offer(header_ns, None if reason is not None else value)
         elif reason is None:
             held.hold(value, now_ns, header_ns)
+            held.source = topic or held.topic
         return reason is None
 
     def reject(self, topic: str, reason: str) -> None:
