@@ -33,7 +33,7 @@ from .drive_port import DrivePort
 from .kinematic_port import KinematicPort
 from .node_help import help_text
 from .polled import MAX_INPUT_SAMPLES_PER_TICK, InputRates, with_depth
-from .ros_params import ALL_SPECS, NODE_NAME
+from .ros_params import ALL_SPECS, NODE_NAME, NodeConfig
 from .runtime import params_files
 from .sim import Findings, SimulationNode, Step, run, set_stamp
 from .swingarm_port import SwingarmPort
@@ -75,6 +75,7 @@ class ChainDriveNode(SimulationNode):
         return self.chain_params.values
 
     def validate(self, values: Mapping[str, Any]) -> None:
+        """Raises ParameterError (a ValueError) naming the parameter."""
         validated(dict(values))
 
     def configure(self, values: Mapping[str, Any], startup: bool) -> None:
@@ -83,12 +84,7 @@ class ChainDriveNode(SimulationNode):
         if not startup:
             return
         config, model = self._config, self._model
-        sensor = config.qos_profile == "sensor_data"
-        qos: QoSProfile | int = qos_profile_sensor_data if sensor else config.qos_depth
-        depth = qos_profile_sensor_data.depth if sensor else config.qos_depth
-        self.input_depth = min(depth, MAX_INPUT_SAMPLES_PER_TICK)
-        self.input_qos = with_depth(qos, self.input_depth)
-        self.output_qos = lockstep_qos(config.qos_depth) if self.ticker.lockstep else qos
+        self._set_qos(config)
         self._stepped = 0
         """Ticks that stepped the model."""
         self._rates = InputRates()
@@ -107,6 +103,17 @@ class ChainDriveNode(SimulationNode):
             + self._port.startup_note
             + (", swingarm" if self._swingarm.pose is not None else "")
         )
+
+    def _set_qos(self, config: NodeConfig) -> None:
+        """qos_profile and qos_depth (read-only): the inputs keep at most
+        MAX_INPUT_SAMPLES_PER_TICK samples; in lockstep the outputs are
+        reliable and transient local."""
+        sensor = config.qos_profile == "sensor_data"
+        qos: QoSProfile | int = qos_profile_sensor_data if sensor else config.qos_depth
+        depth = qos_profile_sensor_data.depth if sensor else config.qos_depth
+        self.input_depth = min(depth, MAX_INPUT_SAMPLES_PER_TICK)
+        self.input_qos = with_depth(qos, self.input_depth)
+        self.output_qos = lockstep_qos(config.qos_depth) if self.ticker.lockstep else qos
 
     # -- parameters ------------------------------------------------------------
 
