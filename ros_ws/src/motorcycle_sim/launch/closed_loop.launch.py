@@ -17,7 +17,7 @@ import math
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from chain_drive.conductor import GRAPH_AWAITED
+from chain_drive.api import GRAPH_AWAITED
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, ExecuteProcess
 from launch.conditions import IfCondition
@@ -29,105 +29,123 @@ from motorcycle_sim.topics import RECORDED, TICK_HZ, recording_name
 
 def generate_launch_description() -> LaunchDescription:
     share = get_package_share_directory("motorcycle_sim")
-    params = os.path.join(share, "params")
-    arg = LaunchConfiguration
-    lockstep = arg("lockstep")
+    lockstep = LaunchConfiguration("lockstep")
     timing = {"use_sim_time": lockstep, "lockstep": lockstep}
     return LaunchDescription(
-        [
-            DeclareLaunchArgument("driving_teeth", default_value="16", description="countershaft sprocket teeth"),
-            DeclareLaunchArgument("driven_teeth", default_value="40", description="rear sprocket teeth"),
-            DeclareLaunchArgument(
-                "cush_stiffness", default_value="5000.0", description="cush drive stiffness, N*m/rad (0: none)"
-            ),
-            DeclareLaunchArgument(
-                "upshift_speed_rad_s",
-                default_value=str(13500 * math.pi / 30.0),
-                description="engine_sim's shift schedule: up at this crank speed, rad/s (0: the gear topic rules)",
-            ),
-            DeclareLaunchArgument(
-                "lockstep",
-                default_value="false",
-                choices=["true", "false"],
-                description="true: the nodes on sim time in lockstep, conducted by chain-bag play from rider_bag",
-            ),
-            DeclareLaunchArgument(
-                "rider_bag",
-                default_value=os.path.join(share, "bags", "closed_loop_launch.mcap"),
-                description="with lockstep:=true, the bag whose /throttle and /clutch ride the graph",
-            ),
-            DeclareLaunchArgument("record", default_value="true", description="record the graph with chain-bag"),
-            DeclareLaunchArgument(
-                "bag",
-                default_value=recording_name(),
-                description="the recording, MCAP (default: named by the launch's start, as ros2 bag record does)",
-            ),
-            Node(
-                package="chain_drive",
-                executable="chain_drive_node",
-                name="chain_drive",
-                parameters=[
-                    {
-                        "sprocket_set": "",
-                        "driving_teeth": arg("driving_teeth"),
-                        "driven_teeth": arg("driven_teeth"),
-                        "drive.mode": "coupled",
-                        "drive.cush_stiffness": arg("cush_stiffness"),
-                        **timing,
-                    }
-                ],
-                output="screen",
-            ),
-            Node(
-                package="motorcycle_sim",
-                executable="engine_sim",
-                name="engine_sim",
-                parameters=[
-                    os.path.join(params, "engine_sim.yaml"),
-                    {"upshift_speed_rad_s": arg("upshift_speed_rad_s"), **timing},
-                ],
-                output="screen",
-            ),
-            Node(
-                package="motorcycle_sim",
-                executable="vehicle_sim",
-                name="vehicle_sim",
-                parameters=[os.path.join(params, "vehicle_sim.yaml"), timing],
-                output="screen",
-            ),
-            ExecuteProcess(
-                cmd=[
-                    ExecutableInPackage("chain-bag", "chain_drive"),
-                    "record",
-                    "-o",
-                    arg("bag"),
-                    *RECORDED,
-                    # On sim time in lockstep: it then logs each message at its tick.
-                    "--ros-args",
-                    "-p",
-                    ["use_sim_time:=", lockstep],
-                ],
-                condition=IfCondition(arg("record")),
-                output="screen",
-            ),
-            ExecuteProcess(
-                cmd=[
-                    ExecutableInPackage("chain-bag", "chain_drive"),
-                    "play",
-                    arg("rider_bag"),
-                    "--lockstep",
-                    "--tick-hz",
-                    str(TICK_HZ),
-                    "--topics",
-                    "/throttle",
-                    "/clutch",
-                    "--await",
-                    *GRAPH_AWAITED,
-                    "--wait-for-subscribers",
-                    "30",
-                ],
-                condition=IfCondition(lockstep),
-                output="screen",
-            ),
-        ]
+        [*_arguments(share), *_nodes(os.path.join(share, "params"), timing), _recorder(lockstep), _conductor(lockstep)]
+    )
+
+
+def _arguments(share: str) -> list[DeclareLaunchArgument]:
+    """The launch's arguments and their defaults."""
+    return [
+        DeclareLaunchArgument("driving_teeth", default_value="16", description="countershaft sprocket teeth"),
+        DeclareLaunchArgument("driven_teeth", default_value="40", description="rear sprocket teeth"),
+        DeclareLaunchArgument(
+            "cush_stiffness", default_value="5000.0", description="cush drive stiffness, N*m/rad (0: none)"
+        ),
+        DeclareLaunchArgument(
+            "upshift_speed_rad_s",
+            default_value=str(13500 * math.pi / 30.0),
+            description="engine_sim's shift schedule: up at this crank speed, rad/s (0: the gear topic rules)",
+        ),
+        DeclareLaunchArgument(
+            "lockstep",
+            default_value="false",
+            choices=["true", "false"],
+            description="true: the nodes on sim time in lockstep, conducted by chain-bag play from rider_bag",
+        ),
+        DeclareLaunchArgument(
+            "rider_bag",
+            default_value=os.path.join(share, "bags", "closed_loop_launch.mcap"),
+            description="with lockstep:=true, the bag whose /throttle and /clutch ride the graph",
+        ),
+        DeclareLaunchArgument("record", default_value="true", description="record the graph with chain-bag"),
+        DeclareLaunchArgument(
+            "bag",
+            default_value=recording_name(),
+            description="the recording, MCAP (default: named by the launch's start, as ros2 bag record does)",
+        ),
+    ]
+
+
+def _nodes(params: str, timing: dict[str, LaunchConfiguration]) -> list[Node]:
+    """chain_drive_node (coupled), engine_sim and vehicle_sim, all on ``timing``'s clock."""
+    arg = LaunchConfiguration
+    return [
+        Node(
+            package="chain_drive",
+            executable="chain_drive_node",
+            name="chain_drive",
+            parameters=[
+                {
+                    "sprocket_set": "",
+                    "driving_teeth": arg("driving_teeth"),
+                    "driven_teeth": arg("driven_teeth"),
+                    "drive.mode": "coupled",
+                    "drive.cush_stiffness": arg("cush_stiffness"),
+                    **timing,
+                }
+            ],
+            output="screen",
+        ),
+        Node(
+            package="motorcycle_sim",
+            executable="engine_sim",
+            name="engine_sim",
+            parameters=[
+                os.path.join(params, "engine_sim.yaml"),
+                {"upshift_speed_rad_s": arg("upshift_speed_rad_s"), **timing},
+            ],
+            output="screen",
+        ),
+        Node(
+            package="motorcycle_sim",
+            executable="vehicle_sim",
+            name="vehicle_sim",
+            parameters=[os.path.join(params, "vehicle_sim.yaml"), timing],
+            output="screen",
+        ),
+    ]
+
+
+def _recorder(lockstep: LaunchConfiguration) -> ExecuteProcess:
+    """chain-bag record of the graph's topics (record:=true)."""
+    return ExecuteProcess(
+        cmd=[
+            ExecutableInPackage("chain-bag", "chain_drive"),
+            "record",
+            "-o",
+            LaunchConfiguration("bag"),
+            *RECORDED,
+            # On sim time in lockstep: it then logs each message at its tick.
+            "--ros-args",
+            "-p",
+            ["use_sim_time:=", lockstep],
+        ],
+        condition=IfCondition(LaunchConfiguration("record")),
+        output="screen",
+    )
+
+
+def _conductor(lockstep: LaunchConfiguration) -> ExecuteProcess:
+    """chain-bag play of rider_bag, conducting the graph in lockstep (lockstep:=true)."""
+    return ExecuteProcess(
+        cmd=[
+            ExecutableInPackage("chain-bag", "chain_drive"),
+            "play",
+            LaunchConfiguration("rider_bag"),
+            "--lockstep",
+            "--tick-hz",
+            str(TICK_HZ),
+            "--topics",
+            "/throttle",
+            "/clutch",
+            "--await",
+            *GRAPH_AWAITED,
+            "--wait-for-subscribers",
+            "30",
+        ],
+        condition=IfCondition(lockstep),
+        output="screen",
     )

@@ -34,10 +34,7 @@ matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt
 import rclpy
 from ament_index_python.packages import get_package_prefix, get_package_share_directory
-from chain_drive.bag import Bag, BagError, read_bag
-from chain_drive.compare import series
-from chain_drive.conductor import GRAPH_AWAITED, Conductor, LockstepError
-from chain_drive.runtime import interrupt_all
+from chain_drive.api import GRAPH_AWAITED, Bag, BagError, Conductor, LockstepError, interrupt_all, read_bag, series
 from chain_model_py.cliargs import teeth_driven, teeth_driving
 from domain_coordinator import domain_id
 from rclpy.context import Context

@@ -338,29 +338,48 @@ class EngineModel:
             self._last = self._state(self._last.drive_torque_Nm, self._last.engine_torque_Nm)
             return self._last
         i = p.ratio(self._gear)
-        je, jg = p.crank_inertia_kgm2, p.gearbox_inertia_kgm2
-        load = load_torque_Nm
         cap = clutch * p.clutch_capacity_Nm
-        w_e, w_cs = self._w_e, self._w_cs
-        t_eng = engine_torque_Nm(p, w_e, throttle)
-        slip = w_e - i * w_cs
+        t_eng = engine_torque_Nm(p, self._w_e, throttle)
+        slip = self._w_e - i * self._w_cs
         if not self._locked and slip == 0.0 and cap > 0.0:
             self._locked = True
         direction = _sign(slip)
         if self._locked:
-            acc = (i * t_eng - load) / (je * i * i + jg)
-            needed = t_eng - je * i * acc
-            if abs(needed) <= cap:
-                w_cs_new = w_cs + dt * acc
-                self._w_cs, self._w_e = w_cs_new, i * w_cs_new
-                mean_cs = 0.5 * (w_cs + w_cs_new)
-                self._engine_work += t_eng * i * mean_cs * dt
-                self._load_work += load * mean_cs * dt
-                self._last = self._state(i * t_eng, t_eng)
+            needed = self._step_locked(dt, i, t_eng, load_torque_Nm, cap)
+            if needed is None:
                 self._maybe_schedule()
                 return self._last
             self._locked = False
             direction = _sign(needed)
+        self._step_slipping(dt, i, t_eng, load_torque_Nm, cap, direction)
+        self._maybe_schedule()
+        return self._last
+
+    def _step_locked(self, dt: float, i: float, t_eng: float, load: float, cap: float) -> float | None:
+        """A step with the clutch locked (crank and countershaft as one
+        inertia, ratio ``i``) if it holds the crank torque that takes, N·m;
+        else that torque, over ``cap``, and nothing is stepped."""
+        p = self._p
+        je, jg = p.crank_inertia_kgm2, p.gearbox_inertia_kgm2
+        w_cs = self._w_cs
+        acc = (i * t_eng - load) / (je * i * i + jg)
+        needed = t_eng - je * i * acc
+        if not abs(needed) <= cap:  # a NaN too: the clutch slips
+            return needed
+        w_cs_new = w_cs + dt * acc
+        self._w_cs, self._w_e = w_cs_new, i * w_cs_new
+        mean_cs = 0.5 * (w_cs + w_cs_new)
+        self._engine_work += t_eng * i * mean_cs * dt
+        self._load_work += load * mean_cs * dt
+        self._last = self._state(i * t_eng, t_eng)
+        return None
+
+    def _step_slipping(self, dt: float, i: float, t_eng: float, load: float, cap: float, direction: float) -> None:
+        """A step with the clutch slipping, transmitting ``cap`` (N·m) in the
+        slip's ``direction``: the crank and the countershaft each on its own."""
+        p = self._p
+        je, jg = p.crank_inertia_kgm2, p.gearbox_inertia_kgm2
+        w_e, w_cs = self._w_e, self._w_cs
         t_cl = cap * direction
         w_e_new = w_e + dt * (t_eng - t_cl) / je
         w_cs_new = w_cs + dt * (i * t_cl - load) / jg
@@ -370,16 +389,19 @@ class EngineModel:
         self._clutch_loss += t_cl * (mean_e - i * mean_cs) * dt
         self._w_e, self._w_cs = w_e_new, w_cs_new
         if cap > 0.0 and direction != 0.0 and (w_e_new - i * w_cs_new) * direction <= 0.0:
-            # The slip changed sign within the step: lock at the speed that
-            # conserves the angular momentum; the kinetic energy lost is the clutch's.
-            before = self._kinetic_J()
-            w = (je * i * w_e_new + jg * w_cs_new) / (je * i * i + jg)
-            self._w_cs, self._w_e = w, i * w
-            self._locked = True
-            self._clutch_loss += before - self._kinetic_J()
+            self._lock_on_reversal(i)
         self._last = self._state(i * t_cl, t_eng)
-        self._maybe_schedule()
-        return self._last
+
+    def _lock_on_reversal(self, i: float) -> None:
+        """The slip changed sign within the step: lock at the speed that
+        conserves the angular momentum; the kinetic energy lost is the clutch's."""
+        p = self._p
+        je, jg = p.crank_inertia_kgm2, p.gearbox_inertia_kgm2
+        before = self._kinetic_J()
+        w = (je * i * self._w_e + jg * self._w_cs) / (je * i * i + jg)
+        self._w_cs, self._w_e = w, i * w
+        self._locked = True
+        self._clutch_loss += before - self._kinetic_J()
 
     def _maybe_schedule(self) -> None:
         p = self._p

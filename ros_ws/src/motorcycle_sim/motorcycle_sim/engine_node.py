@@ -10,48 +10,71 @@ from chain_drive import quiet_start  # noqa: F401  first: a signal during the im
 
 # isort: split
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
+from chain_drive.sim import Findings, SimulationNode, Step, run, spec, spec_table, within
+from geometry_msgs.msg import TwistStamped
 from std_msgs.msg import Int32
 
-from .common import SimNode, Spec, fmt, run, within
 from .engine import RPM, EngineModel, EngineParams
+from .text import awaited_coupling, fmt
 
 NODE_NAME = "engine_sim"
 _D = EngineParams()
 
-SPECS: dict[str, Spec] = {
-    "curve_speed_rad_s": Spec(
-        list(_D.curve_speed_rad_s), "full-load curve: crank speeds, strictly increasing", "rad/s"
+SPECS = spec_table(
+    spec(
+        "curve_speed_rad_s", list(_D.curve_speed_rad_s), "full-load curve: crank speeds, strictly increasing", "rad/s"
     ),
-    "curve_torque_Nm": Spec(list(_D.curve_torque_Nm), "full-load curve: net crank torque at those speeds", "N*m"),
-    "rev_limit_rad_s": Spec(
-        _D.rev_limit_rad_s, "rev limiter: fuel cut at and above this crank speed", "rad/s", 1.0, 5000.0
+    spec("curve_torque_Nm", list(_D.curve_torque_Nm), "full-load curve: net crank torque at those speeds", "N*m"),
+    spec(
+        "rev_limit_rad_s",
+        _D.rev_limit_rad_s,
+        "rev limiter: fuel cut at and above this crank speed",
+        "rad/s",
+        1.0,
+        5000.0,
     ),
-    "engine_braking_Nm_s_per_rad": Spec(
-        _D.engine_braking_Nm_s_per_rad, "closed-throttle drag per crank speed", "N*m*s/rad", 0.0, 10.0
+    spec(
+        "engine_braking_Nm_s_per_rad",
+        _D.engine_braking_Nm_s_per_rad,
+        "closed-throttle drag per crank speed",
+        "N*m*s/rad",
+        0.0,
+        10.0,
     ),
-    "crank_inertia_kgm2": Spec(_D.crank_inertia_kgm2, "crank-side inertia at the crank", "kg*m^2", 1e-5, 10.0),
-    "gearbox_inertia_kgm2": Spec(
-        _D.gearbox_inertia_kgm2, "gearbox inertia past the clutch, at the countershaft", "kg*m^2", 1e-5, 10.0
+    spec("crank_inertia_kgm2", _D.crank_inertia_kgm2, "crank-side inertia at the crank", "kg*m^2", 1e-5, 10.0),
+    spec(
+        "gearbox_inertia_kgm2",
+        _D.gearbox_inertia_kgm2,
+        "gearbox inertia past the clutch, at the countershaft",
+        "kg*m^2",
+        1e-5,
+        10.0,
     ),
-    "primary_ratio": Spec(_D.primary_ratio, "crank turns per clutch-basket turn", "", 0.1, 10.0),
-    "gear_ratios": Spec(list(_D.gear_ratios), "gearbox input turns per countershaft turn, first gear first", ""),
-    "clutch_capacity_Nm": Spec(_D.clutch_capacity_Nm, "torque the engaged clutch holds, at the crank", "N*m", 0.0, 1e5),
-    "upshift_speed_rad_s": Spec(
+    spec("primary_ratio", _D.primary_ratio, "crank turns per clutch-basket turn", "", 0.1, 10.0),
+    spec("gear_ratios", list(_D.gear_ratios), "gearbox input turns per countershaft turn, first gear first", ""),
+    spec("clutch_capacity_Nm", _D.clutch_capacity_Nm, "torque the engaged clutch holds, at the crank", "N*m", 0.0, 1e5),
+    spec(
+        "upshift_speed_rad_s",
         _D.upshift_speed_rad_s,
         "shift schedule: up at this crank speed (0: off, the gear topic rules)",
         "rad/s",
         0.0,
         5000.0,
     ),
-    "downshift_speed_rad_s": Spec(
-        _D.downshift_speed_rad_s, "shift schedule: down below this crank speed", "rad/s", 0.0, 5000.0
+    spec(
+        "downshift_speed_rad_s",
+        _D.downshift_speed_rad_s,
+        "shift schedule: down below this crank speed",
+        "rad/s",
+        0.0,
+        5000.0,
     ),
-    "initial_gear": Spec(1, "the gear at start-up, until a gear message", "", 1, 10, read_only=True),
-    "limits.max_load_torque_Nm": Spec(5000.0, "engine/load_torque beyond +-this is rejected", "N*m", 1.0, 1e6),
-}
+    spec("initial_gear", 1, "the gear at start-up, until a gear message", "", 1, 10, read_only=True),
+    spec("limits.max_load_torque_Nm", 5000.0, "engine/load_torque beyond +-this is rejected", "N*m", 1.0, 1e6),
+)
 MODEL_KEYS = tuple(k for k in SPECS if k in EngineParams().values())
 
 HELP = """usage: ros2 run motorcycle_sim engine_sim [--ros-args ...]
@@ -75,16 +98,15 @@ Parameters (ros2 param describe shows units and ranges): see params/engine_sim.y
 """
 
 
-class EngineNode(SimNode):
+class EngineNode(SimulationNode):
     TASK = "engine"
     COUPLING = ("engine/load_torque", "engine/load_wrench")
-    ANSWER = "engine/twist"
 
     _model: EngineModel
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME, SPECS)
-        v = self._values
+        super().__init__(NODE_NAME, SPECS, dynamic=False)
+        v = self.values
         self._load = self.coupling_input(
             0.0,
             within(
@@ -93,27 +115,28 @@ class EngineNode(SimNode):
         )
         self._throttle = self.float_input("throttle", 0.0, within(lambda: 0.0, lambda: 1.0, ""))
         self._clutch = self.float_input("clutch", 1.0, within(lambda: 0.0, lambda: 1.0, ""))
-        self._gear = self.held(
+        self._gear = self.held_input(
             "gear", float(v["initial_gear"]), within(lambda: 1.0, lambda: float(self._model.params.gears), "")
         )
-        self.create_subscription(Int32, "gear", self._on_gear, 10)
+        self.subscribe(Int32, "gear", self._on_gear, self.input_qos, raw=False, polled=False)
         self._p_speed, self._m_speed = self.float_output("engine/speed")
         self._p_torque, self._m_torque = self.float_output("engine/drive_torque")
         self._p_crank, self._m_crank = self.float_output("engine/crank_speed")
+        self._p_twist = self.output(TwistStamped, "engine/twist", answer=True)
         p = self._model.params
         self.get_logger().info(
             f"{p.gears} gears, primary {p.primary_ratio:g}, {float(v['rate_hz']):g} Hz"
             + (", shift schedule" if p.upshift_speed_rad_s > 0.0 else "")
         )
 
-    def _on_gear(self, msg: Int32) -> None:
-        self.accept(self._gear, float(msg.data))
+    def _on_gear(self, msg: Int32, now_ns: int) -> None:
+        self.accept(self._gear, float(msg.data), now_ns)
 
     @staticmethod
-    def _params(values: dict[str, Any]) -> EngineParams:
+    def _params(values: Mapping[str, Any]) -> EngineParams:
         return EngineParams.from_values({k: values[k] for k in MODEL_KEYS})
 
-    def _validate(self, values: dict[str, Any]) -> None:
+    def validate(self, values: Mapping[str, Any]) -> None:
         params = self._params(values)
         if values["initial_gear"] > params.gears and not hasattr(self, "_model"):
             # At start-up only: later, a shorter gearbox takes its top gear (EngineModel.set_params).
@@ -127,38 +150,43 @@ class EngineNode(SimNode):
                 f"({2.0 * float(values['rate_hz']):g}), or the step of the engine's drag diverges"
             )
 
-    def _configure(self, values: dict[str, Any], startup: bool) -> None:
-        self._validate(values)
+    def configure(self, values: Mapping[str, Any], startup: bool) -> None:
         params = self._params(values)
         if startup:
             self._model = EngineModel(params, gear=int(values["initial_gear"]))
         else:
             self._model.set_params(params)
+        # A message reused across a change of axis would keep the speed on the axis left behind.
+        self._m_twist = TwistStamped()
 
-    def _advance(self, dt: float) -> None:
+    def advance(self, step: Step, t_ns: int) -> None:
         gear = int(self._gear.value) if self._gear.received else None
         if gear is not None and gear > self._model.params.gears:
             gear = self._model.params.gears  # a held gear that fewer gear_ratios no longer allow
-        self._model.step(dt, self._load.value, self._throttle.value, gear, self._clutch.value)
+        n = self.ticker.substeps(step.dt_s)
+        for _ in range(n):
+            self._model.step(step.dt_s / n, self._load.value, self._throttle.value, gear, self._clutch.value)
+        self._publish()
 
-    def _publish(self, stamp_ns: int) -> None:
+    def _publish(self) -> None:
         s = self._model.state
         self._m_speed.data = s.countershaft_speed_rad_s
         self._m_torque.data = s.drive_torque_Nm
         self._m_crank.data = s.crank_speed_rad_s
+        setattr(self._m_twist.twist.angular, str(self.values["axis"]), s.countershaft_speed_rad_s)
         self.publish_finite(
             (
                 (self._p_speed, self._m_speed, s.countershaft_speed_rad_s),
                 (self._p_torque, self._m_torque, s.drive_torque_Nm),
                 (self._p_crank, self._m_crank, s.crank_speed_rad_s),
-                self.answer(s.countershaft_speed_rad_s, stamp_ns),
+                (self._p_twist, self._m_twist, s.countershaft_speed_rad_s),
             )
         )
 
-    def _diagnostic_values(self) -> list[tuple[str, str]]:
+    def findings(self, now_ns: int) -> Findings:
         s = self._model.state
         p = self._model.params
-        return [
+        kv = [
             ("speed_rad_s", fmt(s.countershaft_speed_rad_s)),
             ("crank_speed_rad_s", fmt(s.crank_speed_rad_s)),
             ("crank_speed_rpm", f"{s.crank_speed_rad_s / RPM:.0f}"),
@@ -175,6 +203,7 @@ class EngineNode(SimNode):
             ("clutch_loss_J", fmt(s.clutch_loss_J)),
             ("kinetic_energy_J", fmt(s.kinetic_energy_J)),
         ]
+        return Findings(kv, waiting=[] if self._load.received else [awaited_coupling(self.COUPLING)])
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -20,9 +20,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from chain_drive.bag import BagError, BagWriter
-from chain_drive.conductor import GRAPH_AWAITED
-from chain_drive.scenarios import expected_topic
+from chain_drive.api import GRAPH_AWAITED, BagError, BagWriter, expected_topic
 from std_msgs.msg import Float64
 
 from chain_model_py import ChainModel, ChainParams

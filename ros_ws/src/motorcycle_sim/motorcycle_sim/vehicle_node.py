@@ -10,37 +10,43 @@ from chain_drive import quiet_start  # noqa: F401  first: a signal during the im
 
 # isort: split
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
-from chain_drive.timing import set_stamp
+from chain_drive.sim import Findings, SimulationNode, Step, run, set_stamp, spec, spec_table, within
+from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 
-from .common import SimNode, Spec, fmt, run, within
+from .text import awaited_coupling, fmt
 from .vehicle import VehicleModel, VehicleParams
 
 NODE_NAME = "vehicle_sim"
 _D = VehicleParams()
 
-SPECS: dict[str, Spec] = {
-    "mass_kg": Spec(_D.mass_kg, "vehicle with rider", "kg", 1.0, 1e5),
-    "wheel_radius_m": Spec(_D.wheel_radius_m, "rear tyre's rolling radius", "m", 0.05, 2.0),
-    "rear_wheel_inertia_kgm2": Spec(
-        _D.rear_wheel_inertia_kgm2, "rear wheel with tyre, disc and sprocket", "kg*m^2", 0.0, 100.0
+SPECS = spec_table(
+    spec("mass_kg", _D.mass_kg, "vehicle with rider", "kg", 1.0, 1e5),
+    spec("wheel_radius_m", _D.wheel_radius_m, "rear tyre's rolling radius", "m", 0.05, 2.0),
+    spec(
+        "rear_wheel_inertia_kgm2",
+        _D.rear_wheel_inertia_kgm2,
+        "rear wheel with tyre, disc and sprocket",
+        "kg*m^2",
+        0.0,
+        100.0,
     ),
-    "front_wheel_inertia_kgm2": Spec(
-        _D.front_wheel_inertia_kgm2, "front wheel with tyre and discs", "kg*m^2", 0.0, 100.0
+    spec(
+        "front_wheel_inertia_kgm2", _D.front_wheel_inertia_kgm2, "front wheel with tyre and discs", "kg*m^2", 0.0, 100.0
     ),
-    "front_wheel_radius_m": Spec(_D.front_wheel_radius_m, "front tyre's rolling radius", "m", 0.05, 2.0),
-    "rolling_resistance_coefficient": Spec(_D.rolling_resistance_coefficient, "C_rr", "", 0.0, 1.0),
-    "drag_area_m2": Spec(_D.drag_area_m2, "CdA", "m^2", 0.0, 10.0),
-    "air_density_kg_m3": Spec(_D.air_density_kg_m3, "air density", "kg/m^3", 0.0, 2.0),
-    "grade_rad": Spec(_D.grade_rad, "road grade as an angle, + uphill", "rad", -0.5, 0.5),
-    "limits.max_hub_torque_Nm": Spec(10000.0, "wheel/torque beyond +-this is rejected", "N*m", 1.0, 1e6),
-    "limits.max_brake_torque_Nm": Spec(5000.0, "brake above this is rejected", "N*m", 0.0, 1e6),
-    "odom_frame_id": Spec("odom", "header.frame_id of vehicle/odometry"),
-    "base_frame_id": Spec("base_link", "child_frame_id of vehicle/odometry"),
-}
+    spec("front_wheel_radius_m", _D.front_wheel_radius_m, "front tyre's rolling radius", "m", 0.05, 2.0),
+    spec("rolling_resistance_coefficient", _D.rolling_resistance_coefficient, "C_rr", "", 0.0, 1.0),
+    spec("drag_area_m2", _D.drag_area_m2, "CdA", "m^2", 0.0, 10.0),
+    spec("air_density_kg_m3", _D.air_density_kg_m3, "air density", "kg/m^3", 0.0, 2.0),
+    spec("grade_rad", _D.grade_rad, "road grade as an angle, + uphill", "rad", -0.5, 0.5),
+    spec("limits.max_hub_torque_Nm", 10000.0, "wheel/torque beyond +-this is rejected", "N*m", 1.0, 1e6),
+    spec("limits.max_brake_torque_Nm", 5000.0, "brake above this is rejected", "N*m", 0.0, 1e6),
+    spec("odom_frame_id", "odom", "header.frame_id of vehicle/odometry"),
+    spec("base_frame_id", "base_link", "child_frame_id of vehicle/odometry"),
+)
 MODEL_KEYS = tuple(VehicleParams().values())
 
 HELP = """usage: ros2 run motorcycle_sim vehicle_sim [--ros-args ...]
@@ -63,16 +69,15 @@ Parameters (ros2 param describe shows units and ranges): see params/vehicle_sim.
 """
 
 
-class VehicleNode(SimNode):
+class VehicleNode(SimulationNode):
     TASK = "vehicle"
     COUPLING = ("wheel/torque", "wheel/wrench")
-    ANSWER = "hub/twist"
 
     _model: VehicleModel
 
     def __init__(self) -> None:
-        super().__init__(NODE_NAME, SPECS)
-        v = self._values
+        super().__init__(NODE_NAME, SPECS, dynamic=False)
+        v = self.values
         self._hub = self.coupling_input(
             0.0,
             within(lambda: -float(v["limits.max_hub_torque_Nm"]), lambda: float(v["limits.max_hub_torque_Nm"]), "N*m"),
@@ -85,49 +90,56 @@ class VehicleNode(SimNode):
         self._p_odom = self.output(Odometry, "vehicle/odometry")
         self._odom = Odometry()
         self._odom.pose.pose.orientation.w = 1.0
+        self._p_twist = self.output(TwistStamped, "hub/twist", answer=True)
         p = self._model.params
         self.get_logger().info(
             f"{p.mass_kg:g} kg, r {p.wheel_radius_m:g} m, CdA {p.drag_area_m2:g} m^2, {float(v['rate_hz']):g} Hz"
         )
 
-    def _validate(self, values: dict[str, Any]) -> None:
+    def validate(self, values: Mapping[str, Any]) -> None:
         VehicleParams.from_values({k: values[k] for k in MODEL_KEYS})
         for key in ("odom_frame_id", "base_frame_id"):
             if not isinstance(values[key], str):
                 raise ValueError(f"{key}: must be a string")
 
-    def _configure(self, values: dict[str, Any], startup: bool) -> None:
+    def configure(self, values: Mapping[str, Any], startup: bool) -> None:
         params = VehicleParams.from_values({k: values[k] for k in MODEL_KEYS})
         if startup:
             self._model = VehicleModel(params)
         else:
             self._model.set_params(params)
+        # A message reused across a change of axis would keep the speed on the axis left behind.
+        self._m_twist = TwistStamped()
 
-    def _advance(self, dt: float) -> None:
-        self._model.step(dt, self._hub.value, self._brake.value)
+    def advance(self, step: Step, t_ns: int) -> None:
+        n = self.ticker.substeps(step.dt_s)
+        for _ in range(n):
+            self._model.step(step.dt_s / n, self._hub.value, self._brake.value)
+        self._publish()
 
-    def _publish(self, stamp_ns: int) -> None:
+    def _publish(self) -> None:
         s = self._model.state
         odom = self._odom
-        set_stamp(odom.header.stamp, stamp_ns)
-        odom.header.frame_id = self._values["odom_frame_id"]
-        odom.child_frame_id = self._values["base_frame_id"]
+        set_stamp(odom.header.stamp, self.ticker.time.time_ns)
+        odom.header.frame_id = self.values["odom_frame_id"]
+        odom.child_frame_id = self.values["base_frame_id"]
         odom.pose.pose.position.x = s.distance_m
         odom.twist.twist.linear.x = s.speed_m_s
         self._m_hub.data = s.hub_speed_rad_s
         self._m_speed.data = s.speed_m_s
+        setattr(self._m_twist.twist.angular, str(self.values["axis"]), s.hub_speed_rad_s)
         self.publish_finite(
             (
                 (self._p_hub, self._m_hub, s.hub_speed_rad_s),
                 (self._p_speed, self._m_speed, s.speed_m_s),
                 (self._p_odom, odom, s.distance_m),
-                self.answer(s.hub_speed_rad_s, stamp_ns),
+                (self._p_twist, self._m_twist, s.hub_speed_rad_s),
             )
         )
 
-    def _diagnostic_values(self) -> list[tuple[str, str]]:
+    def findings(self, now_ns: int) -> Findings:
         s = self._model.state
-        return [
+        kv = [
             ("hub_speed_rad_s", fmt(s.hub_speed_rad_s)),
             ("speed_m_s", fmt(s.speed_m_s)),
             ("speed_km_h", f"{s.speed_m_s * 3.6:.2f}"),
@@ -141,6 +153,7 @@ class VehicleNode(SimNode):
             ("grade_energy_J", fmt(s.grade_energy_J)),
             ("kinetic_energy_J", fmt(s.kinetic_energy_J)),
         ]
+        return Findings(kv, waiting=[] if self._hub.received else [awaited_coupling(self.COUPLING)])
 
 
 def main(args: Sequence[str] | None = None) -> int:
