@@ -15,6 +15,7 @@ motorcycle-demo executable rides the same graph by a script.
 
 import math
 import os
+from typing import Any
 
 from ament_index_python.packages import get_package_share_directory
 from chain_drive.api import GRAPH_AWAITED
@@ -112,17 +113,10 @@ def _nodes(params: str, timing: dict[str, LaunchConfiguration]) -> list[Node]:
 def _recorder(lockstep: LaunchConfiguration) -> ExecuteProcess:
     """chain-bag record of the graph's topics (record:=true)."""
     return ExecuteProcess(
-        cmd=[
-            ExecutableInPackage("chain-bag", "chain_drive"),
-            "record",
-            "-o",
-            LaunchConfiguration("bag"),
-            *RECORDED,
-            # On sim time in lockstep: it then logs each message at its tick.
-            "--ros-args",
-            "-p",
-            ["use_sim_time:=", lockstep],
-        ],
+        # On sim time in lockstep: it then logs each message at its tick.
+        cmd=_chain_bag(
+            "record", "-o", LaunchConfiguration("bag"), *RECORDED, "--ros-args", "-p", ["use_sim_time:=", lockstep]
+        ),
         condition=IfCondition(LaunchConfiguration("record")),
         output="screen",
     )
@@ -131,8 +125,7 @@ def _recorder(lockstep: LaunchConfiguration) -> ExecuteProcess:
 def _conductor(lockstep: LaunchConfiguration) -> ExecuteProcess:
     """chain-bag play of rider_bag, conducting the graph in lockstep (lockstep:=true)."""
     return ExecuteProcess(
-        cmd=[
-            ExecutableInPackage("chain-bag", "chain_drive"),
+        cmd=_chain_bag(
             "play",
             LaunchConfiguration("rider_bag"),
             "--lockstep",
@@ -145,7 +138,12 @@ def _conductor(lockstep: LaunchConfiguration) -> ExecuteProcess:
             *GRAPH_AWAITED,
             "--wait-for-subscribers",
             "30",
-        ],
+        ),
         condition=IfCondition(lockstep),
         output="screen",
     )
+
+
+def _chain_bag(*args: Any) -> list[Any]:
+    """A chain-bag command line (strings and substitutions)."""
+    return [ExecutableInPackage("chain-bag", "chain_drive"), *args]

@@ -25,13 +25,13 @@ _D = EngineParams()
 
 SPECS = spec_table(
     spec(
-        "curve_speed_rad_s", list(_D.curve_speed_rad_s), "full-load curve: crank speeds, strictly increasing", "rad/s"
+        "curve_speed_rad_s", list(_D.curve_speed_rad_s), "Full-load curve: crank speeds, strictly increasing.", "rad/s"
     ),
-    spec("curve_torque_Nm", list(_D.curve_torque_Nm), "full-load curve: net crank torque at those speeds", "N*m"),
+    spec("curve_torque_Nm", list(_D.curve_torque_Nm), "Full-load curve: net crank torque at those speeds.", "N*m"),
     spec(
         "rev_limit_rad_s",
         _D.rev_limit_rad_s,
-        "rev limiter: fuel cut at and above this crank speed",
+        "Rev limiter: fuel cut at and above this crank speed.",
         "rad/s",
         1.0,
         5000.0,
@@ -39,27 +39,29 @@ SPECS = spec_table(
     spec(
         "engine_braking_Nm_s_per_rad",
         _D.engine_braking_Nm_s_per_rad,
-        "closed-throttle drag per crank speed",
+        "Closed-throttle drag per crank speed.",
         "N*m*s/rad",
         0.0,
         10.0,
     ),
-    spec("crank_inertia_kgm2", _D.crank_inertia_kgm2, "crank-side inertia at the crank", "kg*m^2", 1e-5, 10.0),
+    spec("crank_inertia_kgm2", _D.crank_inertia_kgm2, "Crank-side inertia at the crank.", "kg*m^2", 1e-5, 10.0),
     spec(
         "gearbox_inertia_kgm2",
         _D.gearbox_inertia_kgm2,
-        "gearbox inertia past the clutch, at the countershaft",
+        "Gearbox inertia past the clutch, at the countershaft.",
         "kg*m^2",
         1e-5,
         10.0,
     ),
-    spec("primary_ratio", _D.primary_ratio, "crank turns per clutch-basket turn", "", 0.1, 10.0),
-    spec("gear_ratios", list(_D.gear_ratios), "gearbox input turns per countershaft turn, first gear first", ""),
-    spec("clutch_capacity_Nm", _D.clutch_capacity_Nm, "torque the engaged clutch holds, at the crank", "N*m", 0.0, 1e5),
+    spec("primary_ratio", _D.primary_ratio, "Crank turns per clutch-basket turn.", "", 0.1, 10.0),
+    spec("gear_ratios", list(_D.gear_ratios), "Gearbox input turns per countershaft turn, first gear first.", ""),
+    spec(
+        "clutch_capacity_Nm", _D.clutch_capacity_Nm, "Torque the engaged clutch holds, at the crank.", "N*m", 0.0, 1e5
+    ),
     spec(
         "upshift_speed_rad_s",
         _D.upshift_speed_rad_s,
-        "shift schedule: up at this crank speed (0: off, the gear topic rules)",
+        "Shift schedule: up at this crank speed (0: off, the gear topic rules).",
         "rad/s",
         0.0,
         5000.0,
@@ -67,13 +69,20 @@ SPECS = spec_table(
     spec(
         "downshift_speed_rad_s",
         _D.downshift_speed_rad_s,
-        "shift schedule: down below this crank speed",
+        "Shift schedule: down below this crank speed.",
         "rad/s",
         0.0,
         5000.0,
     ),
-    spec("initial_gear", 1, "the gear at start-up, until a gear message", "", 1, 10, read_only=True),
-    spec("limits.max_load_torque_Nm", 5000.0, "engine/load_torque beyond +-this is rejected", "N*m", 1.0, 1e6),
+    spec("initial_gear", 1, "The gear at start-up, until a gear message.", "", 1, 10, read_only=True),
+    spec(
+        "limits.max_load_torque_Nm",
+        5000.0,
+        "A load (engine/load_torque, engine/load_wrench) beyond +-this is rejected.",
+        "N*m",
+        1.0,
+        1e6,
+    ),
 )
 MODEL_KEYS = tuple(k for k in SPECS if k in EngineParams().values())
 

@@ -24,28 +24,47 @@ NODE_NAME = "vehicle_sim"
 _D = VehicleParams()
 
 SPECS = spec_table(
-    spec("mass_kg", _D.mass_kg, "vehicle with rider", "kg", 1.0, 1e5),
-    spec("wheel_radius_m", _D.wheel_radius_m, "rear tyre's rolling radius", "m", 0.05, 2.0),
+    spec("mass_kg", _D.mass_kg, "Vehicle with rider.", "kg", 1.0, 1e5),
+    spec("wheel_radius_m", _D.wheel_radius_m, "Rear tyre's rolling radius.", "m", 0.05, 2.0),
     spec(
         "rear_wheel_inertia_kgm2",
         _D.rear_wheel_inertia_kgm2,
-        "rear wheel with tyre, disc and sprocket",
+        "Rear wheel with tyre, disc and sprocket.",
         "kg*m^2",
         0.0,
         100.0,
     ),
     spec(
-        "front_wheel_inertia_kgm2", _D.front_wheel_inertia_kgm2, "front wheel with tyre and discs", "kg*m^2", 0.0, 100.0
+        "front_wheel_inertia_kgm2",
+        _D.front_wheel_inertia_kgm2,
+        "Front wheel with tyre and discs.",
+        "kg*m^2",
+        0.0,
+        100.0,
     ),
-    spec("front_wheel_radius_m", _D.front_wheel_radius_m, "front tyre's rolling radius", "m", 0.05, 2.0),
-    spec("rolling_resistance_coefficient", _D.rolling_resistance_coefficient, "C_rr", "", 0.0, 1.0),
-    spec("drag_area_m2", _D.drag_area_m2, "CdA", "m^2", 0.0, 10.0),
-    spec("air_density_kg_m3", _D.air_density_kg_m3, "air density", "kg/m^3", 0.0, 2.0),
-    spec("grade_rad", _D.grade_rad, "road grade as an angle, + uphill", "rad", -0.5, 0.5),
-    spec("limits.max_hub_torque_Nm", 10000.0, "wheel/torque beyond +-this is rejected", "N*m", 1.0, 1e6),
-    spec("limits.max_brake_torque_Nm", 5000.0, "brake above this is rejected", "N*m", 0.0, 1e6),
-    spec("odom_frame_id", "odom", "header.frame_id of vehicle/odometry"),
-    spec("base_frame_id", "base_link", "child_frame_id of vehicle/odometry"),
+    spec("front_wheel_radius_m", _D.front_wheel_radius_m, "Front tyre's rolling radius.", "m", 0.05, 2.0),
+    spec(
+        "rolling_resistance_coefficient",
+        _D.rolling_resistance_coefficient,
+        "Rolling resistance coefficient, C_rr.",
+        "",
+        0.0,
+        1.0,
+    ),
+    spec("drag_area_m2", _D.drag_area_m2, "Drag coefficient times frontal area, CdA.", "m^2", 0.0, 10.0),
+    spec("air_density_kg_m3", _D.air_density_kg_m3, "Air density.", "kg/m^3", 0.0, 2.0),
+    spec("grade_rad", _D.grade_rad, "Road grade as an angle, + uphill.", "rad", -0.5, 0.5),
+    spec(
+        "limits.max_hub_torque_Nm",
+        10000.0,
+        "A hub torque (wheel/torque, wheel/wrench) beyond +-this is rejected.",
+        "N*m",
+        1.0,
+        1e6,
+    ),
+    spec("limits.max_brake_torque_Nm", 5000.0, "A brake sample above this is rejected.", "N*m", 0.0, 1e6),
+    spec("odom_frame_id", "odom", "The header.frame_id of vehicle/odometry."),
+    spec("base_frame_id", "base_link", "The child_frame_id of vehicle/odometry."),
 )
 MODEL_KEYS = tuple(VehicleParams().values())
 
