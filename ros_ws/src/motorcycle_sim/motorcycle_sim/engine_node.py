@@ -1,8 +1,9 @@
 """``engine_sim``: the reference engine model (``motorcycle_sim.engine``) in a
 ROS 2 graph, the driving-sprocket side of chain_drive's coupled mode.
 
-Messages to numbers and back, the timer, parameters and diagnostics; the
-physics is ``motorcycle_sim.engine``'s."""
+Its parameter table, inputs and outputs, and its values in diagnostics, on
+chain_drive.sim's SimulationNode (the clocks, the checks on every input and
+parameter, the reports); the physics is ``motorcycle_sim.engine``'s."""
 
 from __future__ import annotations
 
