@@ -420,7 +420,7 @@ class SimulationNode(TypedNode):
         if awaited is not None and self.ticker.lockstep:
             qos: QoSProfile | int = awaited_qos(n)
         else:
-            qos = with_depth(self.input_qos, n) if awaited is None else self.input_qos
+            qos = with_depth(self.input_qos, n)
         self.subscribe(msg_type, topic, on_bytes, qos, raw=True, polled=awaited is None)
 
     def joint_input(
