@@ -25,15 +25,22 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
 
 from . import geometry
 
-if TYPE_CHECKING:  # the model's parameters import this module
-    from .model import ChainResult
+
+class SpanTensions(Protocol):
+    """What :meth:`SwingarmPose.loads_for` reads of a model result (a
+    ``ChainResult``; the model's parameters import this module, so it is
+    named by what it has)."""
+
+    @property
+    def span_tensions(self) -> tuple[float, float]: ...
+
 
 FloatArray = npt.NDArray[np.float64]
 Real = float | FloatArray
@@ -537,7 +544,7 @@ class SwingarmPose:
         loads = _loads_of(self.upper, self.lower, upper_tension_N, lower_tension_N, self.axle_x_m, self.axle_z_m)
         return loads  # type: ignore[return-value]  # floats in, floats out
 
-    def loads_for(self, result: ChainResult) -> tuple[float, float, float, float]:
+    def loads_for(self, result: SpanTensions) -> tuple[float, float, float, float]:
         """:meth:`loads` for a model result's span tensions: the upper span
         carries T_t in drive (driving torque >= 0) and T_s under engine
         braking, when the lower span is the tight one."""
