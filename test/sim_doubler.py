@@ -1,7 +1,8 @@
 """A simulation node of the smallest kind, for test_sim_base: x, a coupling
 u (u_stamped paces it, and is awaited in lockstep) and joint w's position
 (taken by the tick) in, y = gain * x + u + w out, and y's integral over the
-simulation's time; run as a script:
+simulation's time; x = 13 makes y NaN, a model that diverges, for the guard
+against non-finite outputs; run as a script:
 ``python test/sim_doubler.py --ros-args ...``."""
 
 from __future__ import annotations
@@ -9,6 +10,7 @@ from __future__ import annotations
 from chain_drive import quiet_start  # noqa: F401  first: a signal during the imports below ends the program quietly
 
 # isort: split
+import math
 import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -49,7 +51,7 @@ class Doubler(SimulationNode):
             raise ValueError("gain: 3 is unlucky")
 
     def advance(self, step: Step, t_ns: int) -> None:
-        y = self._gain * self._x.value + self._u.value + self._w.value
+        y = math.nan if self._x.value == 13.0 else self._gain * self._x.value + self._u.value + self._w.value
         for _ in range(self.ticker.substeps(step.dt_s)):
             self._integral += y * step.dt_s
         self._time_s += step.dt_s

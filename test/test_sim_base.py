@@ -239,5 +239,18 @@ def test_a_node_on_the_base_answers_each_lockstep_tick_and_repeats_a_repeated_on
     assert answers.last().header.stamp.nanosec == 20_000_000  # type: ignore[union-attr]
     status = next_status(diagnostics, STATUS, lambda s: values(s)["lockstep_resends"] == "1", 10)
     assert values(status)["clock"] == "lockstep" and values(status)["ticks"] == "3"
+    # A tick whose outputs are not finite is not answered; its repeat resends
+    # the last answer as it was sent, not the message the refused tick filled.
+    x.publish(Float64(data=13.0))
+    next_status(diagnostics, STATUS, lambda s: values(s)["x"] == "13", 10)
+    u.publish(wrench(NS_PER_S + 20_000_000, 0.0))
+    clock.publish(Clock(clock=stamp(NS_PER_S + 30_000_000)))
+    next_status(diagnostics, STATUS, lambda s: values(s)["nonfinite_outputs"] == "1", 10)
+    count = answers.count()
+    clock.publish(Clock(clock=stamp(NS_PER_S + 30_000_000)))
+    wait_for(lambda: answers.count() > count, 10, "the last answer again")
+    resent = answers.last()
+    assert resent is not None and resent.header.stamp.nanosec == 20_000_000
+    assert (resent.twist.angular.x, resent.twist.linear.x) == (third.twist.angular.x, third.twist.linear.x)
     assert process.stop(signal.SIGTERM) == 0
     assert "Traceback" not in process.output()

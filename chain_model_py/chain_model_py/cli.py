@@ -191,7 +191,7 @@ SWINGARM_COLUMNS = (
 )
 
 
-class SpanTensions(NamedTuple):
+class SweepTensions(NamedTuple):
     """The tensions a sweep applies: on the upper and lower span, N, and
     where they come from.  Under engine braking the lower span is the
     tight one."""
@@ -212,7 +212,7 @@ class SpanTensions(NamedTuple):
         return self.upper_N if self.braking else self.lower_N
 
 
-def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout) -> SpanTensions:
+def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout) -> SweepTensions:
     """The span tensions: the options (upper and lower span), or the paper's
     model with the built-in constants at the driving sprocket's speed and
     torque, which puts T_t on the lower span under engine braking (torque
@@ -227,7 +227,7 @@ def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout
             )
         if args.tight_tension + args.slack_tension <= 0.0:
             raise UsageError("chain-model geometry: the span tensions must not both be zero (no force, no line)")
-        return SpanTensions(args.tight_tension, args.slack_tension, False, "given")
+        return SweepTensions(args.tight_tension, args.slack_tension, False, "given")
     speed = SWINGARM_SPEED_RAD_S if args.speed is None else args.speed
     torque = SWINGARM_TORQUE_NM if args.torque is None else args.torque
     params = ChainParams.from_values(
@@ -250,7 +250,7 @@ def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout
     source = f"the paper's model at {speed:g} rad/s, {torque:g} N*m" + (
         " (engine braking: the lower span is the tight one)" if braking else ""
     )
-    return SpanTensions(upper, lower, braking, source)
+    return SweepTensions(upper, lower, braking, source)
 
 
 def _swingarm_sweep(args: argparse.Namespace) -> int:
@@ -303,7 +303,7 @@ def _sweep_layout(args: argparse.Namespace) -> tuple[swingarm.SwingarmLayout, np
 
 
 def _sweep_columns(
-    layout: swingarm.SwingarmLayout, angles_deg: npt.NDArray[np.float64], tensions: SpanTensions
+    layout: swingarm.SwingarmLayout, angles_deg: npt.NDArray[np.float64], tensions: SweepTensions
 ) -> tuple[dict[str, npt.NDArray[np.float64]], npt.NDArray[np.bool_]]:
     """The sweep's columns by name, SI units, and where the chain is
     over-taut (NaN in the slack and force columns there).  Raises
@@ -351,7 +351,7 @@ def _sweep_columns(
 
 
 def _sweep_summary(
-    layout: swingarm.SwingarmLayout, tensions: SpanTensions, over: npt.NDArray[np.bool_]
+    layout: swingarm.SwingarmLayout, tensions: SweepTensions, over: npt.NDArray[np.bool_]
 ) -> dict[str, Any]:
     """What holds for the whole sweep: the tensions, the taut and largest
     centre distances, the over-taut band, degrees."""
@@ -377,7 +377,7 @@ def _write_sweep(
     layout: swingarm.SwingarmLayout,
     columns: dict[str, npt.NDArray[np.float64]],
     summary: dict[str, Any],
-    tensions: SpanTensions,
+    tensions: SweepTensions,
 ) -> None:
     """The --csv and --png files, each whole or not at all."""
     if args.csv:
@@ -403,7 +403,7 @@ def _print_sweep(
     layout: swingarm.SwingarmLayout,
     columns: dict[str, npt.NDArray[np.float64]],
     over: npt.NDArray[np.bool_],
-    tensions: SpanTensions,
+    tensions: SweepTensions,
 ) -> None:
     """The sweep as a table, under the drive, its tensions and its tightest point."""
     print(

@@ -63,6 +63,7 @@ class ChainDriveNode(SimulationNode):
 
     def __init__(self, params_files: Sequence[str] = (), **kwargs: Any) -> None:
         self._params_files = tuple(params_files)
+        # dynamic is the port's, known once declare_specs has read drive.mode.
         super().__init__(NODE_NAME, ALL_SPECS, dynamic=False, **kwargs)
 
     def declare_specs(self) -> dict[str, Any]:
@@ -199,7 +200,7 @@ class ChainDriveNode(SimulationNode):
 
     def _node_findings(self, now_ns: int) -> Findings:
         """The sprockets, the ticks, the inputs' rates and refusals and the
-        clock's values, as this node has always reported them."""
+        clock's values, under the keys its dashboards and tests read."""
         p, cfg, gate = self._model.params, self._config, self.ticker.gate
         kv = [
             ("sprocket_set", p.sprocket_set),

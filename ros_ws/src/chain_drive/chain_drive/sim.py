@@ -32,6 +32,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile
+from rclpy.serialization import serialize_message
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
@@ -130,7 +131,7 @@ class SimulationNode(TypedNode):
     publishing its state stamped with the simulation's time.
 
     ``dynamic``: a late tick of the own timer integrates at most
-    timing.LATE_STEP_PERIODS periods, the rest counted as lost; otherwise
+    steps.LATE_STEP_PERIODS periods, the rest counted as lost; otherwise
     :meth:`advance` gets the whole step and may split it
     (``ticker.substeps``)."""
 
@@ -158,7 +159,7 @@ class SimulationNode(TypedNode):
         self._polled: frozenset[Subscription] = frozenset()
         self._awaited: list[tuple[HeldInput, StampedInput]] = []
         self._outputs: list[Publisher] = []
-        self._answers: dict[Publisher, tuple[Any, int] | None] = {}
+        self._answers: dict[Publisher, tuple[bytes, int] | None] = {}
         """Each awaited output and its last message and stamp, to answer a repeated tick."""
         self._active: frozenset[Publisher] = frozenset()
         self.ticks = 0
@@ -538,10 +539,13 @@ class SimulationNode(TypedNode):
     def answer(self, publisher: Publisher, msg: Any, stamp_ns: int) -> None:
         """Publish an awaited output's ``msg`` stamped ``stamp_ns`` (to its
         header), whether or not anyone subscribes: a conductor or partner
-        waits for it.  It is sent again for a repeated tick."""
+        waits for it.  It is sent again for a repeated tick: kept as the
+        bytes sent, since the message object is the next tick's to fill (and
+        a tick refused as non-finite must not change what is resent)."""
         set_stamp(msg.header.stamp, stamp_ns)
-        self._answers[publisher] = (msg, stamp_ns)
-        publisher.publish(msg)
+        data = serialize_message(msg)
+        self._answers[publisher] = (data, stamp_ns)
+        publisher.publish(data)
 
     def answered_ns(self, publisher: Publisher) -> int | None:
         """The stamp of ``publisher``'s last answer (None before the first)."""
@@ -554,7 +558,6 @@ class SimulationNode(TypedNode):
         try:
             for publisher, last in self._answers.items():
                 if last is not None:
-                    set_stamp(last[0].header.stamp, last[1])
                     publisher.publish(last[0])
         except RuntimeError:
             if not shutting_down(self.context):

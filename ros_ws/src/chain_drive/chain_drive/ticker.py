@@ -1,5 +1,5 @@
-"""When a simulation node steps (chain_drive.timing): a timer at rate_hz on
-the node's clock, made anew when use_sim_time changes; paced by a partner's
+"""When a simulation node steps (the rules are chain_model_py.steps'): a
+timer at rate_hz on the node's clock, made anew when use_sim_time changes; paced by a partner's
 stamps (:meth:`Ticker.follow`); or in lockstep, once per new /clock time
 through a :class:`LockstepGate`."""
 
@@ -88,7 +88,7 @@ class Ticker:
 
     def substeps(self, dt_s: float) -> int:
         """Sub-steps of at most one period for a late step of the own timer
-        or of a partner's stamps (timing.substeps); 0 for no step."""
+        or of a partner's stamps (steps.substeps); 0 for no step."""
         return substeps(dt_s, self.rate_hz, self._late_periods) if dt_s > 0.0 else 0
 
     def restart_timer(self) -> None:
