@@ -90,6 +90,10 @@ def _overlap_error(
     swingarm angle (rad) when one is given."""
     if reach_m > driving_radius_m + driven_radius_m:
         return None
+    return _overlap_message(reach_m, driving_radius_m, driven_radius_m, angle_rad)
+
+
+def _overlap_message(reach_m: float, driving_radius_m: float, driven_radius_m: float, angle_rad: float | None) -> str:
     where = "" if angle_rad is None else f"at swingarm angle {_degrees(angle_rad)} "
     return (
         f"{where}the sprockets' pitch circles overlap: centres {reach_m * 1000:.1f} mm apart, radii "
@@ -326,10 +330,10 @@ def chain_spans(
     fx, fz, rx, rz = np.broadcast_arrays(_array(front_x_m), _array(front_z_m), _array(rear_x_m), _array(rear_z_m))
     dx, dz = rx - fx, rz - fz
     c = np.hypot(dx, dz)
-    # np.min keeps a NaN, which then counts as an overlap.
-    error = _overlap_error(float(np.min(c)), front_radius_m, rear_radius_m, None)
-    if error is not None:
-        raise ValueError(error)
+    if not np.all(c > front_radius_m + rear_radius_m):  # a NaN counts as an overlap
+        # The message names the closest finite distance, the one to act on.
+        closest = float(np.nanmin(c)) if np.any(np.isfinite(c)) else math.nan
+        raise ValueError(_overlap_message(closest, front_radius_m, rear_radius_m, None))
     ux, uz = dx / c, dz / c
     wx, wz = uz, -ux
     sin_b = (rear_radius_m - front_radius_m) / c
