@@ -227,7 +227,7 @@ def test_overlapping_sprockets_and_bad_lengths_are_refused() -> None:
     with pytest.raises(ValueError, match="overlap"):
         swingarm.chain_spans(0.0, 0.0, 0.05, 0.09, 0.0, 0.05)
     # A NaN centre counts as an overlap; the message names the closest real distance (0.6 m).
-    with pytest.raises(ValueError, match="centres 600.0 mm apart"):
+    with pytest.raises(ValueError, match=r"centres 600\.0 mm apart"):
         swingarm.chain_spans(0.0, 0.0, 0.05, [0.6, math.nan], 0.0, 0.05)
     with pytest.raises(ValueError, match="overlap"):
         swingarm.swingarm_geometry(swingarm.SwingarmLayout(0.0, 0.0, 0.12, 16, 40, 120), 0.0)
