@@ -198,18 +198,12 @@ class SweepTensions(NamedTuple):
 
     upper_N: float
     lower_N: float
+    tight_N: float
+    """T_t, N: the tension of the span that pulls."""
+    slack_N: float
+    """T_s, N."""
     braking: bool
     source: str
-
-    @property
-    def tight_N(self) -> float:
-        """T_t, N: the tension of the span that pulls."""
-        return self.lower_N if self.braking else self.upper_N
-
-    @property
-    def slack_N(self) -> float:
-        """T_s, N."""
-        return self.upper_N if self.braking else self.lower_N
 
 
 def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout) -> SweepTensions:
@@ -227,7 +221,8 @@ def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout
             )
         if args.tight_tension + args.slack_tension <= 0.0:
             raise UsageError("chain-model geometry: the span tensions must not both be zero (no force, no line)")
-        return SweepTensions(args.tight_tension, args.slack_tension, False, "given")
+        tight, slack = args.tight_tension, args.slack_tension
+        return SweepTensions(tight, slack, tight, slack, False, "given")
     speed = SWINGARM_SPEED_RAD_S if args.speed is None else args.speed
     torque = SWINGARM_TORQUE_NM if args.torque is None else args.torque
     params = ChainParams.from_values(
@@ -250,7 +245,7 @@ def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout
     source = f"the paper's model at {speed:g} rad/s, {torque:g} N*m" + (
         " (engine braking: the lower span is the tight one)" if braking else ""
     )
-    return SweepTensions(upper, lower, braking, source)
+    return SweepTensions(upper, lower, r.tight_tension_N, r.slack_tension_N, braking, source)
 
 
 def _swingarm_sweep(args: argparse.Namespace) -> int:

@@ -176,12 +176,12 @@ class ChainResult(NamedTuple):
     @property
     def upper_tension_N(self) -> float:
         """Tension of the upper span, N (see :attr:`span_tensions`)."""
-        return self.tight_tension_N if self.torque_Nm >= 0.0 else self.slack_tension_N
+        return self.span_tensions[0]
 
     @property
     def lower_tension_N(self) -> float:
         """Tension of the lower span, N (see :attr:`span_tensions`)."""
-        return self.slack_tension_N if self.torque_Nm >= 0.0 else self.tight_tension_N
+        return self.span_tensions[1]
 
 
 class ChainArrays(NamedTuple):
