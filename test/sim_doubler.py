@@ -50,16 +50,17 @@ class Doubler(SimulationNode):
         if float(values["gain"]) == 3.0:
             raise ValueError("gain: 3 is unlucky")
 
-    def advance(self, step: Step, t_ns: int) -> None:
+    def advance(self, step: Step, t_ns: int) -> bool:
         y = math.nan if self._x.value == 13.0 else self._gain * self._x.value + self._u.value + self._w.value
-        for _ in range(self.ticker.substeps(step.dt_s)):
-            self._integral += y * step.dt_s
+        for dt_s in self.ticker.substeps_s(step.dt_s):
+            self._integral += y * dt_s
         self._time_s += step.dt_s
         self._m_y.data = y
         answer = self._m_answer
         setattr(answer.twist.angular, str(self.values["axis"]), y)
         answer.twist.linear.x = self._time_s
         self.publish_finite(((self._p_y, self._m_y, y), (self._p_answer, answer, y)))
+        return True
 
     def findings(self, now_ns: int) -> Findings:
         waiting = [] if self._x.received else ["x"]

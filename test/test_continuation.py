@@ -256,8 +256,8 @@ def test_span_tensions_follow_the_torque_sign(n1: int, n2: int, w: float, c: flo
     r = model(n1, n2).evaluate(w, c)
     tight_upper = (r.tight_tension_N, r.slack_tension_N)
     assert r.span_tensions == (tight_upper if c >= 0.0 else tight_upper[::-1])
-    assert (r.upper_tension_N, r.lower_tension_N) == r.span_tensions
-    assert r.upper_tension_N >= r.lower_tension_N if c >= 0.0 else r.upper_tension_N <= r.lower_tension_N
+    upper, lower = r.span_tensions
+    assert upper >= lower if c >= 0.0 else upper <= lower
 
 
 def test_braking_swaps_the_spans(default_model: ChainModel) -> None:
@@ -265,14 +265,14 @@ def test_braking_swaps_the_spans(default_model: ChainModel) -> None:
     same span tension, now in the lower span."""
     drive, braking = default_model.evaluate(500.0, 30.0), default_model.evaluate(500.0, -30.0)
     assert braking.flags & flags.BACK_DRIVEN
-    assert braking.upper_tension_N == braking.slack_tension_N
-    assert braking.lower_tension_N == braking.tight_tension_N
-    assert drive.upper_tension_N == drive.tight_tension_N
+    assert braking.span_tensions == (braking.slack_tension_N, braking.tight_tension_N)
+    assert drive.span_tensions == (drive.tight_tension_N, drive.slack_tension_N)
     assert braking.slack_tension_N == drive.slack_tension_N
-    assert braking.lower_tension_N > drive.upper_tension_N  # back-driven eta_T > 1
+    assert braking.span_tensions[1] > drive.span_tensions[0]  # back-driven eta_T > 1
     # Reverse rotation does not change which span the torque loads.
     assert default_model.evaluate(-500.0, -30.0).span_tensions == drive.span_tensions[::-1]
-    assert default_model.evaluate(-500.0, 30.0).upper_tension_N == default_model.evaluate(-500.0, 30.0).tight_tension_N
+    reverse = default_model.evaluate(-500.0, 30.0)
+    assert reverse.span_tensions[0] == reverse.tight_tension_N
 
 
 def test_span_tensions_on_arrays_match_the_scalar_path(default_model: ChainModel) -> None:
@@ -280,12 +280,10 @@ def test_span_tensions_on_arrays_match_the_scalar_path(default_model: ChainModel
     c = np.array([30.0, -30.0, -30.0, 0.0, -0.0, -1e-9])
     arrays = default_model.evaluate_array(w, c)
     upper, lower = arrays.span_tensions
-    assert np.array_equal(arrays.upper_tension_N, upper)
-    assert np.array_equal(arrays.lower_tension_N, lower)
     for i, (wi, ci) in enumerate(zip(w.tolist(), c.tolist(), strict=True)):
-        r = default_model.evaluate(wi, ci)
-        assert upper[i] == pytest.approx(r.upper_tension_N, rel=1e-12)
-        assert lower[i] == pytest.approx(r.lower_tension_N, rel=1e-12)
+        r_upper, r_lower = default_model.evaluate(wi, ci).span_tensions
+        assert upper[i] == pytest.approx(r_upper, rel=1e-12)
+        assert lower[i] == pytest.approx(r_lower, rel=1e-12)
 
 
 @given(

@@ -173,16 +173,6 @@ class ChainResult(NamedTuple):
             return self.tight_tension_N, self.slack_tension_N
         return self.slack_tension_N, self.tight_tension_N
 
-    @property
-    def upper_tension_N(self) -> float:
-        """Tension of the upper span, N (see :attr:`span_tensions`)."""
-        return self.span_tensions[0]
-
-    @property
-    def lower_tension_N(self) -> float:
-        """Tension of the lower span, N (see :attr:`span_tensions`)."""
-        return self.span_tensions[1]
-
 
 class ChainArrays(NamedTuple):
     """:class:`ChainResult` for many operating points.  The stored fields are
@@ -236,14 +226,6 @@ class ChainArrays(NamedTuple):
         tight, slack = self.tight_tension_N, self.slack_tension_N
         forward = self.torque_Nm >= 0.0
         return np.where(forward, tight, slack), np.where(forward, slack, tight)
-
-    @property
-    def upper_tension_N(self) -> FloatArray:
-        return self.span_tensions[0]
-
-    @property
-    def lower_tension_N(self) -> FloatArray:
-        return self.span_tensions[1]
 
     @property
     def extrapolated(self) -> npt.NDArray[np.bool_]:

@@ -98,9 +98,7 @@ class ParamSpec:
             if not isinstance(value, str):
                 raise ParameterError(self.name, f"must be a string (got {brief(value)})", source)
             self._check_length(value, source)
-            if self.choices and value not in self.choices:
-                allowed = ", ".join(repr(c) for c in self.choices)
-                raise ParameterError(self.name, f"must be one of {allowed} (got {brief(value)})", source)
+            self.check_choice(value, source)
             return value
         if self.kind == "str[]":
             if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
@@ -117,6 +115,14 @@ class ParamSpec:
                 self._check_range(v, source)
             return tuple(value)
         raise AssertionError(f"unknown parameter kind {self.kind}")
+
+    def check_choice(self, value: Any, source: str | None = None) -> None:
+        """Raises ParameterError unless ``value`` is one of ``choices`` (any
+        value passes an open spec): the one check a ROS descriptor cannot
+        carry for a string."""
+        if self.choices and value not in self.choices:
+            allowed = ", ".join(repr(c) for c in self.choices)
+            raise ParameterError(self.name, f"must be one of {allowed} (got {brief(value)})", source)
 
     def _check_length(self, value: str, source: str | None) -> None:
         if len(value) > MAX_TEXT_LENGTH:

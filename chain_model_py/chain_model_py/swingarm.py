@@ -133,7 +133,9 @@ def _span_loads(
 
 
 def _loads_of(upper: Span, lower: Span, t_u: Real, t_l: Real, ax: Real, az: Real) -> tuple[Real, Real, Real, Real]:
-    """:func:`_span_loads` of two spans."""
+    """:func:`_span_loads` of two spans at span tensions ``t_u`` and ``t_l``
+    (N) with the axle at (``ax``, ``az``), m: (F_x, F_z) in N, the two
+    moments in N*m."""
     return _span_loads(
         upper.direction_x,
         upper.direction_z,
@@ -549,9 +551,9 @@ class SwingarmPose:
         return loads  # type: ignore[return-value]  # floats in, floats out
 
     def loads_for(self, result: SpanTensions) -> tuple[float, float, float, float]:
-        """:meth:`loads` for a model result's span tensions: the upper span
-        carries T_t in drive (driving torque >= 0) and T_s under engine
-        braking, when the lower span is the tight one."""
+        """:meth:`loads` (N, N, N*m, N*m) for a model result's span tensions:
+        the upper span carries T_t in drive (driving torque >= 0) and T_s
+        under engine braking, when the lower span is the tight one."""
         return self.loads(*result.span_tensions)
 
 

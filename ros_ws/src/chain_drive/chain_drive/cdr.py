@@ -27,6 +27,8 @@ _STAMP = struct.Struct("<iI")
 _LENGTH = struct.Struct("<I")
 _DOUBLE = struct.Struct("<d")
 COMPONENTS = {"x": 0, "y": 1, "z": 2}
+AXES = tuple(COMPONENTS)
+"""The axes a vector input or output can be read or written on (the axis parameters' choices)."""
 
 
 def stamp_of(data: bytes, msg_type: type) -> int:

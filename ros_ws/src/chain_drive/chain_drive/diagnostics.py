@@ -41,12 +41,12 @@ class Findings:
 
 
 def verdict(
-    findings: Findings, wrong_types: str, lockstep_waits: Sequence[str], jumps: Sequence[str], stale: str = ""
+    findings: Findings, wrong_types: str, lockstep_waits: Sequence[str], jumps: Sequence[str]
 ) -> tuple[bytes, str]:
     """The level and message of a report: errors, then publishers of the
     wrong type (most likely why an input is awaited, so said first), inputs
     not yet come, a lockstep tick's partners, clock jumps, stale inputs
-    (``stale``, or the findings': what is done about them), then warnings."""
+    (and what is done about them), then warnings."""
     waiting = "waiting for " + " and ".join(findings.waiting) if findings.waiting else ""
     if findings.errors:
         return ERROR, "; ".join(findings.errors)
@@ -58,9 +58,8 @@ def verdict(
         return STALE, "lockstep: waiting for " + " and ".join(lockstep_waits)
     if jumps:
         return WARN, f"clock jumped {jumps[-1]}: not integrated ({len(jumps)} jump(s) in the last report)"
-    stale = stale or findings.stale
-    if stale:
-        return WARN, stale
+    if findings.stale:
+        return WARN, findings.stale
     if findings.warnings:
         return WARN, "; ".join(findings.warnings)
     return OK, "running"

@@ -145,7 +145,8 @@ class WheelOutputs:
             self.twist.publish(t)
 
     def publish_wrench(self, active: frozenset[Publisher], stamp_ns: int, torque: float) -> None:
-        """wheel/wrench, the tick's last message: in lockstep always (a
+        """wheel/wrench carrying ``torque`` (N*m, about the axis) stamped
+        ``stamp_ns`` (ns), the tick's last message: in lockstep always (a
         conductor awaits it), else to its subscribers."""
         self.answer_torque = torque
         if self.wrench in active:

@@ -1,5 +1,5 @@
 """A sample-and-hold input: the last accepted sample, when it came, the check
-every sample passes, and how many were held and refused."""
+every sample passes, and how many were held."""
 
 from __future__ import annotations
 
@@ -14,17 +14,16 @@ class HeldInput:
     """The latest accepted sample of an input, when it arrived (node clock,
     ns) and the header stamp it carried (0 for an unstamped one)."""
 
-    __slots__ = ("check", "header_ns", "received", "rejected", "source", "stamp_ns", "topic", "value")
+    __slots__ = ("check", "header_ns", "received", "source", "stamp_ns", "topic", "value")
 
-    def __init__(self, topic: str, initial: float = 0.0, check: Check | None = None) -> None:
+    def __init__(self, topic: str, initial: float, check: Check) -> None:
         self.topic = topic
         self.value = initial
-        self.check: Check = check if check is not None else finite
+        self.check = check
         self.stamp_ns = 0
         self.header_ns = 0
         self.received = 0
         """Samples held so far (0: none has come, the initial value holds)."""
-        self.rejected = 0
         self.source = ""
         """The topic of the sample held ('' before the first): an input may
         be answered on two topics."""
@@ -45,8 +44,9 @@ def within(low: Callable[[], float], high: Callable[[], float], unit: str) -> Ch
     """A check that rejects non-finite values and values outside [low(), high()]."""
 
     def check(value: float) -> str | None:
-        if not math.isfinite(value):
-            return f"{value} is not finite"
+        not_finite = finite(value)
+        if not_finite is not None:
+            return not_finite
         lo, hi = low(), high()
         if not lo <= value <= hi:
             return f"{value:g} {unit} is outside [{lo:g}, {hi:g}]"

@@ -18,7 +18,6 @@ from typing import Any
 
 from builtin_interfaces.msg import Time
 from chain_model_py.model import ChainResult
-from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.parameter import Parameter
@@ -28,11 +27,10 @@ from std_srvs.srv import Trigger
 
 from .chain_params_adapter import ChainParameters, Pending, set_label, validated
 from .coupled_port import CoupledPort
-from .diagnostics import verdict
 from .drive_port import DrivePort
 from .kinematic_port import KinematicPort
 from .node_help import help_text
-from .polled import MAX_INPUT_SAMPLES_PER_TICK, InputRates, with_depth
+from .polled import MAX_INPUT_SAMPLES_PER_TICK, with_depth
 from .ros_params import ALL_SPECS, NODE_NAME, NodeConfig
 from .runtime import params_files
 from .sim import Findings, SimulationNode, Step, run, set_stamp
@@ -86,9 +84,6 @@ class ChainDriveNode(SimulationNode):
             return
         config, model = self._config, self._model
         self._set_qos(config)
-        self._stepped = 0
-        """Ticks that stepped the model."""
-        self._rates = InputRates()
         self._port = PORTS[model.params.drive.mode](self, config, model)
         self._swingarm = SwingarmPort(self, self._port, config)
         self._swingarm.apply(model.params, self._swingarm.pose_for(model.params))
@@ -156,7 +151,7 @@ class ChainDriveNode(SimulationNode):
         active = self.active
         return active | self._port.always if self.ticker.lockstep else active
 
-    def advance(self, step: Step, t_ns: int) -> None:
+    def advance(self, step: Step, t_ns: int) -> bool:
         """The geometry at the held swingarm angle, the mode's step, its
         outputs stamped with the simulation's time and wheel/wrench last.  A
         lockstep tick that stepped nothing (a held input the limits refuse)
@@ -168,7 +163,6 @@ class ChainDriveNode(SimulationNode):
         active = self._publishing()
         wheel = port.wheel
         if result is not None:
-            self._stepped += 1
             stamp_ns = self.ticker.time.time_ns
             stamp = Time()
             set_stamp(stamp, stamp_ns)
@@ -178,6 +172,7 @@ class ChainDriveNode(SimulationNode):
             wheel.publish_wrench(active, stamp_ns, port.answer_torque())
         if self.ticker.lockstep and self.answered_ns(wheel.wrench) != t_ns:
             wheel.publish_wrench(active, t_ns, wheel.answer_torque)
+        return result is not None
 
     def _on_reset(self, _request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         """~/reset: the drive back to rest, the chain whole (a broken chain
@@ -191,60 +186,29 @@ class ChainDriveNode(SimulationNode):
     # -- diagnostics -------------------------------------------------------------
 
     def findings(self, now_ns: int) -> Findings:
-        """The mode's findings, the swingarm's and the model result's envelope."""
+        """The sprockets, the mode's findings, the swingarm's and the model
+        result's envelope."""
+        p = self._model.params
+        found = Findings(
+            [
+                ("sprocket_set", p.sprocket_set),
+                ("driving_teeth", str(p.driving_teeth)),
+                ("driven_teeth", str(p.driven_teeth)),
+                ("stale_input_action", self._config.stale_input_action),
+            ]
+        )
         result: ChainResult | None = self._port.result
-        found = self._port.findings(now_ns) + self._swingarm.findings(result, self._model.params)
+        found += self._port.findings(now_ns) + self._swingarm.findings(result, p)
         if result is not None and result.extrapolated:
             found.warnings.append("outside the fitted envelope: " + "; ".join(result.notes))
         return found
 
-    def _node_findings(self, now_ns: int) -> Findings:
-        """The sprockets, the ticks, the inputs' rates and refusals and the
-        clock's values, under the keys its dashboards and tests read."""
-        p, cfg, gate = self._model.params, self._config, self.ticker.gate
-        kv = [
-            ("sprocket_set", p.sprocket_set),
-            ("driving_teeth", str(p.driving_teeth)),
-            ("driven_teeth", str(p.driven_teeth)),
-            ("ticks", str(self._stepped)),
-            *self._rates.values(self.inputs),
-            *self.rejections.values(),
-            *self.ticker.time.diagnostic_values(now_ns),
-            *self.input_types.diagnostic_values(),
-            ("lockstep", str(self.ticker.lockstep).lower()),
-            ("stale_input_action", cfg.stale_input_action),
-        ]
-        warnings = []
-        if gate is not None:
-            kv += [
-                ("lockstep_waiting_for", ", ".join(gate.waiting_for)),
-                ("lockstep_resends", str(gate.resends)),
-                ("lockstep_skipped_ticks", str(gate.skipped)),
-            ]
-            if gate.skipped:
-                warnings.append(
-                    f"lockstep: {gate.skipped} ticks came before this node had stepped the one before "
-                    "(does the conductor await wheel/wrench?)"
-                )
-        errors = [self.rejections.error()] if self.rejections.since_report else []
-        return Findings(kv, errors, warnings)
-
-    def diagnostic_status(self, now_ns: int) -> DiagnosticStatus:
-        """The report (diagnostics.verdict's order); the counts and peaks
-        since the last report start anew."""
-        self.input_types.check()
-        found = self._node_findings(now_ns) + self.findings(now_ns)
-        jumps = self.ticker.time.jumps_since_report
-        level, message = verdict(found, self.input_types.message(), self.ticker.waiting_for, jumps)
+    def hardware_id(self) -> str:
         p = self._model.params
-        status = self.diagnostics.status(
-            level, message, found.kv, p.sprocket_set or f"custom {p.driving_teeth}/{p.driven_teeth}"
-        )
-        self.rejections.report_done()
+        return p.sprocket_set or f"custom {p.driving_teeth}/{p.driven_teeth}"
+
+    def report_done(self) -> None:
         self._port.report_done()
-        jumps.clear()
-        self._rates.report_done(self.inputs)
-        return status
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -11,6 +11,7 @@ from ament_index_python.packages import get_package_share_directory
 from chain_model_py.specs import DEFAULT_VALUES, PARAMETER_SPECS, ParameterError, ParamSpec
 from chain_model_py.steps import check_step_lengths
 
+from .cdr import AXES
 from .descriptors import PARAMETER_TYPES, RCLPY_PARAMETERS, descriptor, to_ros_value
 from .timing import TIMING_SPECS
 
@@ -60,7 +61,7 @@ NODE_SPECS: dict[str, ParamSpec] = {
                 "z",
                 "Axis of engine/twist angular velocity, engine/wrench torque and the stamped outputs "
                 "(on a command line quote y, which YAML reads as true: -p \"axis:='y'\").",
-                choices=("x", "y", "z"),
+                choices=AXES,
             ),
             ParamSpec("engine_joint", "str", "", "Joint read from engine/joint_state; empty takes the first joint."),
             ParamSpec(

@@ -37,12 +37,13 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
+from .cdr import AXES
 from .descriptors import RCLPY_PARAMETERS, descriptor, to_ros_value
 from .diagnostics import ERROR, OK, STALE, WARN, DiagnosticsPublisher, Findings, verdict
 from .held import Check, HeldInput, within
 from .input_types import InputTypeWatch
 from .node_params import ParameterTypeError, TypedNode, kind_of
-from .polled import MAX_INPUT_SAMPLES_PER_TICK, Handler, PolledInput, never_called, take_all, with_depth
+from .polled import MAX_INPUT_SAMPLES_PER_TICK, Handler, InputRates, PolledInput, never_called, take_all, with_depth
 from .raw_inputs import missing_fields, read_joint, read_stamp, read_vector
 from .rejections import Rejections
 from .runtime import StartupError, run_node, shutting_down, user_args
@@ -69,8 +70,6 @@ __all__ = [
     "spec_table",
     "within",
 ]
-
-AXES = ("x", "y", "z")
 
 
 def spec(
@@ -110,10 +109,10 @@ PACED_SPECS: dict[str, ParamSpec] = spec_table(
         "step_on_coupling",
         "bool",
         True,
-        "paced: step when the chain's stamped torque arrives, by the time its stamps say, so that every model of "
+        "Step when the chain's stamped torque arrives, by the time its stamps say, so that every model of "
         "the graph integrates chain_drive_node's time; the timer steps only until the first one comes (a model "
         "on its own), and a paced model stands still while the chain does. false: the timer alone. Ignored in "
-        "lockstep",
+        "lockstep.",
         read_only=True,
     )
 )
@@ -163,6 +162,8 @@ class SimulationNode(TypedNode):
         """Each awaited output and its last message and stamp, to answer a repeated tick."""
         self._active: frozenset[Publisher] = frozenset()
         self.ticks = 0
+        """Ticks that stepped the model."""
+        self._rates = InputRates()
         self.nonfinite_outputs = 0
         self._nonfinite_since_report = 0
         self._check_startup()
@@ -193,10 +194,13 @@ class SimulationNode(TypedNode):
         """Raise ValueError with the reason if ``values`` cannot run."""
         raise NotImplementedError
 
-    def advance(self, step: Step, t_ns: int) -> None:
+    def advance(self, step: Step, t_ns: int) -> bool:
         """Step the model by ``step`` on the held inputs (``t_ns``: the tick's
-        time), then publish, stamped ``ticker.time.time_ns``, the awaited
-        output last (:meth:`publish_finite` or :meth:`answer`)."""
+        time, ns), in the lengths ``ticker.substeps_s`` gives, then publish,
+        stamped ``ticker.time.time_ns``, the awaited output last
+        (:meth:`publish_finite` or :meth:`answer`).  Whether the model
+        stepped (the ``ticks`` counted): a tick it refuses is answered all
+        the same."""
         raise NotImplementedError
 
     def findings(self, now_ns: int) -> Findings:
@@ -210,6 +214,9 @@ class SimulationNode(TypedNode):
 
     def hardware_id(self) -> str:
         return self.get_name()
+
+    def report_done(self) -> None:
+        """A report went out: the model's counts and peaks since the last one start anew."""
 
     # -- parameters ----------------------------------------------------------
 
@@ -238,11 +245,10 @@ class SimulationNode(TypedNode):
         """The base's rules (timing, choices), then :meth:`validate`'s."""
         try:
             check_step_lengths(dict(values))
+            for key, s in self.specs.items():
+                s.check_choice(values[key])
         except ParameterError as exc:
             raise ValueError(f"{exc.key}: {exc.message}") from None
-        for key, s in self.specs.items():
-            if s.choices and values[key] not in s.choices:
-                raise ValueError(f"{key}: {values[key]!r} is not one of {', '.join(s.choices)}")
         self.validate(values)
 
     def check_change(self, parameters: list[Parameter]) -> SetParametersResult:
@@ -304,8 +310,8 @@ class SimulationNode(TypedNode):
                 value = stamped.value_at(previous_ns)
                 if value is not None:
                     held.hold(value, t_ns, previous_ns)
-        self.advance(step, t_ns)
-        self.ticks += 1
+        if self.advance(step, t_ns):
+            self.ticks += 1
 
     @property
     def inputs(self) -> tuple[PolledInput, ...]:
@@ -489,7 +495,6 @@ class SimulationNode(TypedNode):
         answering for it.  Whether it was accepted."""
         reason = held.check(value)
         if reason is not None:
-            held.rejected += 1
             self.rejections.reject(topic or held.topic, reason, held.value)
         if awaited is not None and self.ticker.lockstep and header_ns:
             awaited.offer(header_ns, None if reason is not None else value)
@@ -589,6 +594,7 @@ class SimulationNode(TypedNode):
             *self.ticker.values(now_ns),
             *self.rejections.values(),
             *((f"received {s.topic}", str(s.received)) for s in self._inputs.values()),
+            *self._rates.values(self._inputs.values()),
             ("nonfinite_outputs", str(self.nonfinite_outputs)),
             *self._input_types.diagnostic_values(),
         ]
@@ -598,9 +604,10 @@ class SimulationNode(TypedNode):
         gate = self.ticker.gate
         warnings = []
         if gate is not None and gate.skipped:
+            answers = ", ".join(p.topic_name for p in self._answers)
             warnings.append(
                 f"lockstep: {gate.skipped} ticks came before this node had stepped the one before "
-                "(does the conductor await its answer?)"
+                f"(does the conductor await {answers}?)"
             )
         return Findings(kv, errors, warnings)
 
@@ -610,10 +617,13 @@ class SimulationNode(TypedNode):
         findings = self.base_findings(now_ns) + self.findings(now_ns)
         jumps = self.ticker.time.jumps_since_report
         level, message = verdict(findings, self._input_types.message(), self.ticker.waiting_for, jumps)
+        status = self.diagnostics.status(level, message, findings.kv, self.hardware_id())
         self.rejections.report_done()
         self._nonfinite_since_report = 0
         jumps.clear()
-        return self.diagnostics.status(level, message, findings.kv, self.hardware_id())
+        self._rates.report_done(self._inputs.values())
+        self.report_done()
+        return status
 
 
 def run(name: str, factory: Callable[[], SimulationNode], help_text: str, args: Sequence[str] | None = None) -> int:

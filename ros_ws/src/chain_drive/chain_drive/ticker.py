@@ -86,10 +86,12 @@ class Ticker:
         """The awaited inputs the pending lockstep tick still waits for."""
         return self.gate.waiting_for if self.gate is not None else []
 
-    def substeps(self, dt_s: float) -> int:
-        """Sub-steps of at most one period for a late step of the own timer
-        or of a partner's stamps (steps.substeps); 0 for no step."""
-        return substeps(dt_s, self.rate_hz, self._late_periods) if dt_s > 0.0 else 0
+    def substeps_s(self, dt_s: float) -> list[float]:
+        """The equal sub-steps (s) that integrate a step of ``dt_s`` s: of at
+        most one period for a late step of the own timer or of a partner's
+        stamps (steps.substeps); none for no step."""
+        n = substeps(dt_s, self.rate_hz, self._late_periods)
+        return [dt_s / n] * n if n else []
 
     def restart_timer(self) -> None:
         """A new tick timer for the clock's new time source (use_sim_time

@@ -31,12 +31,12 @@ slips until the crank has the new gear's speed: the shock of a shift is
 spent in the clutch, in the books, and the chain sees at most
 i · capacity.
 
-**Engine torque** at the crank, N·m: T_eng = throttle · T_full(w_e) -
+**Engine torque** at the crank, N*m: T_eng = throttle · T_full(w_e) -
 (1 - throttle) · c · w_e below the rev limiter, and -c · w_e at or above it
 (fuel cut: the engine is motored).  T_full is the full-load (brake, net)
 curve, linear between its points, its first torque held from 0 up to its
 first speed (no idle or stall model: the engine does not stall), zero above
-its last speed and for w_e < 0.  c (N·m·s/rad) is the closed-throttle
+its last speed and for w_e < 0.  c (N*m*s/rad) is the closed-throttle
 engine braking (friction and pumping), proportional to crank speed, so that
 it vanishes at rest and never reverses the crank by itself; the full-load
 curve is a net torque, so the friction is already in it at full throttle.
@@ -80,31 +80,31 @@ class EngineParams:
 
     Defaults (typical for a 2010s-2020s 1000 cc inline-four superbike, not
     one machine's data; makers publish about 150 kW at 13000 rpm and
-    110-115 N·m at 10000-11000 rpm, a limiter near 14000-14500 rpm, primary
+    110-115 N*m at 10000-11000 rpm, a limiter near 14000-14500 rpm, primary
     ratios of 1.5-1.7 and six-speed boxes from about 2.6 down to 1.2):
 
-    - torque curve: a smooth typical full-load curve, 115 N·m peak at 11000
-      rpm, 110 N·m at 13000 rpm (149.7 kW, the peak power), cut at the
+    - torque curve: a smooth typical full-load curve, 115 N*m peak at 11000
+      rpm, 110 N*m at 13000 rpm (149.7 kW, the peak power), cut at the
       limiter, 14500 rpm (1518.44 rad/s);
-    - engine braking 0.024 N·m·s/rad: 25 N·m at 10000 rpm, the order of a
+    - engine braking 0.024 N*m*s/rad: 25 N*m at 10000 rpm, the order of a
       1 L engine's motoring friction and pumping at closed throttle (friction
       mean effective pressure 2-3 bar: T = p V / (4 pi)) - an estimate;
     - crank inertia 0.015 kg·m² (crank, flywheel, alternator rotor, clutch
       basket, at the crank) and gearbox inertia 0.02 kg·m² (at the
       countershaft): order-of-magnitude estimates, no published figure;
     - primary 1.6 and gears 2.6/2.0/1.7/1.45/1.3/1.2: typical;
-    - clutch capacity 250 N·m at the crank: about twice the peak torque,
+    - clutch capacity 250 N*m at the crank: about twice the peak torque,
       the usual sizing margin of a wet multi-plate clutch - an estimate.
     """
 
     curve_speed_rad_s: tuple[float, ...] = _rad_s(1000, 3000, 5000, 7000, 9000, 11000, 12000, 13000, 14000, 14500)
     """Crank speeds of the full-load curve, rad/s, strictly increasing."""
     curve_torque_Nm: tuple[float, ...] = (50.0, 65.0, 80.0, 92.0, 105.0, 115.0, 113.0, 110.0, 98.0, 90.0)
-    """Full-load (net) crank torque at those speeds, N·m."""
+    """Full-load (net) crank torque at those speeds, N*m."""
     rev_limit_rad_s: float = round(14500 * RPM, 2)
     """Rev limiter: fuel cut at and above this crank speed, rad/s."""
     engine_braking_Nm_s_per_rad: float = 0.024
-    """Closed-throttle drag per crank speed, N·m·s/rad."""
+    """Closed-throttle drag per crank speed, N*m*s/rad."""
     crank_inertia_kgm2: float = 0.015
     """Crank-side inertia at the crank, kg·m²."""
     gearbox_inertia_kgm2: float = 0.02
@@ -114,7 +114,7 @@ class EngineParams:
     gear_ratios: tuple[float, ...] = (2.6, 2.0, 1.7, 1.45, 1.3, 1.2)
     """Gearbox input turns per countershaft turn, first gear first."""
     clutch_capacity_Nm: float = 250.0
-    """Torque the fully engaged clutch holds, at the crank, N·m."""
+    """Torque the fully engaged clutch holds, at the crank, N*m."""
     upshift_speed_rad_s: float = 0.0
     """Shift schedule: shift up at this crank speed, rad/s (0: off, gear input rules)."""
     downshift_speed_rad_s: float = 0.0
@@ -219,7 +219,7 @@ def full_load_torque_Nm(p: EngineParams, crank_speed_rad_s: float) -> float:
 
 
 def engine_torque_Nm(p: EngineParams, crank_speed_rad_s: float, throttle: float) -> float:
-    """Crank torque, N·m: throttle · T_full - (1 - throttle) · c · w below the
+    """Crank torque, N*m: throttle · T_full - (1 - throttle) · c · w below the
     limiter, the motored -c · w at and above it."""
     drag = p.engine_braking_Nm_s_per_rad * crank_speed_rad_s
     if crank_speed_rad_s >= p.rev_limit_rad_s:
@@ -325,7 +325,7 @@ class EngineModel:
         clutch: float = 1.0,
     ) -> EngineState:
         """Advance by dt (s) with the chain's load torque on the driving
-        sprocket (N·m), throttle and clutch engagement in [0, 1] and the
+        sprocket (N*m), throttle and clutch engagement in [0, 1] and the
         gear (1..gears; None keeps it; ignored under a shift schedule)."""
         p = self._p
         if not (0.0 <= throttle <= 1.0 and 0.0 <= clutch <= 1.0):
@@ -357,7 +357,7 @@ class EngineModel:
 
     def _step_locked(self, dt: float, i: float, t_eng: float, load: float, cap: float) -> float | None:
         """A step with the clutch locked (crank and countershaft as one
-        inertia, ratio ``i``) if it holds the crank torque that takes, N·m;
+        inertia, ratio ``i``) if it holds the crank torque that takes, N*m;
         else that torque, over ``cap``, and nothing is stepped."""
         p = self._p
         je, jg = p.crank_inertia_kgm2, p.gearbox_inertia_kgm2
@@ -375,7 +375,7 @@ class EngineModel:
         return None
 
     def _step_slipping(self, dt: float, i: float, t_eng: float, load: float, cap: float, direction: float) -> None:
-        """A step with the clutch slipping, transmitting ``cap`` (N·m) in the
+        """A step with the clutch slipping, transmitting ``cap`` (N*m) in the
         slip's ``direction``: the crank and the countershaft each on its own."""
         p = self._p
         je, jg = p.crank_inertia_kgm2, p.gearbox_inertia_kgm2

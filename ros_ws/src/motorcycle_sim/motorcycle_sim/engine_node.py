@@ -169,14 +169,14 @@ class EngineNode(SimulationNode):
         # A message reused across a change of axis would keep the speed on the axis left behind.
         self._m_twist = TwistStamped()
 
-    def advance(self, step: Step, t_ns: int) -> None:
+    def advance(self, step: Step, t_ns: int) -> bool:
         gear = int(self._gear.value) if self._gear.received else None
         if gear is not None and gear > self._model.params.gears:
             gear = self._model.params.gears  # a held gear that fewer gear_ratios no longer allow
-        n = self.ticker.substeps(step.dt_s)
-        for _ in range(n):
-            self._model.step(step.dt_s / n, self._load.value, self._throttle.value, gear, self._clutch.value)
+        for dt_s in self.ticker.substeps_s(step.dt_s):
+            self._model.step(dt_s, self._load.value, self._throttle.value, gear, self._clutch.value)
         self._publish()
+        return True
 
     def _publish(self) -> None:
         s = self._model.state

@@ -7,8 +7,8 @@ transfer, wheelie or stoppie:
 
     (m r² + J_r + J_f (r / r_f)²) dw/dt = M_hub - r (F_roll + F_aero + m g sin(grade)) - M_brake
 
-- M_hub: the torque on the hub from the chain (N·m, + drives forward);
-- F_roll = C_rr m g cos(grade) and M_brake (the rear brake, N·m) act
+- M_hub: the torque on the hub from the chain (N*m, + drives forward);
+- F_roll = C_rr m g cos(grade) and M_brake (the rear brake, N*m) act
   against the motion; F_aero = 1/2 rho CdA v |v|;
 - the front wheel turns at v / r_f, so its inertia J_f appears at the rear
   hub as J_f (r / r_f)².
@@ -177,8 +177,8 @@ class VehicleModel:
         )
 
     def step(self, dt: float, hub_torque_Nm: float, brake_torque_Nm: float = 0.0) -> VehicleState:
-        """Advance by dt (s) with the hub torque (N·m) and the rear brake's
-        torque (N·m, >= 0, against the motion)."""
+        """Advance by dt (s) with the hub torque (N*m) and the rear brake's
+        torque (N*m, >= 0, against the motion)."""
         if brake_torque_Nm < 0.0:
             raise ValueError("brake_torque_Nm must be >= 0")
         p = self._p

@@ -131,11 +131,11 @@ class VehicleNode(SimulationNode):
         # A message reused across a change of axis would keep the speed on the axis left behind.
         self._m_twist = TwistStamped()
 
-    def advance(self, step: Step, t_ns: int) -> None:
-        n = self.ticker.substeps(step.dt_s)
-        for _ in range(n):
-            self._model.step(step.dt_s / n, self._hub.value, self._brake.value)
+    def advance(self, step: Step, t_ns: int) -> bool:
+        for dt_s in self.ticker.substeps_s(step.dt_s):
+            self._model.step(dt_s, self._hub.value, self._brake.value)
         self._publish()
+        return True
 
     def _publish(self) -> None:
         s = self._model.state
