@@ -294,20 +294,20 @@ def test_span_tensions_on_arrays_match_the_scalar_path(default_model: ChainModel
 def test_scalar_and_array_ops_agree(xs: list[float], ds: list[float], masks: list[bool]) -> None:
     """Each of the rules' branching steps gives the same flags on floats and
     on arrays, and the same numbers: exactly for floors, clamps and the
-    blend, to rounding for the 0/1 blends of select and divide_where."""
+    blend, to rounding for the 0/1 blend of invert_where."""
     k = min(len(xs), len(ds), len(masks))
     x, d, m = np.array(xs[:k]), np.array(ds[:k]), np.array(masks[:k])
     flags = np.zeros(k, dtype=np.uint16)
     floor, floor_flags = continuation.ARRAY.floor(x, -1.0, flags.copy(), 1)
     clamp, clamp_flags = continuation.ARRAY.clamp(x, -1.0, 2.0, flags.copy(), 2, 4)
-    select = continuation.ARRAY.select(m, d, x)
-    divided = continuation.ARRAY.divide_where(m, x, d)
+    divided, inverse = continuation.ARRAY.invert_where(m, x, d)
     scaled, scaled_flags = continuation.ARRAY.scale_where(m, x.copy(), continuation.smoothstep, d, 0.5, flags.copy(), 8)
     s = continuation.SCALAR
     for i in range(k):
         xi, di, mi = xs[i], ds[i], masks[i]
         assert (floor[i], floor_flags[i]) == s.floor(xi, -1.0, 0, 1)
         assert (clamp[i], clamp_flags[i]) == s.clamp(xi, -1.0, 2.0, 0, 2, 4)
-        assert select[i] == pytest.approx(s.select(mi, di, xi), rel=1e-15, abs=1e-15)
-        assert divided[i] == pytest.approx(s.divide_where(mi, xi, di), rel=1e-15, abs=1e-300)
+        scalar_divided, scalar_inverse = s.invert_where(mi, xi, di)
+        assert divided[i] == pytest.approx(scalar_divided, rel=1e-15, abs=1e-300)
+        assert inverse[i] == pytest.approx(scalar_inverse, rel=1e-15, abs=1e-15)
         assert (scaled[i], scaled_flags[i]) == s.scale_where(mi, xi, continuation.smoothstep, di, 0.5, 0, 8)

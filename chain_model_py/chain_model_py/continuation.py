@@ -4,7 +4,7 @@ arrays alike.
 
 Each rule takes an ``ops`` argument, :data:`SCALAR` or :data:`ARRAY`, for
 the few steps that cannot be written with operators alone: a floor, a
-clamp, a choice between two values.  On floats these are plain ``if``
+clamp, a quotient taken only where back-driven.  On floats these are plain ``if``
 statements, which keeps the single operating point cheap; on arrays they
 are numpy calls on whole blocks.  The floors, clamps and the blend add the
 flag bit of the rule that acted to the ``flags`` they are given, so a
@@ -60,13 +60,12 @@ class ScalarOps:
             return lo, flags | below_bit
         return x, flags
 
-    def select(self, mask: bool, a: float, b: float) -> float:
-        """``a`` where ``mask`` holds, else ``b``."""
-        return a if mask else b
-
-    def divide_where(self, mask: bool, x: float, d: float) -> float:
-        """x / d where ``mask`` holds, else x."""
-        return x / d if mask else x
+    def invert_where(self, mask: bool, x: float, d: float) -> tuple[float, float]:
+        """(x / d, 1 / d) where ``mask`` holds, else (x, d): one step, since
+        a call costs more than the arithmetic."""
+        if mask:
+            return x / d, 1.0 / d
+        return x, d
 
     def scale_where(
         self, mask: bool, x: float, factor: Callable[[float], float], at: float, scale: float, flags: int, bit: int
@@ -103,12 +102,11 @@ class ArrayOps:
             flags |= (x < lo) * np.uint16(below_bit)
         return value, flags
 
-    def select(self, mask: BoolArray, a: FloatArray, b: FloatArray) -> FloatArray:
-        return b + mask * (a - b)
-
-    def divide_where(self, mask: BoolArray, x: FloatArray, d: FloatArray) -> FloatArray:
-        # A blended reciprocal: the unmasked points are multiplied by exactly 1.
-        return x * (1.0 + mask * (1.0 / d - 1.0))
+    def invert_where(self, mask: BoolArray, x: FloatArray, d: FloatArray) -> tuple[FloatArray, FloatArray]:
+        # Blended with the reciprocal: the unmasked points are multiplied by
+        # exactly 1, or keep d exactly.
+        inverse = 1.0 / d
+        return x * (1.0 + mask * (inverse - 1.0)), d + mask * (inverse - d)
 
     def scale_where(
         self,
@@ -189,8 +187,7 @@ def power_direction(
     W, the driving sprocket's part of it W, back-driven).
     """
     back_driven = power_W < 0.0
-    loss_per_input = ops.divide_where(back_driven, loss_fraction, transmitted)
-    torque_factor = ops.select(back_driven, 1.0 / transmitted, transmitted)
+    loss_per_input, torque_factor = ops.invert_where(back_driven, loss_fraction, transmitted)
     # Back-driven the tight span carries more than the ideal tension.  The
     # sign 2b - 1 is +1 or -1 exactly, so eta_T is 1 +- share * loss bit for
     # bit as a branch would give it.

@@ -43,6 +43,9 @@ class ChainState(NamedTuple):
         return self.energy_lost_driving_J + self.energy_lost_driven_J
 
 
+_new_state = tuple.__new__
+
+
 class ChainSimulator:
     """Steps a :class:`ChainModel`; deterministic for a given input sequence.
 
@@ -95,15 +98,19 @@ class ChainSimulator:
         self.energy_out_J += r.output_power_W * dt_s
         self.energy_lost_driving_J += r.driving_loss_power_W * dt_s
         self.energy_lost_driven_J += r.driven_loss_power_W * dt_s
-        return ChainState(
-            self.time_s,
-            self.driving_angle_rad,
-            self.driven_angle_rad,
-            wheel_torque,
-            wheel_speed,
-            self.energy_in_J,
-            self.energy_out_J,
-            self.energy_lost_driving_J,
-            self.energy_lost_driven_J,
-            r,
+        # NamedTuple's own __new__ binds the fields by name: a twentieth of the step.
+        return _new_state(
+            ChainState,
+            (
+                self.time_s,
+                self.driving_angle_rad,
+                self.driven_angle_rad,
+                wheel_torque,
+                wheel_speed,
+                self.energy_in_J,
+                self.energy_out_J,
+                self.energy_lost_driving_J,
+                self.energy_lost_driven_J,
+                r,
+            ),
         )

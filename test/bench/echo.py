@@ -9,7 +9,7 @@ import sys
 
 from chain_drive.cdr import stamp_of
 from chain_drive.runtime import run_node
-from chain_drive.timing import CLOCK_QOS, set_stamp
+from chain_drive.timing import CLOCK_QOS, lockstep_qos, set_stamp
 from geometry_msgs.msg import WrenchStamped
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
@@ -18,7 +18,8 @@ from rosgraph_msgs.msg import Clock
 class Echo(Node):
     def __init__(self, topic: str) -> None:
         super().__init__(f"echo_{topic.strip('/').replace('/', '_')}")
-        self.pub = self.create_publisher(WrenchStamped, topic, 10)
+        # As a participant's answers are: the conductor reads them transient local.
+        self.pub = self.create_publisher(WrenchStamped, topic, lockstep_qos())
         self.msg = WrenchStamped()
         self.create_subscription(Clock, "/clock", self.on_clock, CLOCK_QOS, raw=True)
 

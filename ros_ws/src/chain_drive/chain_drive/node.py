@@ -55,6 +55,8 @@ class ChainDriveNode(SimulationNode):
     # The chain steps its first lockstep tick on the partners' initial
     # states, as the one-process loop does; they publish those without waiting.
     AWAIT_FIRST = True
+    # The model is finite for every input the ports accept (test_continuation).
+    CHECKS_OUTPUTS = False
 
     _port: DrivePort
     _swingarm: SwingarmPort

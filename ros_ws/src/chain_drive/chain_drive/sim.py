@@ -132,7 +132,7 @@ class SimulationNode(TypedNode):
     ``dynamic``: a late tick of the own timer integrates at most
     steps.LATE_STEP_PERIODS periods, the rest counted as lost; otherwise
     :meth:`advance` gets the whole step and may split it
-    (``ticker.substeps``)."""
+    (``ticker.substeps_s``)."""
 
     TASK: str = "model"
     """The diagnostics status is named ``<node>: <TASK>``."""
@@ -140,6 +140,11 @@ class SimulationNode(TypedNode):
     """The chain's torque on this model: its std_msgs/Float64 topic and its
     geometry_msgs/WrenchStamped one, which paces (and is awaited in
     lockstep); see :meth:`coupling_input`."""
+    CHECKS_OUTPUTS: bool = True
+    """The outputs go through :meth:`publish_finite`, whose refusals the
+    report counts (``nonfinite_outputs``); False for a model finite for
+    every input it accepts, which publishes itself and fills an awaited
+    output's message only to answer with it (:meth:`answer`)."""
     AWAIT_FIRST: bool = False
     """In lockstep, the first tick too waits for the awaited inputs (a model
     that steps on its partners' initial states)."""
@@ -158,8 +163,8 @@ class SimulationNode(TypedNode):
         self._polled: frozenset[Subscription] = frozenset()
         self._awaited: list[tuple[HeldInput, StampedInput]] = []
         self._outputs: list[Publisher] = []
-        self._answers: dict[Publisher, tuple[bytes, int] | None] = {}
-        """Each awaited output and its last message and stamp, to answer a repeated tick."""
+        self._answers: dict[Publisher, tuple[Any, int] | None] = {}
+        """Each awaited output and its last message (or its bytes) and stamp, to answer a repeated tick."""
         self._active: frozenset[Publisher] = frozenset()
         self.ticks = 0
         """Ticks that stepped the model."""
@@ -544,13 +549,16 @@ class SimulationNode(TypedNode):
     def answer(self, publisher: Publisher, msg: Any, stamp_ns: int) -> None:
         """Publish an awaited output's ``msg`` stamped ``stamp_ns`` (to its
         header), whether or not anyone subscribes: a conductor or partner
-        waits for it.  It is sent again for a repeated tick: kept as the
-        bytes sent, since the message object is the next tick's to fill (and
-        a tick refused as non-finite must not change what is resent)."""
+        waits for it.  It is sent again for a repeated tick.  A node whose
+        outputs :meth:`publish_finite` judges fills its messages first, so
+        a refused tick may leave NaN in this one: its answer is kept as the
+        bytes sent.  Any other node fills an answer only to send it, and
+        keeps the message (serialising it apart costs about a tenth of a
+        lockstep tick)."""
         set_stamp(msg.header.stamp, stamp_ns)
-        data = serialize_message(msg)
-        self._answers[publisher] = (data, stamp_ns)
-        publisher.publish(data)
+        kept = serialize_message(msg) if self.CHECKS_OUTPUTS else msg
+        self._answers[publisher] = (kept, stamp_ns)
+        publisher.publish(kept)
 
     def answered_ns(self, publisher: Publisher) -> int | None:
         """The stamp of ``publisher``'s last answer (None before the first)."""
@@ -595,9 +603,10 @@ class SimulationNode(TypedNode):
             *self.rejections.values(),
             *((f"received {s.topic}", str(s.received)) for s in self._inputs.values()),
             *self._rates.values(self._inputs.values()),
-            ("nonfinite_outputs", str(self.nonfinite_outputs)),
             *self._input_types.diagnostic_values(),
         ]
+        if self.CHECKS_OUTPUTS:
+            kv.append(("nonfinite_outputs", str(self.nonfinite_outputs)))
         errors = [self.rejections.error()] if self.rejections.since_report else []
         if self._nonfinite_since_report:
             errors.append(f"{self._nonfinite_since_report} non-finite states not published")
