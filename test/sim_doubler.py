@@ -15,7 +15,7 @@ import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from chain_drive.sim import Findings, SimulationNode, Step, run, spec, spec_table, within
+from chain_drive.sim import Findings, HeldInput, SimulationNode, Step, run, spec, spec_table, within
 from geometry_msgs.msg import TwistStamped
 
 NODE_NAME = "doubler"
@@ -33,12 +33,12 @@ class Doubler(SimulationNode):
     def __init__(self) -> None:
         super().__init__(NODE_NAME, SPECS, dynamic=False)
         v = self.values
-        self._x = self.float_input("x", 0.0, within(lambda: -float(v["limit"]), lambda: float(v["limit"]), "m"))
-        self._u = self.coupling_input(0.0, within(lambda: -10.0, lambda: 10.0, "N*m"))
-        self._w = self.held_input("w", 0.0, within(lambda: -1.0, lambda: 1.0, "rad"))
-        self.joint_input("w", lambda: "w", {"position": self._w})
-        self._p_y, self._m_y = self.float_output("y")
-        self._p_answer = self.output(TwistStamped, "y_stamped", answer=True)
+        self._x = self.inputs.float_input("x", 0.0, within(lambda: -float(v["limit"]), lambda: float(v["limit"]), "m"))
+        self._u = self.inputs.coupling_input(0.0, within(lambda: -10.0, lambda: 10.0, "N*m"))
+        self._w = HeldInput("w", 0.0, within(lambda: -1.0, lambda: 1.0, "rad"))
+        self.inputs.joint_input("w", lambda: "w", {"position": self._w})
+        self._p_y, self._m_y = self.outputs.add_float("y")
+        self._p_answer = self.outputs.add(TwistStamped, "y_stamped", answer=True)
         self._m_answer = TwistStamped()
         self._integral = 0.0
         self._time_s = 0.0
@@ -59,7 +59,7 @@ class Doubler(SimulationNode):
         answer = self._m_answer
         setattr(answer.twist.angular, str(self.values["axis"]), y)
         answer.twist.linear.x = self._time_s
-        self.publish_finite(((self._p_y, self._m_y, y), (self._p_answer, answer, y)))
+        self.outputs.publish_finite(((self._p_y, self._m_y, y), (self._p_answer, answer, y)))
         return True
 
     def findings(self, now_ns: int) -> Findings:

@@ -46,10 +46,10 @@ class CoupledPort:
         self.hub = self._speed_input("hub")
         self.wheel = wheel = WheelOutputs(node)
         # In coupled mode the wheel's angle is the vehicle model's own state.
-        self._load = node.output(Float64, "engine/load_torque")
-        self._load_wrench = node.output(WrenchStamped, "engine/load_wrench")
-        self._stretch = node.output(Float64, "chain/stretch")
-        self._force = node.output(Float64, "chain/force")
+        self._load = node.outputs.add(Float64, "engine/load_torque")
+        self._load_wrench = node.outputs.add(WrenchStamped, "engine/load_wrench")
+        self._stretch = node.outputs.add(Float64, "chain/stretch")
+        self._force = node.outputs.add(Float64, "chain/force")
         self.always = frozenset((wheel.wrench, self._load_wrench))
         self.configure(config)
 
@@ -63,13 +63,13 @@ class CoupledPort:
             return self._model.speed_error(value)
 
         if node.ticker.lockstep:
-            held = node.held_input(topic, 0.0, check)
+            held = HeldInput(topic, 0.0, check)
         else:
-            held = node.float_input(topic, 0.0, check, polled=True)
+            held = node.inputs.float_input(topic, 0.0, check, polled=True)
         stamped = StampedInput(f"{side}/twist or {side}/joint_state")
-        node.vector_input(TwistStamped, f"{side}/twist", 1, held, stamped)
+        node.inputs.vector_input(TwistStamped, f"{side}/twist", 1, held, stamped)
         joint = self._engine_joint if side == "engine" else self._hub_joint
-        node.joint_input(f"{side}/joint_state", joint, {"velocity": held}, stamped)
+        node.inputs.joint_input(f"{side}/joint_state", joint, {"velocity": held}, stamped)
         return held
 
     def _engine_joint(self) -> str:

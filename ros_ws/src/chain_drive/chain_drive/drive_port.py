@@ -92,7 +92,7 @@ class WheelOutputs:
 
     def __init__(self, node: SimulationNode) -> None:
         self._node = node
-        out = node.output
+        out = node.outputs.add
         self.torque = out(Float64, "wheel/torque")
         self.speed = out(Float64, "wheel/speed")
         self.wrench = out(WrenchStamped, "wheel/wrench", answer=True)
@@ -152,7 +152,7 @@ class WheelOutputs:
         if self.wrench in active:
             w = self._m_wrench
             setattr(w.wrench.torque, self._axis, torque)
-            self._node.answer(self.wrench, w, stamp_ns)
+            self._node.outputs.answer(self.wrench, w, stamp_ns)
 
 
 def input_findings(

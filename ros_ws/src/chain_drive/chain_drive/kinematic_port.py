@@ -36,15 +36,15 @@ class KinematicPort:
         self._model = model
         self._sim = ChainSimulator(model)
         self._state: ChainState | None = None
-        self.speed = node.float_input("engine/speed", 0.0, self._speed_error, polled=True)
-        self.torque = node.float_input("engine/torque", 0.0, self._torque_error, polled=True)
-        node.vector_input(TwistStamped, "engine/twist", 1, self.speed)
-        node.vector_input(WrenchStamped, "engine/wrench", 1, self.torque)
-        node.joint_input(
+        self.speed = node.inputs.float_input("engine/speed", 0.0, self._speed_error, polled=True)
+        self.torque = node.inputs.float_input("engine/torque", 0.0, self._torque_error, polled=True)
+        node.inputs.vector_input(TwistStamped, "engine/twist", 1, self.speed)
+        node.inputs.vector_input(WrenchStamped, "engine/wrench", 1, self.torque)
+        node.inputs.joint_input(
             "engine/joint_state", lambda: self._config.engine_joint, {"velocity": self.speed, "effort": self.torque}
         )
         self.wheel = WheelOutputs(node)
-        self._joint = node.output(JointState, "wheel/joint_state")
+        self._joint = node.outputs.add(JointState, "wheel/joint_state")
         self.always = frozenset((self.wheel.wrench,))
         self.configure(config)
 

@@ -109,9 +109,9 @@ class ChainDriveNode(SimulationNode):
         sensor = config.qos_profile == "sensor_data"
         qos: QoSProfile | int = qos_profile_sensor_data if sensor else config.qos_depth
         depth = qos_profile_sensor_data.depth if sensor else config.qos_depth
-        self.input_depth = min(depth, MAX_INPUT_SAMPLES_PER_TICK)
-        self.input_qos = with_depth(qos, self.input_depth)
-        self.output_qos = lockstep_qos(config.qos_depth) if self.ticker.lockstep else qos
+        self.inputs.depth = min(depth, MAX_INPUT_SAMPLES_PER_TICK)
+        self.inputs.qos = with_depth(qos, self.inputs.depth)
+        self.outputs.qos = lockstep_qos(config.qos_depth) if self.ticker.lockstep else qos
 
     # -- parameters ------------------------------------------------------------
 
@@ -150,7 +150,7 @@ class ChainDriveNode(SimulationNode):
         """The outputs to publish: those with subscribers, and in lockstep
         the answers the partners and a conductor await, whose first ticks
         must reach a subscription matched late (transient local)."""
-        active = self.active
+        active = self.outputs.active
         return active | self._port.always if self.ticker.lockstep else active
 
     def advance(self, step: Step, t_ns: int) -> bool:
@@ -172,7 +172,7 @@ class ChainDriveNode(SimulationNode):
             if swingarm.pose is not None:
                 swingarm.publish(result, stamp, active)
             wheel.publish_wrench(active, stamp_ns, port.answer_torque())
-        if self.ticker.lockstep and self.answered_ns(wheel.wrench) != t_ns:
+        if self.ticker.lockstep and self.outputs.answered_ns(wheel.wrench) != t_ns:
             wheel.publish_wrench(active, t_ns, wheel.answer_torque)
         return result is not None
 

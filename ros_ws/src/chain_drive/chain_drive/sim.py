@@ -17,7 +17,6 @@ A subclass gives its parameter table and provides :meth:`configure`,
 
 from __future__ import annotations
 
-import math
 import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any
@@ -25,30 +24,24 @@ from typing import Any
 from chain_model_py.specs import ParameterError, ParamSpec
 from chain_model_py.steps import SimulationTime, Step, check_step_lengths, late_limit_s
 from diagnostic_msgs.msg import DiagnosticStatus
-from geometry_msgs.msg import WrenchStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.clock import Clock, ClockType
 from rclpy.exceptions import ParameterException
 from rclpy.parameter import Parameter
-from rclpy.publisher import Publisher
-from rclpy.qos import QoSProfile
-from rclpy.serialization import serialize_message
 from rclpy.subscription import Subscription
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64
 
 from .cdr import AXES
 from .descriptors import RCLPY_PARAMETERS, descriptor, to_ros_value
 from .diagnostics import ERROR, OK, STALE, WARN, DiagnosticsPublisher, Findings, verdict
 from .held import Check, HeldInput, within
 from .input_types import InputTypeWatch
+from .node_inputs import NodeInputs
+from .node_outputs import NodeOutputs
 from .node_params import ParameterTypeError, TypedNode, kind_of
-from .polled import MAX_INPUT_SAMPLES_PER_TICK, Handler, InputRates, PolledInput, never_called, take_all, with_depth
-from .raw_inputs import missing_fields, read_joint, read_stamp, read_vector
+from .polled import InputRates
 from .rejections import Rejections
-from .runtime import StartupError, run_node, shutting_down, user_args
+from .runtime import StartupError, run_node, user_args
 from .ticker import Ticker
-from .timing import TIMING_SPECS, StampedInput, awaited_qos, lockstep_qos, set_stamp, stamp_ns
+from .timing import TIMING_SPECS, StampedInput, lockstep_qos, set_stamp
 
 __all__ = [
     "BASE_SPECS",
@@ -139,12 +132,12 @@ class SimulationNode(TypedNode):
     COUPLING: tuple[str, str] = ("", "")
     """The chain's torque on this model: its std_msgs/Float64 topic and its
     geometry_msgs/WrenchStamped one, which paces (and is awaited in
-    lockstep); see :meth:`coupling_input`."""
+    lockstep); see :meth:`NodeInputs.coupling_input`."""
     CHECKS_OUTPUTS: bool = True
-    """The outputs go through :meth:`publish_finite`, whose refusals the
+    """The outputs go through ``outputs.publish_finite``, whose refusals the
     report counts (``nonfinite_outputs``); False for a model finite for
     every input it accepts, which publishes itself and fills an awaited
-    output's message only to answer with it (:meth:`answer`)."""
+    output's message only to answer with it (chain_drive.node_outputs)."""
     AWAIT_FIRST: bool = False
     """In lockstep, the first tick too waits for the awaited inputs (a model
     that steps on its partners' initial states)."""
@@ -156,33 +149,24 @@ class SimulationNode(TypedNode):
         """A node whose dynamics a parameter picks may set this in :meth:`declare_specs`."""
         self.values: dict[str, Any] = self.declare_specs()
         self.rejections = Rejections(self.get_logger())
-        self.input_qos: QoSProfile | int = 10
-        """The data inputs' QoS; polled ones keep ``input_depth`` samples."""
-        self.input_depth = MAX_INPUT_SAMPLES_PER_TICK
-        self._inputs: dict[str, PolledInput] = {}
-        self._polled: frozenset[Subscription] = frozenset()
-        self._awaited: list[tuple[HeldInput, StampedInput]] = []
-        self._outputs: list[Publisher] = []
-        self._answers: dict[Publisher, tuple[Any, int] | None] = {}
-        """Each awaited output and its last message (or its bytes) and stamp, to answer a repeated tick."""
-        self._active: frozenset[Publisher] = frozenset()
         self.ticks = 0
         """Ticks that stepped the model."""
         self._rates = InputRates()
-        self.nonfinite_outputs = 0
-        self._nonfinite_since_report = 0
         self._check_startup()
+        self.outputs = NodeOutputs(
+            self,
+            lockstep_qos() if self.values["lockstep"] else 10,
+            lambda: self.ticker.time.time_ns,
+            keep_bytes=self.CHECKS_OUTPUTS,
+        )
         self.ticker = self._make_ticker()
-        self.output_qos: QoSProfile | int = lockstep_qos() if self.ticker.lockstep else 10
+        self.inputs = NodeInputs(self, self.ticker, self.rejections, lambda: str(self.values["axis"]), self.COUPLING)
         self.add_on_set_parameters_callback(self.check_change)
         self.add_post_set_parameters_callback(self.apply_change)
         self._input_types = InputTypeWatch(
-            self, lambda: (*(s.subscription for s in self._inputs.values()), *self.ticker.clock_subscriptions)
+            self, lambda: (*self.inputs.subscriptions(), *self.ticker.clock_subscriptions)
         )
         self.diagnostics = DiagnosticsPublisher(self, self.TASK, self.diagnostic_status)
-        # A write to a topic nobody reads costs about as much as a step: a new
-        # subscriber is served within a tenth of a second.
-        self._active_timer = self.create_timer(0.1, self._refresh_active, clock=Clock(clock_type=ClockType.STEADY_TIME))
         try:
             self.configure(self.values, startup=True)
         except ValueError as exc:
@@ -203,7 +187,7 @@ class SimulationNode(TypedNode):
         """Step the model by ``step`` on the held inputs (``t_ns``: the tick's
         time, ns), in the lengths ``ticker.substeps_s`` gives, then publish,
         stamped ``ticker.time.time_ns``, the awaited output last
-        (:meth:`publish_finite` or :meth:`answer`).  Whether the model
+        (``outputs.publish_finite`` or ``outputs.answer``).  Whether the model
         stepped (the ``ticks`` counted): a tick it refuses is answered all
         the same."""
         raise NotImplementedError
@@ -296,7 +280,7 @@ class SimulationNode(TypedNode):
             lockstep=bool(values["lockstep"]),
             paced=bool(values.get("step_on_coupling", False)),
             tick=self._on_tick,
-            resend=self.resend,
+            resend=self.outputs.resend,
             reject=self.reject,
             await_first=self.AWAIT_FIRST,
             before_tick=self.before_tick,
@@ -308,289 +292,26 @@ class SimulationNode(TypedNode):
         if self.ticker.lockstep:
             # Every tick, so that a subscriber matched since the last one gets
             # this tick (a conductor starts once its participants are matched).
-            self._refresh_active()
-        self.take_polled(t_ns)
-        if previous_ns is not None:
-            for held, stamped in self._awaited:
-                value = stamped.value_at(previous_ns)
-                if value is not None:
-                    held.hold(value, t_ns, previous_ns)
+            self.outputs.refresh_active()
+        self.inputs.take(t_ns, previous_ns)
         if self.advance(step, t_ns):
             self.ticks += 1
-
-    @property
-    def inputs(self) -> tuple[PolledInput, ...]:
-        """Every input subscription, polled and served, in the order made."""
-        return tuple(self._inputs.values())
 
     @property
     def input_types(self) -> InputTypeWatch:
         """The publishers of the inputs' topics whose type is not the one read."""
         return self._input_types
 
-    def take_polled(self, now_ns: int) -> None:
-        """Take the polled inputs' samples since the last tick."""
-        take_all((s for s in self._inputs.values() if s.subscription in self._polled), self.input_depth, now_ns)
-
     @property
     def subscriptions(self) -> Iterator[Subscription]:
         """The subscriptions executors serve: all but the polled inputs, which
         the tick takes itself (chain_drive.polled)."""
-        polled = self._polled
+        polled = self.inputs.polled
         return (s for s in super().subscriptions if s not in polled)
-
-    # -- inputs --------------------------------------------------------------
-
-    def held_input(self, topic: str, initial: float, check: Check) -> HeldInput:
-        """An input held and checked here; the caller feeds it through
-        :meth:`accept` (or :meth:`vector_input`, :meth:`joint_input`)."""
-        return HeldInput(topic, initial, check)
-
-    def subscribe(
-        self, msg_type: type, topic: str, handler: Handler, qos: QoSProfile | int, *, raw: bool, polled: bool
-    ) -> PolledInput:
-        """An input subscription: polled (taken by the tick, see
-        :meth:`take_polled`) or served as it comes, then ``ticker.poke()``
-        (a tick waiting for it may go)."""
-        if polled:
-            source = PolledInput(topic, self.create_subscription(msg_type, topic, never_called, qos, raw=raw), handler)
-            self._polled = self._polled | {source.subscription}
-        else:
-
-            def on_message(msg: Any) -> None:
-                source.received += 1
-                ticker = self.ticker
-                handler(msg, ticker.time.time_ns if ticker.lockstep else self.get_clock().now().nanoseconds)
-                ticker.poke()
-
-            source = PolledInput(topic, self.create_subscription(msg_type, topic, on_message, qos, raw=raw), handler)
-        self._inputs[topic] = source
-        return source
-
-    def remove_input(self, topic: str) -> None:
-        """Stop reading ``topic`` (an input that goes with a parameter)."""
-        source = self._inputs.pop(topic, None)
-        if source is not None:
-            self._polled = self._polled - {source.subscription}
-            self.destroy_subscription(source.subscription)
-
-    def float_input(self, topic: str, initial: float, check: Check, *, polled: bool = False) -> HeldInput:
-        """A held std_msgs/Float64 input."""
-        held = self.held_input(topic, initial, check)
-
-        def on_msg(msg: Float64, now_ns: int) -> None:
-            self.accept(held, msg.data, now_ns)
-
-        qos = with_depth(self.input_qos, self.input_depth) if polled else self.input_qos
-        self.subscribe(Float64, topic, on_msg, qos, raw=False, polled=polled)
-        return held
-
-    def _awaits(self, held: HeldInput, awaited: StampedInput | None) -> None:
-        # Two topics may answer for one input (a twist and a joint state).
-        if awaited is not None and self.ticker.lockstep and (held, awaited) not in self._awaited:
-            self._awaited.append((held, awaited))
-            self.ticker.await_input(awaited)
-
-    def _answered_without_value(self, data: bytes, msg_type: type, awaited: StampedInput | None) -> None:
-        """A partner's refused answer still answers its tick, if its stamp can
-        be read: the tick then steps on the value held before."""
-        if awaited is None or not self.ticker.lockstep:
-            return
-        t_ns = read_stamp(data, msg_type)
-        if t_ns is not None:
-            awaited.offer(t_ns, None)
-
-    def vector_input(
-        self,
-        msg_type: type,
-        topic: str,
-        vector: int,
-        held: HeldInput,
-        awaited: StampedInput | None = None,
-        *,
-        pace: bool = False,
-        depth: int | None = None,
-    ) -> None:
-        """Component ``axis`` of vector ``vector`` (0 first) of a stamped
-        message (TwistStamped, WrenchStamped) into ``held``.  ``awaited``:
-        served as it comes, and in lockstep each tick waits for its sample
-        of the tick before; else polled.  ``pace``: an accepted sample
-        paces the model (``ticker.follow``)."""
-
-        def on_bytes(data: bytes, now_ns: int) -> None:
-            found = read_vector(data, msg_type, vector, str(self.values["axis"]))
-            if isinstance(found, str):
-                self.reject(topic, found)
-                self._answered_without_value(data, msg_type, awaited)
-                return
-            t_ns, value = found
-            if self.accept(held, value, now_ns, t_ns, topic=topic, awaited=awaited) and pace:
-                self.ticker.follow(t_ns)
-
-        self._awaits(held, awaited)
-        n = depth if depth is not None else self.input_depth
-        if awaited is not None and self.ticker.lockstep:
-            qos: QoSProfile | int = awaited_qos(n)
-        else:
-            qos = with_depth(self.input_qos, n)
-        self.subscribe(msg_type, topic, on_bytes, qos, raw=True, polled=awaited is None)
-
-    def joint_input(
-        self,
-        topic: str,
-        joint: Callable[[], str],
-        fields: Mapping[str, HeldInput],
-        awaited: StampedInput | None = None,
-    ) -> None:
-        """A sensor_msgs/JointState of which the fields named (position,
-        velocity, effort) of joint ``joint()`` (the first if empty) are held
-        inputs; polled, newest only, unless ``awaited`` (one field then),
-        as :meth:`vector_input`.  A JointState can be of any size: taken raw,
-        it costs only its copy until its size is checked."""
-        names = tuple(fields)
-
-        def on_bytes(data: bytes, now_ns: int) -> None:
-            found = read_joint(data, joint())
-            if isinstance(found, str):
-                self.reject(topic, found)
-                self._answered_without_value(data, JointState, awaited)
-                return
-            msg, i = found
-            header_ns = stamp_ns(msg.header.stamp) if awaited is not None else 0
-            present = [name for name in names if i < len(getattr(msg, name))]
-            for name in present:
-                self.accept(fields[name], getattr(msg, name)[i], now_ns, header_ns, topic=topic, awaited=awaited)
-            if not present:
-                self.reject(topic, missing_fields(names))
-                if awaited is not None and self.ticker.lockstep and header_ns:
-                    awaited.offer(header_ns, None)
-
-        for held in fields.values():
-            self._awaits(held, awaited)
-        qos = awaited_qos(3) if awaited is not None and self.ticker.lockstep else with_depth(self.input_qos, 1)
-        self.subscribe(JointState, topic, on_bytes, qos, raw=True, polled=awaited is None)
-
-    def coupling_input(self, initial: float, check: Check) -> HeldInput:
-        """The chain's torque: from COUPLING's WrenchStamped topic (torque
-        about ``axis``), whose stamps pace the model (step_on_coupling) or,
-        in lockstep, answer for their tick; out of lockstep also from its
-        Float64 topic, held."""
-        topic, stamped = self.COUPLING
-        # In lockstep an unstamped torque cannot say which tick it belongs to.
-        if self.ticker.lockstep:
-            held = self.held_input(topic, initial, check)
-        else:
-            held = self.float_input(topic, initial, check)
-        self.vector_input(WrenchStamped, stamped, 1, held, StampedInput(stamped), pace=True, depth=100)
-        return held
-
-    def accept(
-        self,
-        held: HeldInput,
-        value: float,
-        now_ns: int = 0,
-        header_ns: int = 0,
-        *,
-        topic: str = "",
-        awaited: StampedInput | None = None,
-    ) -> bool:
-        """Check ``value`` and hold it (from ``topic``, ``held``'s own if
-        empty); in lockstep a sample of an awaited input (stamped
-        ``header_ns``) is kept for its tick instead, a refused one still
-        answering for it.  Whether it was accepted."""
-        reason = held.check(value)
-        if reason is not None:
-            self.rejections.reject(topic or held.topic, reason, held.value)
-        if awaited is not None and self.ticker.lockstep and header_ns:
-            awaited.offer(header_ns, None if reason is not None else value)
-        elif reason is None:
-            held.hold(value, now_ns, header_ns)
-            held.source = topic or held.topic
-        return reason is None
 
     def reject(self, topic: str, reason: str) -> None:
         """A sample of ``topic`` refused for ``reason``."""
         self.rejections.reject(topic, reason)
-
-    # -- outputs -------------------------------------------------------------
-
-    def output(self, msg_type: type, topic: str, *, answer: bool = False) -> Publisher:
-        """A publisher of the model's state: reliable, transient local in
-        lockstep.  ``answer``: an awaited output (:meth:`answer`)."""
-        publisher = self.create_publisher(msg_type, topic, self.output_qos)
-        self._outputs.append(publisher)
-        if answer:
-            self._answers[publisher] = None
-        return publisher
-
-    def remove_output(self, publisher: Publisher) -> None:
-        """Stop publishing ``publisher``'s topic (an output that goes with a parameter)."""
-        self._outputs.remove(publisher)
-        self._answers.pop(publisher, None)
-        self._active = self._active - {publisher}
-        self.destroy_publisher(publisher)
-
-    def float_output(self, topic: str) -> tuple[Publisher, Float64]:
-        """A std_msgs/Float64 output and its message, filled in place."""
-        return self.output(Float64, topic), Float64()
-
-    @property
-    def active(self) -> frozenset[Publisher]:
-        """The outputs with subscribers (refreshed at 10 Hz and each lockstep tick)."""
-        return self._active
-
-    def _refresh_active(self) -> None:
-        try:
-            self._active = frozenset(p for p in self._outputs if p.get_subscription_count() > 0)
-        except RuntimeError:  # a graph query after a signal shut the context down
-            if not shutting_down(self.context):
-                raise
-
-    def answer(self, publisher: Publisher, msg: Any, stamp_ns: int) -> None:
-        """Publish an awaited output's ``msg`` stamped ``stamp_ns`` (to its
-        header), whether or not anyone subscribes: a conductor or partner
-        waits for it.  It is sent again for a repeated tick.  A node whose
-        outputs :meth:`publish_finite` judges fills its messages first, so
-        a refused tick may leave NaN in this one: its answer is kept as the
-        bytes sent.  Any other node fills an answer only to send it, and
-        keeps the message (serialising it apart costs about a tenth of a
-        lockstep tick)."""
-        set_stamp(msg.header.stamp, stamp_ns)
-        kept = serialize_message(msg) if self.CHECKS_OUTPUTS else msg
-        self._answers[publisher] = (kept, stamp_ns)
-        publisher.publish(kept)
-
-    def answered_ns(self, publisher: Publisher) -> int | None:
-        """The stamp of ``publisher``'s last answer (None before the first)."""
-        last = self._answers.get(publisher)
-        return None if last is None else last[1]
-
-    def resend(self) -> None:
-        """The conductor repeated a tick already stepped: the answers last
-        published, again."""
-        try:
-            for publisher, last in self._answers.items():
-                if last is not None:
-                    publisher.publish(last[0])
-        except RuntimeError:
-            if not shutting_down(self.context):
-                raise
-
-    def publish_finite(self, pairs: Sequence[tuple[Publisher, Any, float]]) -> bool:
-        """Publish (publisher, message, value) in order, only if every value
-        is finite: to the topics with subscribers, and always the awaited
-        outputs, stamped with the simulation's time."""
-        if not all(math.isfinite(v) for _, _, v in pairs):
-            self.nonfinite_outputs += 1
-            self._nonfinite_since_report += 1
-            return False
-        active, answers, stamp = self._active, self._answers, self.ticker.time.time_ns
-        for publisher, msg, _ in pairs:
-            if publisher in answers:
-                self.answer(publisher, msg, stamp)
-            elif publisher in active:
-                publisher.publish(msg)
-        return True
 
     # -- diagnostics ---------------------------------------------------------
 
@@ -601,19 +322,19 @@ class SimulationNode(TypedNode):
             ("ticks", str(self.ticks)),
             *self.ticker.values(now_ns),
             *self.rejections.values(),
-            *((f"received {s.topic}", str(s.received)) for s in self._inputs.values()),
-            *self._rates.values(self._inputs.values()),
+            *((f"received {s.topic}", str(s.received)) for s in self.inputs.sources),
+            *self._rates.values(self.inputs.sources),
             *self._input_types.diagnostic_values(),
         ]
         if self.CHECKS_OUTPUTS:
-            kv.append(("nonfinite_outputs", str(self.nonfinite_outputs)))
+            kv.append(("nonfinite_outputs", str(self.outputs.nonfinite)))
         errors = [self.rejections.error()] if self.rejections.since_report else []
-        if self._nonfinite_since_report:
-            errors.append(f"{self._nonfinite_since_report} non-finite states not published")
+        if self.outputs.nonfinite_since_report:
+            errors.append(f"{self.outputs.nonfinite_since_report} non-finite states not published")
         gate = self.ticker.gate
         warnings = []
         if gate is not None and gate.skipped:
-            answers = ", ".join(p.topic_name for p in self._answers)
+            answers = ", ".join(self.outputs.awaited_topics)
             warnings.append(
                 f"lockstep: {gate.skipped} ticks came before this node had stepped the one before "
                 f"(does the conductor await {answers}?)"
@@ -628,9 +349,9 @@ class SimulationNode(TypedNode):
         level, message = verdict(findings, self._input_types.message(), self.ticker.waiting_for, jumps)
         status = self.diagnostics.status(level, message, findings.kv, self.hardware_id())
         self.rejections.report_done()
-        self._nonfinite_since_report = 0
+        self.outputs.nonfinite_since_report = 0
         jumps.clear()
-        self._rates.report_done(self._inputs.values())
+        self._rates.report_done(self.inputs.sources)
         self.report_done()
         return status
 

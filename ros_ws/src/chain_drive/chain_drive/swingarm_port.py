@@ -66,17 +66,17 @@ class SwingarmPort:
         take the new geometry (and in coupled mode its lash)."""
         node = self._node
         if pose is not None and self._angle is None:
-            self._angle = node.float_input(ANGLE_TOPICS[0], 0.0, self._angle_error, polled=True)
-            node.joint_input(ANGLE_TOPICS[1], self._swingarm_joint, {"position": self._angle})
-            self._axle_wrench = node.output(WrenchStamped, "chain/axle_wrench")
-            self._center = node.output(Float64, "chain/center_distance")
-            self._clearance = node.output(Float64, "chain/clearance")
+            self._angle = node.inputs.float_input(ANGLE_TOPICS[0], 0.0, self._angle_error, polled=True)
+            node.inputs.joint_input(ANGLE_TOPICS[1], self._swingarm_joint, {"position": self._angle})
+            self._axle_wrench = node.outputs.add(WrenchStamped, "chain/axle_wrench")
+            self._center = node.outputs.add(Float64, "chain/center_distance")
+            self._clearance = node.outputs.add(Float64, "chain/clearance")
             self._outputs = (self._axle_wrench, self._center, self._clearance)
         elif pose is None and self._angle is not None:
             for topic in ANGLE_TOPICS:
-                node.remove_input(topic)
+                node.inputs.remove(topic)
             for publisher in self._outputs:
-                node.remove_output(publisher)
+                node.outputs.remove(publisher)
             self._angle, self._outputs = None, ()
         self._layout = None if pose is None else params.swingarm_layout()
         self._set_pose(pose)

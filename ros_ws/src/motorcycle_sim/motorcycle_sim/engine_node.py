@@ -14,7 +14,7 @@ import sys
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-from chain_drive.sim import Findings, SimulationNode, Step, run, spec, spec_table, within
+from chain_drive.sim import Findings, HeldInput, SimulationNode, Step, run, spec, spec_table, within
 from geometry_msgs.msg import TwistStamped
 from std_msgs.msg import Int32
 
@@ -117,22 +117,22 @@ class EngineNode(SimulationNode):
     def __init__(self) -> None:
         super().__init__(NODE_NAME, SPECS, dynamic=False)
         v = self.values
-        self._load = self.coupling_input(
+        self._load = self.inputs.coupling_input(
             0.0,
             within(
                 lambda: -float(v["limits.max_load_torque_Nm"]), lambda: float(v["limits.max_load_torque_Nm"]), "N*m"
             ),
         )
-        self._throttle = self.float_input("throttle", 0.0, within(lambda: 0.0, lambda: 1.0, ""))
-        self._clutch = self.float_input("clutch", 1.0, within(lambda: 0.0, lambda: 1.0, ""))
-        self._gear = self.held_input(
+        self._throttle = self.inputs.float_input("throttle", 0.0, within(lambda: 0.0, lambda: 1.0, ""))
+        self._clutch = self.inputs.float_input("clutch", 1.0, within(lambda: 0.0, lambda: 1.0, ""))
+        self._gear = HeldInput(
             "gear", float(v["initial_gear"]), within(lambda: 1.0, lambda: float(self._model.params.gears), "")
         )
-        self.subscribe(Int32, "gear", self._on_gear, self.input_qos, raw=False, polled=False)
-        self._p_speed, self._m_speed = self.float_output("engine/speed")
-        self._p_torque, self._m_torque = self.float_output("engine/drive_torque")
-        self._p_crank, self._m_crank = self.float_output("engine/crank_speed")
-        self._p_twist = self.output(TwistStamped, "engine/twist", answer=True)
+        self.inputs.subscribe(Int32, "gear", self._on_gear, self.inputs.qos, raw=False, polled=False)
+        self._p_speed, self._m_speed = self.outputs.add_float("engine/speed")
+        self._p_torque, self._m_torque = self.outputs.add_float("engine/drive_torque")
+        self._p_crank, self._m_crank = self.outputs.add_float("engine/crank_speed")
+        self._p_twist = self.outputs.add(TwistStamped, "engine/twist", answer=True)
         p = self._model.params
         self.get_logger().info(
             f"{p.gears} gears, primary {p.primary_ratio:g}, {float(v['rate_hz']):g} Hz"
@@ -140,7 +140,7 @@ class EngineNode(SimulationNode):
         )
 
     def _on_gear(self, msg: Int32, now_ns: int) -> None:
-        self.accept(self._gear, float(msg.data), now_ns)
+        self.inputs.accept(self._gear, float(msg.data), now_ns)
 
     @staticmethod
     def _params(values: Mapping[str, Any]) -> EngineParams:
@@ -184,7 +184,7 @@ class EngineNode(SimulationNode):
         self._m_torque.data = s.drive_torque_Nm
         self._m_crank.data = s.crank_speed_rad_s
         setattr(self._m_twist.twist.angular, str(self.values["axis"]), s.countershaft_speed_rad_s)
-        self.publish_finite(
+        self.outputs.publish_finite(
             (
                 (self._p_speed, self._m_speed, s.countershaft_speed_rad_s),
                 (self._p_torque, self._m_torque, s.drive_torque_Nm),

@@ -98,19 +98,19 @@ class VehicleNode(SimulationNode):
     def __init__(self) -> None:
         super().__init__(NODE_NAME, SPECS, dynamic=False)
         v = self.values
-        self._hub = self.coupling_input(
+        self._hub = self.inputs.coupling_input(
             0.0,
             within(lambda: -float(v["limits.max_hub_torque_Nm"]), lambda: float(v["limits.max_hub_torque_Nm"]), "N*m"),
         )
-        self._brake = self.float_input(
+        self._brake = self.inputs.float_input(
             "brake", 0.0, within(lambda: 0.0, lambda: float(v["limits.max_brake_torque_Nm"]), "N*m")
         )
-        self._p_hub, self._m_hub = self.float_output("hub/speed")
-        self._p_speed, self._m_speed = self.float_output("vehicle/speed")
-        self._p_odom = self.output(Odometry, "vehicle/odometry")
+        self._p_hub, self._m_hub = self.outputs.add_float("hub/speed")
+        self._p_speed, self._m_speed = self.outputs.add_float("vehicle/speed")
+        self._p_odom = self.outputs.add(Odometry, "vehicle/odometry")
         self._odom = Odometry()
         self._odom.pose.pose.orientation.w = 1.0
-        self._p_twist = self.output(TwistStamped, "hub/twist", answer=True)
+        self._p_twist = self.outputs.add(TwistStamped, "hub/twist", answer=True)
         p = self._model.params
         self.get_logger().info(
             f"{p.mass_kg:g} kg, r {p.wheel_radius_m:g} m, CdA {p.drag_area_m2:g} m^2, {float(v['rate_hz']):g} Hz"
@@ -148,7 +148,7 @@ class VehicleNode(SimulationNode):
         self._m_hub.data = s.hub_speed_rad_s
         self._m_speed.data = s.speed_m_s
         setattr(self._m_twist.twist.angular, str(self.values["axis"]), s.hub_speed_rad_s)
-        self.publish_finite(
+        self.outputs.publish_finite(
             (
                 (self._p_hub, self._m_hub, s.hub_speed_rad_s),
                 (self._p_speed, self._m_speed, s.speed_m_s),
