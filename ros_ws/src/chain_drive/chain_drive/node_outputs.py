@@ -114,6 +114,9 @@ class NodeOutputs:
         is finite: to the topics with subscribers, and always the awaited
         outputs, stamped with the simulation's time.  Whether they were
         published."""
+        if not self._keep_bytes:
+            # A refusal here would leave its values in a kept answer's message.
+            raise TypeError("publish_finite needs answers kept as bytes (CHECKS_OUTPUTS)")
         if not all(math.isfinite(v) for _, _, v in pairs):
             self.nonfinite += 1
             self.nonfinite_since_report += 1
