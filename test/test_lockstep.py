@@ -23,8 +23,8 @@ from chain_drive.compare import compare_bags
 from chain_drive.conductor import LockstepTicks
 from chain_drive.replay import replay
 from chain_drive.scenarios import OUTPUT_TOPICS
-from chain_drive.timing import CLOCK_QOS, LockstepGate, StampedInput
-from chain_model_py.steps import SimulationTime, Step
+from chain_drive.timing import CLOCK_QOS, LOCKSTEP_HISTORY, LockstepGate, StampedInput
+from chain_model_py.steps import NS_PER_S, SimulationTime, Step
 from geometry_msgs.msg import TwistStamped, WrenchStamped
 from hypothesis import given
 from hypothesis import strategies as st
@@ -435,3 +435,14 @@ def test_a_sim_time_recorder_skips_bytes_on_clock_that_are_not_a_clock(tmp_path:
     assert "1 messages on /clock were not a Clock and were skipped" in recorder.output()
     assert "Traceback" not in recorder.output()
     assert [(t, m.data) for t, m in read_bag(path).decoded("/probe/value")] == [(7_000_000_000, 1.5)]
+
+
+def test_an_awaited_input_keeps_at_most_a_history_of_samples_ahead() -> None:
+    """A flood of samples stamped in the future does not grow without bound:
+    past LOCKSTEP_HISTORY the oldest go, and the newest still answer."""
+    partner = StampedInput("partner", initial=0.0)
+    for k in range(3 * LOCKSTEP_HISTORY):
+        partner.offer(10 * NS_PER_S + k, float(k))
+    assert len(partner._samples) == LOCKSTEP_HISTORY
+    assert partner.reached(10 * NS_PER_S + 3 * LOCKSTEP_HISTORY - 1)
+    assert partner.value_at(20 * NS_PER_S) == float(3 * LOCKSTEP_HISTORY - 1)

@@ -142,6 +142,10 @@ class StampedInput:
             samples.insert(bisect.bisect_right([t for t, _ in samples], t_ns), (t_ns, value))
         else:
             samples.append((t_ns, value))
+        if len(samples) > LOCKSTEP_HISTORY:
+            # A partner answers once a tick: this many ahead of the ticks is
+            # a flood of stamps from the future, which must not grow without bound.
+            del samples[0]
         if self._newest_ns is None or t_ns > self._newest_ns:
             self._newest_ns = t_ns
 
