@@ -97,8 +97,7 @@ class ParamSpec:
         if self.kind == "str":
             if not isinstance(value, str):
                 raise ParameterError(self.name, f"must be a string (got {brief(value)})", source)
-            self._check_length(value, source)
-            self.check_choice(value, source)
+            self.check_string(value, source)
             return value
         if self.kind == "str[]":
             if not isinstance(value, list | tuple) or not all(isinstance(v, str) for v in value):
@@ -116,10 +115,13 @@ class ParamSpec:
             return tuple(value)
         raise AssertionError(f"unknown parameter kind {self.kind}")
 
-    def check_choice(self, value: Any, source: str | None = None) -> None:
-        """Raises ParameterError unless ``value`` is one of ``choices`` (any
-        value passes an open spec): the one check a ROS descriptor cannot
-        carry for a string."""
+    def check_string(self, value: Any, source: str | None = None) -> None:
+        """Raises ParameterError for a string over MAX_TEXT_LENGTH or not one
+        of ``choices`` (any value passes an open spec): the checks a ROS
+        descriptor cannot carry for a string.  Other values pass."""
+        if not isinstance(value, str):
+            return
+        self._check_length(value, source)
         if self.choices and value not in self.choices:
             allowed = ", ".join(repr(c) for c in self.choices)
             raise ParameterError(self.name, f"must be one of {allowed} (got {brief(value)})", source)

@@ -235,7 +235,7 @@ class SimulationNode(TypedNode):
         try:
             check_step_lengths(dict(values))
             for key, s in self.specs.items():
-                s.check_choice(values[key])
+                s.check_string(values[key])
         except ParameterError as exc:
             raise ValueError(f"{exc.key}: {exc.message}") from None
         self.validate(values)
