@@ -67,6 +67,13 @@ from itertools import pairwise
 from typing import Any, NamedTuple
 
 RPM = math.pi / 30.0
+MAX_CURVE_POINTS = 1000
+"""Knots of a full-load curve at most: a curve is read at every step."""
+MAX_ENGINE_TORQUE_NM = 10_000.0
+"""The largest full-load torque taken, N*m: a truck diesel's few thousand
+with room to spare; more would integrate a crank speed of inf."""
+MAX_ENGINE_SPEED_RAD_S = 10_000.0
+"""The largest curve speed and rev limit taken, rad/s (about 95 000 rpm)."""
 """rad/s per rev/min."""
 
 
@@ -142,16 +149,20 @@ class EngineParams:
         for name, values in arrays.items():
             if not all(math.isfinite(v) for v in values):
                 return f"{name}: every value must be finite"
+        if len(s) > MAX_CURVE_POINTS:
+            return f"curve_speed_rad_s and curve_torque_Nm: at most {MAX_CURVE_POINTS} points (got {len(s)})"
         if len(s) < 2 or len(s) != len(t):
             return (
                 f"curve_speed_rad_s and curve_torque_Nm: need the same length, at least 2 (got {len(s)} and {len(t)})"
             )
         if s[0] < 0.0 or any(b <= a for a, b in pairwise(s)):
             return "curve_speed_rad_s: must be non-negative and strictly increasing"
-        if any(v < 0.0 for v in t):
-            return "curve_torque_Nm: a full-load torque must be >= 0"
-        if self.rev_limit_rad_s <= 0.0:
-            return "rev_limit_rad_s: must be > 0"
+        if any(not 0.0 <= v <= MAX_ENGINE_TORQUE_NM for v in t):
+            return f"curve_torque_Nm: a full-load torque must be within [0, {MAX_ENGINE_TORQUE_NM:g}] N*m"
+        if s[-1] > MAX_ENGINE_SPEED_RAD_S:
+            return f"curve_speed_rad_s: at most {MAX_ENGINE_SPEED_RAD_S:g} rad/s"
+        if not 0.0 < self.rev_limit_rad_s <= MAX_ENGINE_SPEED_RAD_S:
+            return f"rev_limit_rad_s: must be > 0 and at most {MAX_ENGINE_SPEED_RAD_S:g}"
         if self.engine_braking_Nm_s_per_rad < 0.0:
             return "engine_braking_Nm_s_per_rad: must be >= 0"
         if self.crank_inertia_kgm2 <= 0.0 or self.gearbox_inertia_kgm2 <= 0.0:
