@@ -51,6 +51,11 @@ class NodeInputs:
         self._awaited: list[tuple[HeldInput, StampedInput]] = []
 
     @property
+    def polled_qos(self) -> QoSProfile:
+        """A polled input's QoS: the data inputs' with ``depth`` samples."""
+        return with_depth(self.qos, self.depth)
+
+    @property
     def sources(self) -> tuple[PolledInput, ...]:
         """Every input subscription, polled and served, in the order made."""
         return tuple(self._sources.values())
@@ -106,7 +111,7 @@ class NodeInputs:
         def on_msg(msg: Float64, now_ns: int) -> None:
             self.accept(held, msg.data, now_ns)
 
-        qos = with_depth(self.qos, self.depth) if polled else self.qos
+        qos = self.polled_qos if polled else self.qos
         self.subscribe(Float64, topic, on_msg, qos, raw=False, polled=polled)
         return held
 
@@ -189,7 +194,10 @@ class NodeInputs:
         Float64 topic, held."""
         topic, stamped = self._coupling
         # In lockstep an unstamped torque cannot say which tick it belongs to.
-        held = HeldInput(topic, initial, check) if self._ticker.lockstep else self.float_input(topic, initial, check)
+        if self._ticker.lockstep:
+            held = HeldInput(topic, initial, check)
+        else:
+            held = self.float_input(topic, initial, check, polled=True)
         self.vector_input(WrenchStamped, stamped, 1, held, StampedInput(stamped), pace=True, depth=100)
         return held
 

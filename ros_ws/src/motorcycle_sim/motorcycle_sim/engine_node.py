@@ -123,12 +123,13 @@ class EngineNode(SimulationNode):
                 lambda: -float(v["limits.max_load_torque_Nm"]), lambda: float(v["limits.max_load_torque_Nm"]), "N*m"
             ),
         )
-        self._throttle = self.inputs.float_input("throttle", 0.0, within(lambda: 0.0, lambda: 1.0, ""))
-        self._clutch = self.inputs.float_input("clutch", 1.0, within(lambda: 0.0, lambda: 1.0, ""))
+        # The rider's inputs are taken by the tick, so no flood can queue callbacks ahead of it.
+        self._throttle = self.inputs.float_input("throttle", 0.0, within(lambda: 0.0, lambda: 1.0, ""), polled=True)
+        self._clutch = self.inputs.float_input("clutch", 1.0, within(lambda: 0.0, lambda: 1.0, ""), polled=True)
         self._gear = HeldInput(
             "gear", float(v["initial_gear"]), within(lambda: 1.0, lambda: float(self._model.params.gears), "")
         )
-        self.inputs.subscribe(Int32, "gear", self._on_gear, self.inputs.qos, raw=False, polled=False)
+        self.inputs.subscribe(Int32, "gear", self._on_gear, self.inputs.polled_qos, raw=False, polled=True)
         self._p_speed, self._m_speed = self.outputs.add_float("engine/speed")
         self._p_torque, self._m_torque = self.outputs.add_float("engine/drive_torque")
         self._p_crank, self._m_crank = self.outputs.add_float("engine/crank_speed")

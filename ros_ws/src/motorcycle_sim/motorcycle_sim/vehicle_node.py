@@ -103,7 +103,7 @@ class VehicleNode(SimulationNode):
             within(lambda: -float(v["limits.max_hub_torque_Nm"]), lambda: float(v["limits.max_hub_torque_Nm"]), "N*m"),
         )
         self._brake = self.inputs.float_input(
-            "brake", 0.0, within(lambda: 0.0, lambda: float(v["limits.max_brake_torque_Nm"]), "N*m")
+            "brake", 0.0, within(lambda: 0.0, lambda: float(v["limits.max_brake_torque_Nm"]), "N*m"), polled=True
         )
         self._p_hub, self._m_hub = self.outputs.add_float("hub/speed")
         self._p_speed, self._m_speed = self.outputs.add_float("vehicle/speed")
@@ -116,14 +116,15 @@ class VehicleNode(SimulationNode):
             f"{p.mass_kg:g} kg, r {p.wheel_radius_m:g} m, CdA {p.drag_area_m2:g} m^2, {float(v['rate_hz']):g} Hz"
         )
 
+    @staticmethod
+    def _params(values: Mapping[str, Any]) -> VehicleParams:
+        return VehicleParams.from_values({k: values[k] for k in MODEL_KEYS})
+
     def validate(self, values: Mapping[str, Any]) -> None:
-        VehicleParams.from_values({k: values[k] for k in MODEL_KEYS})
-        for key in ("odom_frame_id", "base_frame_id"):
-            if not isinstance(values[key], str):
-                raise ValueError(f"{key}: must be a string")
+        self._params(values)
 
     def configure(self, values: Mapping[str, Any], startup: bool) -> None:
-        params = VehicleParams.from_values({k: values[k] for k in MODEL_KEYS})
+        params = self._params(values)
         if startup:
             self._model = VehicleModel(params)
         else:
