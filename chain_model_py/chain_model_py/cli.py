@@ -40,7 +40,7 @@ from .cliargs import (
     teeth_driving,
     teeth_range,
 )
-from .model import ChainModel, ChainResult, tabulate_efficiency
+from .model import BACK_DRIVEN, ChainModel, ChainResult, tabulate_efficiency
 from .outputs import output_file
 from .parameters import ChainParams
 from .paramfile import DEFAULTS_HEADER, ParameterFileError, load_params, parameter_file_text, unknown_parameter_warning
@@ -242,8 +242,11 @@ def _swingarm_tensions(args: argparse.Namespace, layout: swingarm.SwingarmLayout
     r = model.evaluate(speed, torque)
     braking = r.torque_Nm < 0.0
     upper, lower = r.span_tensions
+    # A negative torque loads the lower span whichever way the chain runs; it
+    # is engine braking only when the wheel drives (reversing, the engine drives).
+    why = "engine braking" if r.flags & BACK_DRIVEN else "torque reversed"
     source = f"the paper's model at {speed:g} rad/s, {torque:g} N*m" + (
-        " (engine braking: the lower span is the tight one)" if braking else ""
+        f" ({why}: the lower span is the tight one)" if braking else ""
     )
     return SweepTensions(upper, lower, r.tight_tension_N, r.slack_tension_N, braking, source)
 
