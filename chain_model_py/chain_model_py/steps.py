@@ -95,8 +95,7 @@ class SimulationTime:
     otherwise (re-joined at a jump)."""
 
     def __init__(self, max_step_s: float, late_limit_s: float | None = None) -> None:
-        self.max_step_s = max_step_s
-        self.late_limit_ns = None if late_limit_s is None else round(late_limit_s * NS_PER_S)
+        self.configure(max_step_s, late_limit_s)
         self.reset()
 
     def reset(self) -> None:
@@ -113,6 +112,7 @@ class SimulationTime:
     def configure(self, max_step_s: float, late_limit_s: float | None) -> None:
         """New limits between ticks (a parameter change)."""
         self.max_step_s = max_step_s
+        self._max_step_ns = max_step_s * NS_PER_S
         self.late_limit_ns = None if late_limit_s is None else round(late_limit_s * NS_PER_S)
 
     def restart(self) -> None:
@@ -161,7 +161,7 @@ class SimulationTime:
         if gap_ns < 0:
             self.jumps_back += 1
             jump = f"back by {-gap_ns / NS_PER_S:.3g} s"
-        elif gap_ns > self.max_step_s * NS_PER_S:
+        elif gap_ns > self._max_step_ns:
             self.jumps_forward += 1
             jump = f"forward by {gap_ns / NS_PER_S:.3g} s"
         else:
