@@ -37,6 +37,8 @@ from pathlib import Path
 from typing import Any, BinaryIO, NamedTuple
 
 import lz4.frame  # type: ignore[import-untyped]  # no stubs; a dependency of mcap
+import numpy as np
+import numpy.typing as npt
 import yaml
 import zstandard
 from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
@@ -44,10 +46,11 @@ from mcap.data_stream import ReadDataStream, RecordBuilder
 from mcap.exceptions import McapError, UnsupportedCompressionError
 from mcap.opcode import Opcode
 from mcap.records import Channel, Chunk, DataEnd, Footer, McapRecord, Message, Metadata, Schema
-from mcap.stream_reader import breakup_chunk
+from mcap.stream_reader import CRCValidationError, breakup_chunk
 from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 from rclpy.serialization import deserialize_message, serialize_message
 
+from .bag_columns import NUMBER_LAYOUTS, Rows, canonical_numbers, chunk_rows, joined, loose_rows
 from .msg_types import type_name
 
 PRIMITIVES = {
@@ -438,6 +441,8 @@ class BagMessage(NamedTuple):
     publish_time_ns: int
     data: bytes
     sequence: int = 0
+    order: int = 0
+    """The message's place in the file, which orders messages of one log time."""
 
     def decode(self) -> Any:
         """The message as its installed class (BagError if it is not
@@ -465,6 +470,41 @@ class BagTopic:
 
 
 @dataclass
+class Column:
+    """A single-number topic's messages read in bulk: rows of the bag's
+    ``rows`` in log-time order (their order in the file for one time)."""
+
+    type_name: str
+    rows: Rows
+    index: npt.NDArray[np.int64]
+
+    @property
+    def size(self) -> int:
+        return int(self.index.size)
+
+    @property
+    def log_time_ns(self) -> npt.NDArray[np.int64]:
+        return self.rows.log_time_ns[self.index]
+
+    def messages(self, topic: str, index: npt.NDArray[np.int64] | None = None) -> list[BagMessage]:
+        """The rows ``index`` (default: all) as messages."""
+        rows = self.rows
+        chosen = self.index if index is None else index
+        return [
+            BagMessage(
+                topic,
+                self.type_name,
+                int(rows.log_time_ns[i]),
+                int(rows.publish_time_ns[i]),
+                rows.buffer[rows.offset[i] : rows.offset[i] + rows.size[i]],
+                int(rows.sequence[i]),
+                int(i),
+            )
+            for i in chosen.tolist()
+        ]
+
+
+@dataclass
 class Bag:
     """A bag read whole: topics in first-seen order, messages in log-time
     order, and a warning for each kind of damage found, reading or decoding."""
@@ -478,14 +518,23 @@ class Bag:
     # messages of no known channel): a tool may yet recover them from the
     # file, so it must not be replaced by what was read.
     left_out: int = 0
+    columns: dict[str, Column] = field(default_factory=dict)
+    """Read in bulk (``read_bag(bulk=True)``): the single-number topics'
+    messages, which ``messages`` then leaves out."""
 
     @property
     def start_ns(self) -> int:
-        return self.messages[0].log_time_ns if self.messages else 0
+        firsts = [int(c.log_time_ns[0]) for c in self.columns.values() if c.size]
+        return min([*firsts, self.messages[0].log_time_ns] if self.messages else firsts, default=0)
 
     @property
     def end_ns(self) -> int:
-        return self.messages[-1].log_time_ns if self.messages else 0
+        lasts = [int(c.log_time_ns[-1]) for c in self.columns.values() if c.size]
+        return max([*lasts, self.messages[-1].log_time_ns] if self.messages else lasts, default=0)
+
+    @property
+    def message_count(self) -> int:
+        return len(self.messages) + sum(c.size for c in self.columns.values())
 
     @property
     def duration_s(self) -> float:
@@ -498,7 +547,44 @@ class Bag:
 
     def on(self, *topics: str) -> Iterator[BagMessage]:
         wanted = set(topics)
-        return (m for m in self.messages if m.topic in wanted)
+        if not wanted & self.columns.keys():
+            return (m for m in self.messages if m.topic in wanted)
+        merged = [m for m in self.messages if m.topic in wanted]
+        for topic in wanted & self.columns.keys():
+            merged.extend(self.columns[topic].messages(topic))
+        merged.sort(key=lambda m: (m.log_time_ns, m.order))
+        return iter(merged)
+
+    def numbers(
+        self, topic: str, types: Collection[str] = NUMBER_LAYOUTS.keys()
+    ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+        """A single-number topic's log times (ns) and ``data`` as float64,
+        with the warnings of :meth:`decoded`: in bulk for a column, whose
+        payloads of another layout rclpy decodes one by one."""
+        column = self.columns.get(topic)
+        if column is None or column.type_name not in types:
+            pairs = self.decoded(topic, types)
+            return (
+                np.array([t for t, _ in pairs], dtype=np.int64),
+                np.array([float(msg.data) for _, msg in pairs], dtype=np.float64),
+            )
+        fits, values = canonical_numbers(
+            column.rows.buffer,
+            column.rows.offset[column.index],
+            column.rows.size[column.index],
+            NUMBER_LAYOUTS[column.type_name],
+        )
+        keep = fits.copy()
+        others = np.flatnonzero(~fits)
+        if others.size:
+            messages = column.messages(topic, column.index[others])
+            decoded = self.decodable(messages)
+            at = {m.order: float(msg.data) for m, msg in decoded}
+            for i, m in zip(others, messages, strict=True):
+                if m.order in at:
+                    keep[i] = True
+                    values[i] = at[m.order]
+        return column.log_time_ns[keep], values[keep]
 
     def decoded(self, topic: str, types: Collection[str] | None = None) -> list[tuple[int, Any]]:
         """The topic's messages, decoded.  A topic not of one of ``types``
@@ -558,11 +644,11 @@ def _open_bag(path: str | os.PathLike[str]) -> tuple[BinaryIO, int]:
     return f, size
 
 
-def _chunk_records(chunk: Chunk) -> list[McapRecord]:
-    """The records of a chunk, checked against its CRC (an exception if it
-    is damaged).  Decompression stops at the size the chunk claims, itself
-    at most MAX_CHUNK_BYTES: an lz4 frame need not store its size, and the
-    mcap library decompresses a frame whole, whatever it expands to."""
+def _chunk_data(chunk: Chunk) -> bytes:
+    """A chunk's records, decompressed (an exception if that fails).
+    Decompression stops at the size the chunk claims, itself at most
+    MAX_CHUNK_BYTES: an lz4 frame need not store its size, and the mcap
+    library decompresses a frame whole, whatever it expands to."""
     claimed = chunk.uncompressed_size
     if claimed > MAX_CHUNK_BYTES:
         raise McapError(f"a chunk claims {claimed} bytes")
@@ -571,17 +657,34 @@ def _chunk_records(chunk: Chunk) -> list[McapRecord]:
         # into at most max_output_size.
         if zstandard.frame_content_size(chunk.data) > claimed:
             raise McapError(f"a zstd frame holds more than the {claimed} bytes its chunk claims")
-        data = zstandard.decompress(chunk.data, max_output_size=claimed)
-    elif chunk.compression == "lz4":
+        data: bytes = zstandard.decompress(chunk.data, max_output_size=claimed)
+        return data
+    if chunk.compression == "lz4":
         decompressor = lz4.frame.LZ4FrameDecompressor()
         data = decompressor.decompress(chunk.data, max_length=claimed + 1)
         if len(data) > claimed or not decompressor.eof:
             raise McapError(f"an lz4 frame does not decompress to the {claimed} bytes its chunk claims")
-    elif chunk.compression == "":
-        data = chunk.data
-    else:
-        raise UnsupportedCompressionError(chunk.compression)
+        return data
+    if chunk.compression == "":
+        return chunk.data
+    raise UnsupportedCompressionError(chunk.compression)
+
+
+def _chunk_records(chunk: Chunk) -> list[McapRecord]:
+    """The records of a chunk, checked against its CRC, by the mcap
+    library (an exception if it is damaged)."""
+    data = _chunk_data(chunk)
     return breakup_chunk(dataclasses.replace(chunk, compression="", data=data), validate_crc=True)
+
+
+def _chunk_rows(chunk: Chunk) -> list[McapRecord | Rows]:
+    """The records of a chunk, checked against its CRC as ``breakup_chunk``
+    checks it, with its messages as rows."""
+    data = _chunk_data(chunk)
+    if chunk.uncompressed_crc != 0 and (actual := zlib.crc32(data)) != chunk.uncompressed_crc:
+        raise CRCValidationError(chunk.uncompressed_crc, actual, chunk)
+    rows, others = chunk_rows(data)
+    return [rows, *others]
 
 
 _PREFIX = struct.Struct("<BQ")  # a record's opcode and length
@@ -616,8 +719,15 @@ def _parse(opcode: int, body: bytes) -> McapRecord | None:
     return record
 
 
-def _records(f: BinaryIO, size: int, bag: Bag, summary: list[Schema | Channel]) -> Iterator[McapRecord]:
-    """The data records of an MCAP file in order, chunks broken up; the
+def _records(
+    f: BinaryIO,
+    size: int,
+    bag: Bag,
+    summary: list[Schema | Channel],
+    explode: Callable[[Chunk], list[Any]] = _chunk_records,
+) -> Iterator[Any]:
+    """The data records of an MCAP file in order, chunks broken up by
+    ``explode`` (into records, or records and :class:`Rows`); the
     summary's schemas and channels go to ``summary``.  A record that does
     not parse or a chunk that fails its CRC or does not decompress is
     skipped (``bag.left_out``); the first record that cannot be framed ends
@@ -641,7 +751,7 @@ def _records(f: BinaryIO, size: int, bag: Bag, summary: list[Schema | Channel]) 
             break
         try:
             record = _parse(opcode, f.read(length))
-            inner = _chunk_records(record) if isinstance(record, Chunk) else [record]
+            inner = explode(record) if isinstance(record, Chunk) else [record]
         except Exception as exc:  # struct, unicode, zstd, lz4 and mcap errors surface as their own types
             if not in_summary:  # the summary's CRC speaks for its records
                 damaged["chunks" if opcode == Opcode.CHUNK else "records"].append(f"{type(exc).__name__}: {exc}")
@@ -655,7 +765,7 @@ def _records(f: BinaryIO, size: int, bag: Bag, summary: list[Schema | Channel]) 
             summary.append(record)
         else:
             for r in inner:
-                count += isinstance(r, Message)
+                count += len(r) if isinstance(r, Rows) else isinstance(r, Message)
                 if r is not None:
                     yield r
     if stop:
@@ -674,21 +784,34 @@ def _records(f: BinaryIO, size: int, bag: Bag, summary: list[Schema | Channel]) 
             summary.clear()
 
 
-def read_bag(path: str | os.PathLike[str], topics: Iterable[str] | None = None) -> Bag:
+def read_bag(path: str | os.PathLike[str], topics: Iterable[str] | None = None, bulk: bool = False) -> Bag:
     """Every message of an MCAP file (or of ``topics``).  Damage (a
     truncation, a failed CRC, a message on an unknown channel) leaves out
-    what it affects, with a warning; a file that is not MCAP raises BagError."""
+    what it affects, with a warning; a file that is not MCAP raises BagError.
+
+    ``bulk`` reads the single-number topics into :attr:`Bag.columns`, each
+    chunk walked once into arrays; the same messages and warnings."""
     wanted = set(topics) if topics is not None else None
     bag = Bag(str(path))
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
     summary: list[Schema | Channel] = []
     messages: list[Message] = []
+    rows: list[Rows] = []
     f, size = _open_bag(path)
     with f:
-        for record in _records(f, size, bag, summary):
-            if isinstance(record, Message):
-                messages.append(record)
+        for record in _records(f, size, bag, summary, _chunk_rows if bulk else _chunk_records):
+            if isinstance(record, Rows):
+                rows.append(record)
+            elif isinstance(record, Message):
+                if bulk:
+                    rows.append(
+                        loose_rows(
+                            record.channel_id, record.sequence, record.log_time, record.publish_time, record.data
+                        )
+                    )
+                else:
+                    messages.append(record)
             elif isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel):
@@ -715,22 +838,48 @@ def read_bag(path: str | os.PathLike[str], topics: Iterable[str] | None = None) 
                 schema.data if schema else b"",
                 dict(channel.metadata),
             )
-    orphans = 0
-    for m in messages:
-        on = channels.get(m.channel_id)
-        if on is None:
-            orphans += 1
-            continue
-        if wanted is not None and on.topic not in wanted:
-            continue
-        topic = bag.topics[on.topic]
-        bag.messages.append(BagMessage(on.topic, topic.type_name, m.log_time, m.publish_time, m.data, m.sequence))
-        topic.count += 1
+    orphans = _columns(bag, joined(rows), channels) if bulk else _messages(bag, messages, channels)
     if orphans:
         bag.left_out += orphans
         bag.warnings.append(f"{path}: skipped {orphans} messages of channels the file does not define")
     bag.messages.sort(key=lambda m: m.log_time_ns)
     return bag
+
+
+def _messages(bag: Bag, messages: list[Message], channels: dict[int, Channel]) -> int:
+    """The messages of ``bag``'s topics into it; how many name no channel."""
+    orphans = 0
+    for order, m in enumerate(messages):
+        on = channels.get(m.channel_id)
+        if on is None:
+            orphans += 1
+            continue
+        topic = bag.topics.get(on.topic)
+        if topic is None:
+            continue
+        bag.messages.append(
+            BagMessage(on.topic, topic.type_name, m.log_time, m.publish_time, m.data, m.sequence, order)
+        )
+        topic.count += 1
+    return orphans
+
+
+def _columns(bag: Bag, rows: Rows, channels: dict[int, Channel]) -> int:
+    """The rows of ``bag``'s topics into it, the single-number topics as
+    columns; how many rows name no channel."""
+    orphans = int(np.count_nonzero(~np.isin(rows.channel, np.array(list(channels), dtype=np.uint16))))
+    for topic in bag.topics.values():
+        ids = np.array([i for i, c in channels.items() if c.topic == topic.name], dtype=np.uint16)
+        index = np.flatnonzero(np.isin(rows.channel, ids))
+        index = index[np.argsort(rows.log_time_ns[index], kind="stable")]
+        topic.count = int(index.size)
+        column = Column(topic.type_name, rows, index)
+        if topic.type_name in NUMBER_LAYOUTS:
+            bag.columns[topic.name] = column
+        else:
+            bag.messages.extend(column.messages(topic.name))
+    bag.messages.sort(key=lambda m: m.order)
+    return orphans
 
 
 def reindex_bag(bag: Bag, target: str | os.PathLike[str]) -> None:

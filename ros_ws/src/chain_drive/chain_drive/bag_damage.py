@@ -20,9 +20,10 @@ class Damage:
         self.bags: list[Bag] = []
         self._printed: dict[int, int] = {}
 
-    def read(self, path: str, names: TopicNames | None = None) -> Bag:
-        """The bag at ``path``, its topics seen through ``names``."""
-        bag = read_bag(path)
+    def read(self, path: str, names: TopicNames | None = None, bulk: bool = False) -> Bag:
+        """The bag at ``path``, its topics seen through ``names`` (``bulk``:
+        see :func:`read_bag`)."""
+        bag = read_bag(path, bulk=bulk)
         if names is not None:
             names.view(bag)
         self.bags.append(bag)

@@ -129,6 +129,7 @@ class TopicNames:
             topic.recorded_as, topic.name = topic.name, name
             bag.topics[name] = topic
         bag.messages = [m._replace(topic=renamed[m.topic]) for m in bag.messages if m.topic in renamed]
+        bag.columns = {renamed[t]: c for t, c in bag.columns.items() if t in renamed}
 
 
 def add_name_options(parser: argparse.ArgumentParser) -> None:
