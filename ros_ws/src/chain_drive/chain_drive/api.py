@@ -1,5 +1,5 @@
 """The tools chain_drive offers the workspace's other packages: bags (read,
-write, compare), the lockstep conductor, the regression bags' naming and a
+write, compare), the batch engine on Dask, the lockstep conductor, the regression bags' naming and a
 clean stop of child processes.  A name is imported from its module when
 first asked for, so that a launch file that only needs GRAPH_AWAITED loads
 no bag library."""
@@ -11,21 +11,28 @@ from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from .bag import Bag, BagError, BagWriter, read_bag
+    from .batch import DEFAULT_SCHEDULER, BatchError, Outcome, Progress, run_cases, scheduler_arg
     from .compare import series
     from .conductor import GRAPH_AWAITED, Conductor, LockstepError
     from .runtime import interrupt_all
     from .scenarios import expected_topic
 
 __all__ = [
+    "DEFAULT_SCHEDULER",
     "GRAPH_AWAITED",
     "Bag",
     "BagError",
     "BagWriter",
+    "BatchError",
     "Conductor",
     "LockstepError",
+    "Outcome",
+    "Progress",
     "expected_topic",
     "interrupt_all",
     "read_bag",
+    "run_cases",
+    "scheduler_arg",
     "series",
 ]
 
@@ -34,6 +41,12 @@ _HOMES = {
     "BagError": "bag",
     "BagWriter": "bag",
     "read_bag": "bag",
+    "DEFAULT_SCHEDULER": "batch",
+    "BatchError": "batch",
+    "Outcome": "batch",
+    "Progress": "batch",
+    "run_cases": "batch",
+    "scheduler_arg": "batch",
     "series": "compare",
     "GRAPH_AWAITED": "conductor",
     "Conductor": "conductor",

@@ -35,6 +35,7 @@ from .bag_damage import Damage
 from .bag_graph import cmd_play, cmd_record
 from .bag_names import add_name_options
 from .bag_offline import cmd_compare, cmd_duty, cmd_generate, cmd_info, cmd_reindex, cmd_replay
+from .batch import DEFAULT_SCHEDULER, BatchError, scheduler_arg
 from .conductor import CHAIN_DRIVE_AWAITED, GRAPH_AWAITED
 
 # Longer waits are a typing error, and time.sleep overflows near 3e11 s.
@@ -63,6 +64,20 @@ def _topic(text: str) -> str:
         first = str(exc).splitlines()[0]
         raise argparse.ArgumentTypeError(f"{text!r} is not a topic name ({first})") from None
     return name
+
+
+def add_batch_options(parser: argparse.ArgumentParser) -> None:
+    """--scheduler and --workers: where the bags of a folder go."""
+    parser.add_argument(
+        "--scheduler",
+        type=scheduler_arg,
+        default=DEFAULT_SCHEDULER,
+        metavar="ADDR",
+        help="for a folder: a Dask scheduler (tcp://host:8786), 'local' (default: a LocalCluster here) or 'serial'",
+    )
+    parser.add_argument(
+        "--workers", type=positive_count, metavar="N", help="for a folder on 'local': worker processes (default: cores)"
+    )
 
 
 def cmd_plot(args: argparse.Namespace, damage: Damage) -> int:
@@ -210,9 +225,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_name_options(cmp_)
     cmp_.set_defaults(func=cmd_compare)
 
-    rep = sub.add_parser("replay", help="replay a regression bag through the model, deterministically")
-    rep.add_argument("bag", metavar="FILE.mcap")
+    rep = sub.add_parser(
+        "replay", help="replay a regression bag (or every bag of a folder) through the model, deterministically"
+    )
+    rep.add_argument("bag", metavar="FILE.mcap|FOLDER")
     add_name_options(rep)
+    add_batch_options(rep)
     rep.set_defaults(func=cmd_replay)
 
     plot = sub.add_parser(
@@ -242,12 +260,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rei.set_defaults(func=cmd_reindex)
 
-    duty = sub.add_parser("duty", help="write a bag's /engine/speed and /engine/torque as a duty-cycle CSV")
-    duty.add_argument("bag", metavar="FILE.mcap")
+    duty = sub.add_parser(
+        "duty", help="write a bag's (or each bag of a folder's) /engine/speed and /engine/torque as a duty-cycle CSV"
+    )
+    duty.add_argument("bag", metavar="FILE.mcap|FOLDER")
     duty.add_argument(
-        "-o", "--output", required=True, type=_output, metavar="DUTY.csv", help="for chain-model select --duty"
+        "-o",
+        "--output",
+        required=True,
+        metavar="DUTY.csv|FOLDER",
+        help="for chain-model select --duty; for a folder of bags, a folder for one NAME.csv per bag",
     )
     add_name_options(duty)
+    add_batch_options(duty)
     duty.set_defaults(func=cmd_duty)
 
     gen = sub.add_parser("generate", help="write the regression bags from their scenario definitions")
@@ -275,7 +300,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         damage.report()
         return DAMAGED if code == 0 and damage.found else code
 
-    return exit_status("chain-bag", run, (BagError,))
+    return exit_status("chain-bag", run, (BagError, BatchError))
 
 
 if __name__ == "__main__":

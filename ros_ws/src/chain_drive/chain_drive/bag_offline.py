@@ -9,10 +9,12 @@ import json
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any, NamedTuple
 
 import numpy as np
-from chain_model_py.cliargs import UsageError
+from chain_model_py.cliargs import DAMAGED, UsageError
 from chain_model_py.outputs import output_file
 
 from chain_model_py import design
@@ -26,6 +28,7 @@ from .bag import (
 )
 from .bag_damage import Damage
 from .bag_names import TopicNames, topic_names
+from .batch import Progress, run_cases
 from .compare import NUMERIC_TYPES, compare_bags
 from .conductor import GRAPH_AWAITED
 from .replay import replay
@@ -131,7 +134,9 @@ def _not_replayable(bag: Bag, names: TopicNames) -> str | None:
 
 def cmd_replay(args: argparse.Namespace, damage: Damage) -> int:
     names = topic_names(args)
-    bag = damage.read(args.bag, names)
+    if os.path.isdir(args.bag):
+        return _replay_folder(args, names)
+    bag = damage.read(args.bag, names, bulk=True)
     refusal = _not_replayable(bag, names)
     if refusal is not None:
         raise UsageError(f"chain-bag replay: {refusal}")
@@ -146,6 +151,71 @@ def cmd_replay(args: argparse.Namespace, damage: Damage) -> int:
         f"{bag.duration_s / elapsed:.0f}x real time"
     )
     return 0 if report.ok else 1
+
+
+class BagOutcome(NamedTuple):
+    """What a command did with one bag of a folder: its exit status (as for
+    the bag alone), its warnings, and its summary line."""
+
+    status: int
+    warnings: list[str]
+    line: str
+
+
+def replay_file(case: tuple[str, TopicNames]) -> BagOutcome:
+    """``chain-bag replay`` of one bag of a folder (a worker runs this)."""
+    path, names = case
+    bag = read_bag(path, bulk=True)
+    names.view(bag)
+    refusal = _not_replayable(bag, names)
+    if refusal is not None:
+        return BagOutcome(2, bag.warnings, f"not replayable: {refusal}")
+    report = replay(bag)
+    detail = f"{report.ticks} ticks, {report.compared} values, largest relative error {report.max_relative_error:.3g}"
+    if report.mismatches:
+        detail += f"; first mismatch: {report.mismatches[0]}"
+    status = 1 if not report.ok else DAMAGED if bag.warnings else 0
+    return BagOutcome(status, bag.warnings, ("ok" if report.ok else "MISMATCH") + f"  {detail}")
+
+
+def duty_file(case: tuple[str, TopicNames, str]) -> BagOutcome:
+    """``chain-bag duty`` of one bag of a folder into ``target`` (a worker runs this)."""
+    path, names, target = case
+    bag = read_bag(path, bulk=True)
+    names.view(bag)
+    samples = _write_duty(bag, names, path, target)
+    return BagOutcome(DAMAGED if bag.warnings else 0, bag.warnings, f"wrote {samples} samples to {target}")
+
+
+def _bags_in(folder: str, command: str) -> list[str]:
+    bags = sorted(str(p) for p in Path(folder).glob("*.mcap") if p.is_file())
+    if not bags:
+        raise UsageError(f"chain-bag {command}: {folder} holds no .mcap files")
+    return bags
+
+
+def _over_folder(args: argparse.Namespace, command: str, work: Callable[[Any], BagOutcome], cases: list[Any]) -> int:
+    """Each bag of a folder as a case on the batch engine: a line a bag,
+    its warnings, and the worst exit status of them all."""
+    outcomes = run_cases(work, cases, args.scheduler, args.workers, Progress(len(cases), f"chain-bag {command}"))
+    worst = 0
+    for o in outcomes:
+        path = o.case[0]
+        if o.result is None:
+            status, line, warnings = 2, f"failed: {o.error}", []
+        else:
+            status, warnings, line = o.result
+        for warning in warnings:
+            print(f"chain-bag: warning: {warning}", file=sys.stderr)
+        print(f"{path}: {line}")
+        # A mismatch outranks damage, damage a clean result; a bag that cannot be used outranks them all.
+        worst = max(worst, {0: 0, DAMAGED: 1, 1: 2, 2: 3}.get(status, 3))
+    print(f"{len(outcomes)} bags: {sum(o.result is not None and o.result.status == 0 for o in outcomes)} clean")
+    return {0: 0, 1: DAMAGED, 2: 1, 3: 2}[worst]
+
+
+def _replay_folder(args: argparse.Namespace, names: TopicNames) -> int:
+    return _over_folder(args, "replay", replay_file, [(p, names) for p in _bags_in(args.bag, "replay")])
 
 
 def cmd_reindex(args: argparse.Namespace, damage: Damage) -> int:
@@ -190,25 +260,38 @@ def cmd_generate(args: argparse.Namespace, damage: Damage) -> int:
 
 def cmd_duty(args: argparse.Namespace, damage: Damage) -> int:
     """The engine's speed and torque in a bag, each held at every sample time
-    of either, as the duty cycle ``chain-model select --duty`` reads."""
+    of either, as the duty cycle ``chain-model select --duty`` reads; for a
+    folder, one CSV per bag in the folder ``--output``."""
     names = topic_names(args)
-    bag = damage.read(args.bag, names)
-    speed = [(t, m.data) for t, m in bag.decoded("/engine/speed", NUMERIC_TYPES)]
-    torque = [(t, m.data) for t, m in bag.decoded("/engine/torque", NUMERIC_TYPES)]
+    if os.path.isdir(args.bag):
+        out = Path(args.output)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise UsageError(f"chain-bag duty: cannot make the folder {out}: {exc.strerror}") from None
+        cases = [(p, names, str(out / (Path(p).stem + ".csv"))) for p in _bags_in(args.bag, "duty")]
+        return _over_folder(args, "duty", duty_file, cases)
+    if not args.output or args.output.endswith(os.sep) or os.path.isdir(args.output):
+        raise UsageError(f"chain-bag duty: -o {args.output!r} must name a file for one bag")
+    bag = damage.read(args.bag, names, bulk=True)
     damage.report()
-    if len(speed) < 2 or len(torque) < 2:
+    samples = _write_duty(bag, names, args.bag, args.output)
+    print(f"wrote {samples} samples to {args.output}", file=sys.stderr)
+    return 0
+
+
+def _write_duty(bag: Bag, names: TopicNames, path: str, target: str) -> int:
+    """The bag's duty cycle written to ``target``; its sample count."""
+    (s_t, s_v), (c_t, c_v) = (bag.numbers(topic, NUMERIC_TYPES) for topic in INPUT_TOPICS)
+    if s_t.size < 2 or c_t.size < 2:
         wanted = " and ".join(names.recorded(t) for t in INPUT_TOPICS)
-        raise UsageError(f"chain-bag duty: {args.bag} has no {wanted} samples")
-    times = np.array(sorted({t for t, _ in speed} | {t for t, _ in torque}), dtype=np.float64)
-    s_t, s_v = (np.array(x, dtype=np.float64) for x in zip(*speed, strict=True))
-    c_t, c_v = (np.array(x, dtype=np.float64) for x in zip(*torque, strict=True))
+        raise UsageError(f"chain-bag duty: {path} has no {wanted} samples")
+    times = np.union1d(s_t, c_t).astype(np.float64)
+    speed, torque = design.held(s_t.astype(np.float64), s_v, times), design.held(c_t.astype(np.float64), c_v, times)
     try:
-        duty = design.Duty.from_arrays(
-            times * 1e-9, design.held(s_t, s_v, times), design.held(c_t, c_v, times), args.bag
-        )
+        duty = design.Duty.from_arrays(times * 1e-9, speed, torque, path)
     except design.DesignError as exc:
         raise UsageError(f"chain-bag duty: {exc}") from None
-    with output_file(args.output) as path:
-        design.write_duty_csv(duty, path)
-    print(f"wrote {len(times)} samples to {args.output}", file=sys.stderr)
-    return 0
+    with output_file(target) as partial:
+        design.write_duty_csv(duty, partial)
+    return int(times.size)
