@@ -16,7 +16,7 @@ import argparse
 import json
 import math
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -71,21 +71,26 @@ def bag_name(pair: tuple[int, int]) -> str:
     return NAME if pair == PAIRS[0] else f"{NAME}_{pair[0]}_{pair[1]}"
 
 
-def chain_model(pair: tuple[int, int] = PAIRS[0]) -> ChainModel:
-    """chain_drive_node's model in the graph (motorcycle-demo's parameters):
-    the pair's teeth, coupled, a cush drive."""
-    return ChainModel(
-        ChainParams.from_values(
-            {
-                "sprocket_set": "",
-                "driving_teeth": pair[0],
-                "driven_teeth": pair[1],
-                "drive.mode": "coupled",
-                "drive.cush_stiffness": CUSH_STIFFNESS,
-                "drive.cush_damping": CUSH_DAMPING,
-            }
-        )
+def chain_params(pair: tuple[int, int] = PAIRS[0], overrides: Mapping[str, Any] | None = None) -> ChainParams:
+    """chain_drive_node's parameters in the graph (motorcycle-demo's): the
+    pair's teeth, coupled, a cush drive; then ``overrides`` (ParameterError
+    for a value or a pair the model refuses)."""
+    return ChainParams.from_values(
+        {
+            "sprocket_set": "",
+            "driving_teeth": pair[0],
+            "driven_teeth": pair[1],
+            "drive.mode": "coupled",
+            "drive.cush_stiffness": CUSH_STIFFNESS,
+            "drive.cush_damping": CUSH_DAMPING,
+            **(overrides or {}),
+        }
     )
+
+
+def chain_model(pair: tuple[int, int] = PAIRS[0]) -> ChainModel:
+    """chain_drive_node's model in the graph: :func:`chain_params`'."""
+    return ChainModel(chain_params(pair))
 
 
 def engine_params() -> EngineParams:
