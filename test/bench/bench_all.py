@@ -11,7 +11,7 @@ import platform
 import sys
 from pathlib import Path
 
-from . import bench_bags, bench_core, bench_flood, bench_graph, bench_lockstep, bench_node, bench_startup
+from . import bench_bags, bench_core, bench_fleet, bench_flood, bench_graph, bench_lockstep, bench_node, bench_startup
 
 TARGETS = {
     "startup_chain_drive_s": ("<=", 1.5, "s"),
@@ -45,6 +45,15 @@ TARGETS = {
     "lockstep_graph_ticks_per_s": (">=", 1000.0, "ticks/s"),
     "lockstep_graph_recorded_ticks_per_s": (">=", 250.0, "ticks/s"),
     "replay_realtime_factor": (">=", 100.0, "x"),
+    "duty_realtime_factor": (">=", 100.0, "x"),
+    "mcap_iteration_realtime_factor": ("", 0.0, "x"),
+    "replay_over_mcap_iteration": ("<=", 1.0, "x"),
+    "duty_over_mcap_iteration": ("<=", 1.0, "x"),
+    "sweep_drag_case_s": ("", 0.0, "s"),
+    "sweep_cases_per_s_1_worker": ("", 0.0, "cases/s"),
+    "sweep_cases_per_s_2_workers": ("", 0.0, "cases/s"),
+    "sweep_cluster_start_s": ("", 0.0, "s"),
+    "sweep_10000_drag_cases_64_cores_min": ("", 0.0, "min"),
     "record_messages_per_s": ("", 0.0, "msg/s"),
     "record_loss_on_sigkill_s": ("<=", 1.0, "s"),
     "flood_base_ticks_per_s": ("", 0.0, "ticks/s"),
@@ -79,6 +88,7 @@ def main() -> int:
     results.update(bench_lockstep.run(out))
     results.update(bench_flood.run(out))
     results.update(bench_bags.run())
+    results.update(bench_fleet.run())
     os.sched_setaffinity(0, {min(cores)})  # the model's figures are for one core
     results.update(bench_core.run())
     (out / "bench.json").write_text(json.dumps(results, indent=2) + "\n")

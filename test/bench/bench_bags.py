@@ -1,10 +1,9 @@
-"""Bag benchmarks: deterministic replay speed of a 1 kHz bag, how fast
-chain-bag record takes messages with none lost, and how much a recorder
-killed with SIGKILL loses."""
+"""Recorder benchmarks: how fast chain-bag record takes messages with none
+lost, and how much a recorder killed with SIGKILL loses (replay's speed is
+bench_fleet's)."""
 
 from __future__ import annotations
 
-import dataclasses
 import random
 import signal
 import tempfile
@@ -16,8 +15,6 @@ from typing import Any
 
 import rclpy
 from chain_drive.bag import read_bag
-from chain_drive.replay import replay
-from chain_drive.scenarios import RIDE_CYCLE, write_bag
 from rclpy.context import Context
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -25,19 +22,6 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64
 
 from ..ros_graph import Process, executable, ros_domain, wait_for
-
-
-def replay_realtime_factor(folder: Path) -> float:
-    """Bag seconds per second of replay (read, decode, step, compare) for
-    the ride cycle with inputs and ticks at 1 kHz."""
-    path = folder / "ride_1khz.mcap"
-    write_bag(dataclasses.replace(RIDE_CYCLE, rate_hz=1000.0), path)
-    t0 = time.perf_counter()
-    bag = read_bag(path)
-    report = replay(bag)
-    elapsed = time.perf_counter() - t0
-    assert report.ok, report.mismatches
-    return bag.duration_s / elapsed
 
 
 @contextmanager
@@ -113,7 +97,6 @@ def run() -> dict[str, float]:
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         return {
-            "replay_realtime_factor": replay_realtime_factor(folder),
             "record_messages_per_s": record_messages_per_s(folder),
             "record_loss_on_sigkill_s": record_loss_on_sigkill_s(folder),
         }
