@@ -10,6 +10,8 @@ from chain_model_py.coupled import CoupledDrive
 
 from chain_model_py import ChainModel, ChainParams, ChainSimulator
 
+from .bare import BareEquations, FloatArray
+
 
 def scalar_step_us(repeats: int = 15, steps: int = 20000) -> float:
     """Best over ``repeats`` runs of the mean time of one
@@ -59,6 +61,19 @@ def numpy_points_per_s(points: int = 1_000_000, repeats: int = 7) -> float:
     model.evaluate_array(w[:1000], c[:1000])
     best = min(_timed(lambda: model.evaluate_array(w, c)) for _ in range(repeats))
     return points / best
+
+
+def check_agreement(model: ChainModel, bare: BareEquations, w: FloatArray, c: FloatArray) -> None:
+    """Raise AssertionError unless evaluate_array gives the bare equations'
+    numbers, unflagged, at speeds ``w`` and torques ``c`` inside the envelope."""
+    arrays, expected = model.evaluate_array(w, c), bare.evaluate(w, c)
+    for name, value in expected._asdict().items():
+        np.testing.assert_allclose(getattr(arrays, name), value, rtol=1e-12, atol=0.0, err_msg=name)
+    np.testing.assert_allclose(arrays.tight_tension_N, bare.tight_tension_N(expected, c), rtol=1e-12, atol=0.0)
+    # eta_T - eta cancels where the two meet: to rounding of the whole loss.
+    driven_error = np.abs(arrays.driven_loss_power_W - bare.driven_loss_power_W(expected))
+    assert (driven_error <= 1e-12 * expected.loss_power_W).all(), "driven_loss_power_W"
+    assert not arrays.flags.any(), "flags set inside the envelope"
 
 
 def _timed(fn: object) -> float:
