@@ -24,6 +24,7 @@ TARGETS = {
     "coupled_step_us": ("<=", 100.0, "us"),
     "coupled_cush_step_us": ("<=", 100.0, "us"),
     "numpy_points_per_s": (">=", 20e6, "points/s"),
+    "array_path_ratio": ("<=", 1.5, "x"),
     "node_ticks_per_s": (">=", 995.0, "ticks/s"),
     "node_period_p50_ms": ("", 1.0, "ms"),
     "node_period_p99_ms": ("<=", 1.5, "ms"),

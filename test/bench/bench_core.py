@@ -1,8 +1,10 @@
 """Core benchmarks: one full scalar simulator step, one coupled-drive step
-in closed loop (with and without a cush drive), and numpy throughput."""
+in closed loop (with and without a cush drive), numpy throughput, and the
+numpy path's cost over the bare equations'."""
 
 from __future__ import annotations
 
+import ctypes
 import time
 
 import numpy as np
@@ -10,7 +12,7 @@ from chain_model_py.coupled import CoupledDrive
 
 from chain_model_py import ChainModel, ChainParams, ChainSimulator
 
-from .bare import BareEquations, FloatArray
+from .bare import BareEquations, FloatArray, physical_points
 
 
 def scalar_step_us(repeats: int = 15, steps: int = 20000) -> float:
@@ -63,6 +65,23 @@ def numpy_points_per_s(points: int = 1_000_000, repeats: int = 7) -> float:
     return points / best
 
 
+def array_path_ratio(points: int = 1_000_000, repeats: int = 11) -> dict[str, float]:
+    """ChainModel.evaluate_array's time over the bare equations' (:mod:`.bare`)
+    on the same ``points`` points inside the envelope, where the two must
+    agree (checked first), each the best of ``repeats`` runs, the two
+    alternating; and the bare equations' rate, points/s."""
+    params = ChainParams.defaults()
+    model, bare = ChainModel(params), BareEquations(params)
+    w, c = physical_points(bare, params, points, np.random.default_rng(4))
+    check_agreement(model, bare, w, c)
+    _keep_freed_memory()
+    model_s, bare_s = [], []
+    for _ in range(repeats):
+        model_s.append(_timed(lambda: model.evaluate_array(w, c)))
+        bare_s.append(_timed(lambda: bare.evaluate(w, c)))
+    return {"array_path_ratio": min(model_s) / min(bare_s), "bare_points_per_s": points / min(bare_s)}
+
+
 def check_agreement(model: ChainModel, bare: BareEquations, w: FloatArray, c: FloatArray) -> None:
     """Raise AssertionError unless evaluate_array gives the bare equations'
     numbers, unflagged, at speeds ``w`` and torques ``c`` inside the envelope."""
@@ -74,6 +93,26 @@ def check_agreement(model: ChainModel, bare: BareEquations, w: FloatArray, c: Fl
     driven_error = np.abs(arrays.driven_loss_power_W - bare.driven_loss_power_W(expected))
     assert (driven_error <= 1e-12 * expected.loss_power_W).all(), "driven_loss_power_W"
     assert not arrays.flags.any(), "flags set inside the envelope"
+
+
+# glibc's mallopt parameters.
+_M_TRIM_THRESHOLD = -1
+_M_MMAP_THRESHOLD = -3
+
+
+def _keep_freed_memory() -> None:
+    """Have glibc keep freed arrays for the next ones rather than give them
+    back to the kernel, which must fault them in and zero them again.
+    Whether glibc would depends on the heap's history, and the zeroing is
+    not the arithmetic compared: up to a third of the bare equations' time,
+    and more of it in theirs than in the model's, since they allocate twice
+    as many full-size arrays.  For the rest of the process."""
+    try:
+        libc = ctypes.CDLL("libc.so.6")
+    except OSError:
+        return  # not glibc: the times include what the allocator does
+    libc.mallopt(_M_MMAP_THRESHOLD, 32 << 20)  # glibc's largest, above the 8 MB arrays
+    libc.mallopt(_M_TRIM_THRESHOLD, 1 << 30)
 
 
 def _timed(fn: object) -> float:
@@ -88,4 +127,6 @@ def run() -> dict[str, float]:
         "coupled_step_us": coupled_step_us(0.0),
         "coupled_cush_step_us": coupled_step_us(5000.0),
         "numpy_points_per_s": numpy_points_per_s(),
+        # Last: it sets the allocator for the rest of the process.
+        **array_path_ratio(),
     }
