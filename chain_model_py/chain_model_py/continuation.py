@@ -85,15 +85,26 @@ class ArrayOps:
     """The rules' branching steps on float64 arrays, ``flags`` a uint16
     array updated in place.  Masks blend as 0/1 factors instead of
     np.where, which is several times slower when the mask changes from
-    point to point."""
+    point to point.
+
+    Inside the fitted envelope no step acts, so each first asks, with a
+    reduction or two over the (never empty) block, whether it acts
+    anywhere, and if not returns its input itself, as the float steps do:
+    the full step would give the same numbers and add no flag.  NaN fails
+    the test and takes the full step.
+    """
 
     def floor(self, x: FloatArray, lo: float, flags: U16Array, bit: int) -> tuple[FloatArray, U16Array]:
+        if x.min() >= lo:
+            return x, flags
         flags |= (x < lo) * np.uint16(bit)
         return np.maximum(x, lo), flags
 
     def clamp(
         self, x: FloatArray, lo: float, hi: float, flags: U16Array, below_bit: int, above_bit: int
     ) -> tuple[FloatArray, U16Array]:
+        if x.min() >= lo and x.max() <= hi:
+            return x, flags
         value = np.clip(x, lo, hi)
         if below_bit == above_bit:
             flags |= (value != x) * np.uint16(above_bit)
@@ -103,6 +114,8 @@ class ArrayOps:
         return value, flags
 
     def invert_where(self, mask: BoolArray, x: FloatArray, d: FloatArray) -> tuple[FloatArray, FloatArray]:
+        if not mask.any():
+            return x, d
         # Blended with the reciprocal: the unmasked points are multiplied by
         # exactly 1, or keep d exactly.
         inverse = 1.0 / d
@@ -118,11 +131,12 @@ class ArrayOps:
         flags: U16Array,
         bit: int,
     ) -> tuple[FloatArray, U16Array]:
+        if not mask.any():
+            return x, flags
         # In place on the masked points alone: they are few, and whole-array
         # passes would cost more than the indexing.
         where = np.flatnonzero(mask)
-        if where.size:
-            x[where] *= factor(at[where] * scale)
+        x[where] *= factor(at[where] * scale)
         flags |= mask * np.uint16(bit)
         return x, flags
 
