@@ -482,7 +482,9 @@ class ChainModel:
         out = [np.empty(n) for _ in range(_COMPUTED_FLOATS)]
         flags = np.empty(n, dtype=np.uint16)
         # Blocks that fit in cache, written straight into the outputs: numpy's
-        # temporaries then cost a fraction of what whole-array ones cost.
+        # temporaries then cost a fraction of what whole-array ones cost.  At
+        # 32768 points a block's calls, and the continuation's tests of
+        # whether a step acts, cost little per point.
         for start in range(0, n, _BLOCK):
             sl = slice(start, start + _BLOCK)
             self._evaluate_block(s[sl], t[sl], [a[sl] for a in out], flags[sl])
@@ -541,7 +543,7 @@ class ChainModel:
         np.add(power_magnitude, back_driven * o_loss, out=o_in)
 
 
-_BLOCK = 16384
+_BLOCK = 32768
 
 
 def tabulate_efficiency(
