@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from chain_drive.bag import Bag, BagError, BagWriter, read_bag
 from chain_drive.compare import NUMERIC_TYPES
-from chain_drive.replay import ReplayReport, replay, replay_per_message
+from chain_drive.replay import replay, replay_per_message
 from chain_drive.scenarios import RIDE_CYCLE, write_bag
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64, Int32
@@ -75,17 +75,6 @@ def _both(path: Path) -> tuple[object, object]:
     return got[0], got[1]
 
 
-def _assert_same_report(a: ReplayReport, b: ReplayReport) -> None:
-    assert (a.ticks, a.compared, a.tick_ns, a.extrapolated) == (b.ticks, b.compared, b.tick_ns, b.extrapolated)
-    assert [m.split(": expected")[0] for m in a.mismatches] == [m.split(": expected")[0] for m in b.mismatches]
-    assert a.outputs.keys() == b.outputs.keys()
-    # numpy's power is not libm's: the two paths' model evaluations may
-    # differ in the last bit, never more.
-    for topic in a.outputs:
-        np.testing.assert_allclose(b.outputs[topic], a.outputs[topic], rtol=4e-16, atol=0.0, err_msg=topic)
-    assert b.max_relative_error == pytest.approx(a.max_relative_error, rel=1e-6, abs=1e-15)
-
-
 @pytest.mark.parametrize("path", BAGS, ids=lambda p: p.stem)
 def test_the_bulk_reading_is_the_per_message_reading(path: Path, tmp_path: Path) -> None:
     per_message, bulk = _both(path)
@@ -102,8 +91,8 @@ def test_the_array_replay_is_the_tick_by_tick_replay(path: Path, tmp_path: Path)
             slow, fast = read_bag(candidate), read_bag(candidate, bulk=True)
         except BagError:
             continue
-        a, b = replay_per_message(slow), replay(fast)
-        _assert_same_report(a, b)
+        # Bit for bit: the two paths' model evaluations are the same arithmetic.
+        assert replay(fast) == replay_per_message(slow), candidate.name
         assert fast.warnings == slow.warnings, candidate.name
 
 

@@ -184,6 +184,7 @@ def test_reversing_both_signs_mirrors(n1: int, n2: int, w: float, c: float) -> N
 
 @given(driving, driven, st.lists(st.tuples(speeds, torques), min_size=1, max_size=40))
 def test_scalar_and_numpy_paths_agree(n1: int, n2: int, points: list[tuple[float, float]]) -> None:
+    """Bit for bit: a replay on arrays must equal the node's steps exactly."""
     m = model(n1, n2)
     w = np.array([p[0] for p in points])
     c = np.array([p[1] for p in points])
@@ -191,7 +192,7 @@ def test_scalar_and_numpy_paths_agree(n1: int, n2: int, points: list[tuple[float
     for i, (wi, ci) in enumerate(points):
         r = m.evaluate(wi, ci)
         for name in r._fields[:16]:
-            assert getattr(arrays, name)[i] == pytest.approx(getattr(r, name), rel=1e-12, abs=1e-12), name
+            assert getattr(arrays, name)[i] == getattr(r, name), name
         assert int(arrays.flags[i]) == r.flags
         assert bool(arrays.extrapolated[i]) == r.extrapolated
         assert bool(arrays.limited[i]) == r.limited

@@ -116,10 +116,13 @@ class ArrayOps:
     def invert_where(self, mask: BoolArray, x: FloatArray, d: FloatArray) -> tuple[FloatArray, FloatArray]:
         if not mask.any():
             return x, d
-        # Blended with the reciprocal: the unmasked points are multiplied by
-        # exactly 1, or keep d exactly.
-        inverse = 1.0 / d
-        return x * (1.0 + mask * (inverse - 1.0)), d + mask * (inverse - d)
+        # Both as quotients: (x / d, 1 / d) where masked, (x / 1, d / 1)
+        # elsewhere, the float step's divisions bit for bit.  The blends
+        # 1 + (d - 1) and d + (1 - d) are exactly d and 1 for d in [0.5, 2]
+        # (Sterbenz), which the efficiency floor's default keeps d in.
+        masked = mask.astype(np.float64)
+        divisor = 1.0 + masked * (d - 1.0)
+        return x / divisor, (d + masked * (1.0 - d)) / divisor
 
     def scale_where(
         self,

@@ -205,7 +205,9 @@ class ChainArrays(NamedTuple):
 
     @property
     def output_power_W(self) -> FloatArray:
-        return self.input_power_W - self.loss_power_W
+        # From |P| as the float path has it: back-driven the input is |P| + loss.
+        forward = (self.flags & BACK_DRIVEN) == 0
+        return np.abs(self.speed_rad_s * self.torque_Nm) - forward * self.loss_power_W
 
     @property
     def driven_loss_power_W(self) -> FloatArray:
