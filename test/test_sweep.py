@@ -120,6 +120,8 @@ def test_bad_cases_are_reported_each_and_the_sweep_goes_on(cluster: LocalCluster
         Case(16, 41, "launch", vehicle=(("mass_kg", -5.0),)),
         Case(13, 41, "launch"),  # kills every worker it runs on
         Case(16, 41, "launch", chain=(("drive.no_such_thing", 1.0),)),
+        Case(16, 41, str(ROOT / "bags" / "no_such_bag.mcap")),
+        Case(16, 41, str(ROOT / "bags" / "ride_cycle.mcap")),  # a bag without a rider
     ]
     outcomes = run_cases(_dies, cases, cluster.scheduler_address)
     assert [o.case for o in outcomes] == cases
@@ -127,8 +129,17 @@ def test_bad_cases_are_reported_each_and_the_sweep_goes_on(cluster: LocalCluster
     assert outcomes[1].error.startswith("ParameterError: driving_teeth")
     assert outcomes[2].error.startswith("ValueError: vehicle:") and "mass" in outcomes[2].error
     assert outcomes[3].error.startswith("lost: KilledWorker")
-    assert outcomes[4].error.startswith("ParameterError:")
+    assert outcomes[4].error.startswith("ParameterError: drive.no_such_thing")
+    assert outcomes[5].error.startswith("BagError:") and "cannot open" in outcomes[5].error
+    assert outcomes[6].error.startswith("ValueError:") and "no /throttle and /clutch" in outcomes[6].error
     assert all(o.result is None for o in outcomes[1:])
+
+
+def test_a_ride_by_a_bags_rider_is_the_script_it_recorded() -> None:
+    """closed_loop_launch.mcap holds the rider's inputs of the launch
+    script where they change: ridden by them, the same figures, bit for bit."""
+    recorded = ride_case(Case(16, 41, str(ROOT / "bags" / "closed_loop_launch.mcap")))
+    assert _same(recorded, ride_case(Case(16, 41, "launch")))
 
 
 def test_an_unreachable_scheduler_is_one_line() -> None:

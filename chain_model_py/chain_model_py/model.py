@@ -207,7 +207,8 @@ class ChainArrays(NamedTuple):
     def output_power_W(self) -> FloatArray:
         # From |P| as the float path has it: back-driven the input is |P| + loss.
         forward = (self.flags & BACK_DRIVEN) == 0
-        return np.abs(self.speed_rad_s * self.torque_Nm) - forward * self.loss_power_W
+        power: FloatArray = np.abs(self.speed_rad_s * self.torque_Nm) - forward * self.loss_power_W
+        return power
 
     @property
     def driven_loss_power_W(self) -> FloatArray:

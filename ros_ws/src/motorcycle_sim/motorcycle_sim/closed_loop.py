@@ -18,9 +18,10 @@ driveline shunt after the chop.
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 import numpy.typing as npt
@@ -58,6 +59,70 @@ class Ride:
         out = t - self.rev_s
         clutch = min(1.0, max(0.0, out / self.launch_s)) if self.launch_s > 0.0 else float(out >= 0.0)
         return (1.0 if t < self.chop_s else 0.0), clutch
+
+
+class RiderScript(Protocol):
+    """What a ride needs of its rider: the controls at each time, the
+    ride's end, the throttle chop and the lever's first movement, s."""
+
+    @property
+    def end_s(self) -> float: ...
+    @property
+    def chop_s(self) -> float: ...
+    @property
+    def rev_s(self) -> float: ...
+    def controls(self, t: float) -> tuple[float, float]: ...
+
+
+@dataclass(frozen=True)
+class RecordedRide:
+    """A rider's throttle and clutch as a recording holds them, each held
+    from one sample to the next (as the graph holds its inputs), ns from the
+    ride's start. The lever's first movement is the tick before the clutch
+    first leaves 0; the chop, the throttle's last fall to 0 (the end if it
+    never falls)."""
+
+    throttle_ns: tuple[int, ...]
+    throttle: tuple[float, ...]
+    clutch_ns: tuple[int, ...]
+    clutch: tuple[float, ...]
+    end_ns: int
+    tick_ns: int = 1_000_000
+
+    def __post_init__(self) -> None:
+        for name, times, values in (
+            ("throttle", self.throttle_ns, self.throttle),
+            ("clutch", self.clutch_ns, self.clutch),
+        ):
+            if not times or len(times) != len(values) or list(times) != sorted(times):
+                raise ValueError(f"a recorded ride needs {name} samples in time order")
+            if not all(0.0 <= v <= 1.0 for v in values):
+                raise ValueError(f"a recorded ride's {name} must stay within 0 to 1")
+
+    @property
+    def end_s(self) -> float:
+        return self.end_ns * 1e-9
+
+    @property
+    def rev_s(self) -> float:
+        moved = next((t for t, c in zip(self.clutch_ns, self.clutch, strict=True) if c > 0.0), None)
+        return 0.0 if moved is None else max(0, moved - self.tick_ns) * 1e-9
+
+    @property
+    def chop_s(self) -> float:
+        last_open = max((i for i, v in enumerate(self.throttle) if v > 0.0), default=None)
+        if last_open is None or last_open + 1 == len(self.throttle):
+            return self.end_s
+        return self.throttle_ns[last_open + 1] * 1e-9
+
+    def controls(self, t: float) -> tuple[float, float]:
+        """(throttle, clutch) at time t, held from the last sample (0 before the first)."""
+        t_ns = round(t * 1e9)
+        held = []
+        for times, values in ((self.throttle_ns, self.throttle), (self.clutch_ns, self.clutch)):
+            i = bisect.bisect_right(times, t_ns) - 1
+            held.append(values[i] if i >= 0 else 0.0)
+        return held[0], held[1]
 
 
 class Sample(NamedTuple):
@@ -118,14 +183,14 @@ class ClosedLoop:
         return self.last
 
 
-def ride_controls(script: Ride, dt_s: float = 1e-3) -> list[tuple[float, float]]:
+def ride_controls(script: RiderScript, dt_s: float = 1e-3) -> list[tuple[float, float]]:
     """(throttle, clutch) of each tick k = 0, 1, ... to the script's end: the
     script at k dt_s, held over the step that ends there (a lockstep
     conductor publishes them before that tick's clock)."""
     return [script.controls(k * dt_s) for k in range(round(script.end_s / dt_s) + 1)]
 
 
-def ride(loop: ClosedLoop, script: Ride, dt_s: float = 1e-3) -> list[Sample]:
+def ride(loop: ClosedLoop, script: RiderScript, dt_s: float = 1e-3) -> list[Sample]:
     """The loop driven by ``script`` from its start to its end, one sample a tick."""
     samples = [loop.last]
     for throttle, clutch in ride_controls(script, dt_s)[1:]:
@@ -223,7 +288,7 @@ def ring_frequency_Hz(t: FloatArray, x: FloatArray, smoothing_s: float = 0.005) 
     return float(1.0 / (2.0 * np.mean(np.diff(times))))
 
 
-def ride_figures(tr: Traces, script: Ride) -> RideFigures:
+def ride_figures(tr: Traces, script: RiderScript) -> RideFigures:
     """The figures of a ride's traces (any tick spacing)."""
     t, v = tr.time_s, tr.speed_m_s
     before = t < script.chop_s

@@ -33,13 +33,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from chain_drive.api import DEFAULT_SCHEDULER, BatchError, Outcome, Progress, run_cases, scheduler_arg
+from chain_drive.api import DEFAULT_SCHEDULER, BatchError, Outcome, Progress, read_bag, run_cases, scheduler_arg
 from chain_model_py.cliargs import OneLineParser, UsageError, exit_status, finite_float, positive_count
 from chain_model_py.outputs import output_file
 
 from chain_model_py import PARAMETER_SPECS, ChainModel, ParameterError
 
-from .closed_loop import ClosedLoop, Ride, Sample, ride, ride_figures, traces
+from .closed_loop import ClosedLoop, RecordedRide, Ride, Sample, ride, ride_figures, traces
 from .electronics import ElectronicsParams
 from .regression import chain_params, engine_params
 from .topics import PAIRS
@@ -52,7 +52,10 @@ RIDES = {
 }
 """The rider scripts: ``drag`` motorcycle-demo's, a launch to top speed;
 ``sprint`` the same launch to 10 s; ``launch`` the regression bags' slower
-launch (no launch control revs), with its chop at 6.5 s."""
+launch (no launch control revs), with its chop at 6.5 s. A ride may also be
+a bag's path: the rider's ``/throttle`` and ``/clutch`` as it holds them."""
+
+RIDER_TOPICS = ("/throttle", "/clutch")
 
 FIGURES = (
     ("time_to_100_kmh_s", "0-100 km/h, s"),
@@ -69,8 +72,9 @@ FIGURES = (
 
 @dataclasses.dataclass(frozen=True)
 class Case:
-    """One ride: a sprocket pair, a rider script, and parameter overrides
-    (chain_drive's dotted names; VehicleParams' field names)."""
+    """One ride: a sprocket pair, a rider script (a name of RIDES or a
+    bag's path), and parameter overrides (chain_drive's dotted names;
+    VehicleParams' field names)."""
 
     driving_teeth: int
     driven_teeth: int
@@ -81,7 +85,29 @@ class Case:
     @property
     def label(self) -> str:
         extra = [f"{k}={v:g}" for k, v in (*self.chain, *self.vehicle)]
-        return " ".join([f"{self.driving_teeth}/{self.driven_teeth}", self.ride, *extra])
+        ride = self.ride if self.ride in RIDES else Path(self.ride).name
+        return " ".join([f"{self.driving_teeth}/{self.driven_teeth}", ride, *extra])
+
+
+def recorded_ride(path: str) -> RecordedRide:
+    """The rider's inputs in a bag (a closed-loop recording or regression
+    bag), from its first message to its last; ValueError for a bag that
+    lacks them or is damaged (BagError for one that is not a bag)."""
+    bag = read_bag(path, bulk=True)
+    (t_t, t_v), (c_t, c_v) = (bag.numbers(topic) for topic in RIDER_TOPICS)
+    if bag.warnings:
+        raise ValueError(f"a damaged ride: {bag.warnings[0]}")
+    if t_t.size == 0 or c_t.size == 0:
+        raise ValueError(f"{path} has no {' and '.join(RIDER_TOPICS)} to ride by")
+    start = min(int(t_t[0]), int(c_t[0]))
+    end = bag.end_ns
+    return RecordedRide(
+        tuple((t_t - start).tolist()),
+        tuple(t_v.tolist()),
+        tuple((c_t - start).tolist()),
+        tuple(c_v.tolist()),
+        end - start,
+    )
 
 
 def articulation_load_N_rad(samples: list[Sample], dt_s: float, teeth: tuple[int, int]) -> float:
@@ -97,7 +123,7 @@ def articulation_load_N_rad(samples: list[Sample], dt_s: float, teeth: tuple[int
 
 def ride_case(case: Case, dt_s: float = 1e-3) -> dict[str, float]:
     """The case's figures (FIGURES), from one ride of the closed loop."""
-    script = RIDES[case.ride]
+    script = RIDES[case.ride] if case.ride in RIDES else recorded_ride(case.ride)
     unknown = [name for name, _ in case.chain if name not in PARAMETER_SPECS]
     if unknown:
         raise ParameterError(unknown[0], "no such chain_drive parameter")
@@ -159,6 +185,12 @@ def _pair(text: str) -> tuple[int, int]:
     return int(n1), int(n2)
 
 
+def _ride(text: str) -> str:
+    if text in RIDES or text.endswith(".mcap"):
+        return text
+    raise argparse.ArgumentTypeError(f"{text!r} is neither a ride ({', '.join(RIDES)}) nor a bag (FILE.mcap)")
+
+
 def _values(text: str) -> tuple[str, list[float]]:
     """``NAME=V1,V2,...``."""
     name, sep, rest = text.partition("=")
@@ -180,7 +212,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--driving", type=_teeth_range, metavar="N|N-M", help="driving teeth, with --driven: a grid")
     parser.add_argument("--driven", type=_teeth_range, metavar="N|N-M", help="driven teeth, with --driving")
     parser.add_argument(
-        "--rides", nargs="+", choices=sorted(RIDES), default=["drag"], help="rider scripts (default drag)"
+        "--rides",
+        nargs="+",
+        type=_ride,
+        default=["drag"],
+        metavar="RIDE",
+        help=f"rider scripts ({', '.join(RIDES)}; default drag) or bags whose /throttle and /clutch to ride by "
+        "(FILE.mcap, at the same path on every worker)",
     )
     parser.add_argument(
         "--chain",
