@@ -15,7 +15,7 @@ ROS_ENV := source $(CURDIR)/env.sh
 LIB := $(WS)/install/chain_drive/lib/chain_drive
 MS_LIB := $(WS)/install/motorcycle_sim/lib/motorcycle_sim
 
-.PHONY: all setup build test lint demo run bench bags params clean
+.PHONY: all setup build test lint demo run bench bags params sweep clean
 
 all: test
 
@@ -63,6 +63,12 @@ params: build
 
 bench: build
 	$(ROS_ENV) && python -m test.bench.bench_all
+
+# `make sweep`: 20 sprocket pairs x 3 rides on a LocalCluster of this
+# machine's cores; `make sweep ARGS='--scheduler tcp://host:8786'` for a cluster.
+sweep: build
+	@mkdir -p out
+	$(ROS_ENV) && $(MS_LIB)/motorcycle-sweep --driving 15-19 --driven 40-43 --rides drag sprint launch -o out/sweep.csv $(ARGS)
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log out .pytest_cache .mypy_cache .ruff_cache .hypothesis

@@ -25,6 +25,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- The MCAP container library has no rosdep key: pip install mcap (see README). -->
+  <!-- Dask (dask, distributed), for sweeps and folders of bags only, is pip-installed (see README). -->
 
   <test_depend>python3-pytest</test_depend>
 

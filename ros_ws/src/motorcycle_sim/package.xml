@@ -19,6 +19,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>domain_coordinator</exec_depend>
+  <!-- Dask (dask, distributed), for sweeps and folders of bags only, is pip-installed (see README). -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-scipy</test_depend>
