@@ -5,6 +5,7 @@ per second on a LocalCluster of one and of two workers."""
 from __future__ import annotations
 
 import dataclasses
+import logging
 import tempfile
 import time
 from collections.abc import Callable
@@ -80,7 +81,13 @@ def sweep_figures(cases_per_worker: int = 6) -> dict[str, float]:
     for workers in (1, 2):
         cases = grid((pairs * 4)[: cases_per_worker * workers], ["launch"])
         t0 = time.perf_counter()
-        with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        with LocalCluster(
+            n_workers=workers,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.CRITICAL,
+        ) as cluster:
             started = time.perf_counter()
             outcomes = run_cases(ride_case, cases, cluster.scheduler_address)
             ended = time.perf_counter()
