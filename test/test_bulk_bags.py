@@ -7,16 +7,18 @@ array replay against the simulator stepped tick by tick."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import random
 import subprocess
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
 from chain_drive.bag import Bag, BagError, BagWriter, read_bag
 from chain_drive.compare import NUMERIC_TYPES
 from chain_drive.replay import replay, replay_per_message
-from chain_drive.scenarios import RIDE_CYCLE, write_bag
+from chain_drive.scenarios import INPUT_TOPICS, OUTPUTS, RIDE_CYCLE, expected_topic, parameter_event, write_bag
 from rclpy.serialization import serialize_message
 from std_msgs.msg import Float64, Int32
 
@@ -27,7 +29,7 @@ BAGS = sorted((ROOT / "bags").glob("*.mcap"))
 
 
 def _damaged(path: Path, folder: Path) -> list[Path]:
-    """Copies of ``path``: cut at three places, and with single bits
+    """Copies of ``path``: cut at four places, and with single bits
     flipped at seeded offsets (in headers, chunks, payloads alike)."""
     data = path.read_bytes()
     rng = random.Random(path.name)
@@ -92,7 +94,11 @@ def test_the_array_replay_is_the_tick_by_tick_replay(path: Path, tmp_path: Path)
         except BagError:
             continue
         # Bit for bit: the two paths' model evaluations are the same arithmetic.
-        assert replay(fast) == replay_per_message(slow), candidate.name
+        a, b = replay(fast), replay_per_message(slow)
+        assert a == b, candidate.name
+        assert {t: np.array(v).tobytes() for t, v in a.outputs.items()} == {
+            t: np.array(v).tobytes() for t, v in b.outputs.items()
+        }, candidate.name  # the signs of zeros too
         assert fast.warnings == slow.warnings, candidate.name
 
 
@@ -140,3 +146,76 @@ def test_replay_and_duty_of_a_1khz_bag_from_the_command_line(tmp_path: Path) -> 
     assert run.returncode == 0, run.stderr
     rows = duty.read_text().splitlines()
     assert len(rows) == 1 + 39000 and rows[0] == "time_s,speed_rad_s,torque_Nm"
+
+
+def _random_bag(rng: random.Random, path: Path) -> None:
+    """Inputs at and between random ticks (some not finite, some beyond the
+    limits), parameter changes at ticks, between them and after the last
+    (limits lowered under a held input, a refused value, the ripple on),
+    and expected outputs, some twice at one tick."""
+    ticks = sorted(rng.sample(range(200), rng.randrange(25)))
+    items: list[tuple[int, int, str, Any]] = []
+    for _ in range(rng.randrange(30)):
+        t = rng.choice([*ticks, rng.randrange(-5, 210)])
+        value = rng.choice([rng.uniform(-400.0, 400.0), rng.uniform(-4000.0, 4000.0), math.nan, math.inf, 0.0, -0.0])
+        items.append((t, 0, rng.choice(INPUT_TOPICS), Float64(data=value)))
+    for _ in range(rng.randrange(4)):
+        t = rng.choice([*ticks, rng.randrange(210)])
+        change: dict[str, Any] = rng.choice(
+            [
+                {"limits.max_speed": rng.choice([100.0, 2000.0])},
+                {"limits.max_torque": rng.choice([50.0, 6000.0])},
+                {"driving_teeth": rng.choice([14, 16, 2])},
+                {"model.chordal_ripple": rng.choice([True, False])},
+            ]
+        )
+        items.append((t, 1, "/parameter_events", parameter_event(change, START + t * 1_000_000)))
+    for t in ticks:
+        for output in rng.sample(list(OUTPUTS), rng.randrange(1, len(OUTPUTS) + 1)):
+            for _ in range(rng.choice([1, 1, 2])):
+                items.append((t, 2, expected_topic(output), Float64(data=rng.uniform(-10.0, 10.0))))
+    items.sort(key=lambda item: (item[0], item[1]))
+    with BagWriter(path) as bag:
+        for topic in INPUT_TOPICS:
+            bag.add_topic(topic, "std_msgs/msg/Float64")
+        for output in OUTPUTS:
+            bag.add_topic(expected_topic(output), "std_msgs/msg/Float64")
+        for t, _, topic, msg in items:
+            bag.write(topic, msg, START + t * 1_000_000)
+
+
+START = 10_000_000_000
+
+
+def test_the_array_replay_is_the_tick_by_tick_replay_on_random_bags(tmp_path: Path) -> None:
+    rng = random.Random(3)
+    path = tmp_path / "random.mcap"
+    for case in range(300):
+        _random_bag(rng, path)
+        slow, fast = read_bag(path), read_bag(path, bulk=True)
+        a, b = replay(fast), replay_per_message(slow)
+        assert a == b, case
+        assert {t: np.array(v).tobytes() for t, v in a.outputs.items()} == {
+            t: np.array(v).tobytes() for t, v in b.outputs.items()
+        }, case
+        assert fast.warnings == slow.warnings, case
+
+
+def test_a_held_input_the_limits_refuse_steps_nothing_as_in_the_node(tmp_path: Path) -> None:
+    """900 rad/s held, then limits.max_speed lowered to 100: the node steps
+    nothing from that tick on, and the replay says so at each."""
+    path = tmp_path / "lowered.mcap"
+    with BagWriter(path) as bag:
+        for topic in INPUT_TOPICS:
+            bag.add_topic(topic, "std_msgs/msg/Float64")
+        bag.add_topic(expected_topic("wheel/torque"), "std_msgs/msg/Float64")
+        bag.write("/engine/speed", Float64(data=900.0), START)
+        bag.write("/engine/torque", Float64(data=80.0), START)
+        for k in range(4):
+            if k == 2:
+                bag.write("/parameter_events", parameter_event({"limits.max_speed": 100.0}, START + k), START + k)
+            bag.write(expected_topic("wheel/torque"), Float64(data=184.8), START + k)
+    for report in (replay(read_bag(path, bulk=True)), replay_per_message(read_bag(path))):
+        assert (report.ticks, report.compared, len(report.tick_ns)) == (4, 4, 2)
+        assert [m.split(" at ")[1][:5] for m in report.mismatches[-2:]] == ["10.00", "10.00"]
+        assert all("the node steps nothing" in m and "limits.max_speed" in m for m in report.mismatches[-2:])

@@ -192,10 +192,17 @@ def test_scalar_and_numpy_paths_agree(n1: int, n2: int, points: list[tuple[float
     for i, (wi, ci) in enumerate(points):
         r = m.evaluate(wi, ci)
         for name in r._fields[:16]:
-            assert getattr(arrays, name)[i] == getattr(r, name), name
+            # repr tells -0.0 from 0.0, which == does not.
+            assert repr(float(getattr(arrays, name)[i])) == repr(getattr(r, name)), name
         assert int(arrays.flags[i]) == r.flags
         assert bool(arrays.extrapolated[i]) == r.extrapolated
         assert bool(arrays.limited[i]) == r.limited
+
+
+def test_signed_zeros_are_the_same_on_both_paths(default_model: ChainModel) -> None:
+    """Standstill, no torque, either zero's sign, against a real operating point."""
+    points = [(w, c) for w in (0.0, -0.0, 100.0, -100.0) for c in (0.0, -0.0, 900.0, -900.0)]
+    test_scalar_and_numpy_paths_agree.hypothesis.inner_test(16, 40, points)  # type: ignore[attr-defined]
 
 
 def test_numpy_path_over_many_blocks_and_shapes(default_model: ChainModel) -> None:

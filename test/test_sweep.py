@@ -12,6 +12,7 @@ import re
 import signal
 import subprocess
 import sys
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -84,7 +85,11 @@ def test_the_command_line_serial_mode_writes_the_same_figures(serial: list[dict[
 
 def _kill_a_busy_worker(client: Client) -> int:
     """SIGKILL a worker process that is riding a case; its pid."""
-    busy = [w for w, tasks in client.processing().items() if tasks]  # type: ignore[no-untyped-call]
+    for _ in range(500):  # a worker takes its next case within milliseconds
+        busy = [w for w, tasks in client.processing().items() if tasks]  # type: ignore[no-untyped-call]
+        if busy:
+            break
+        time.sleep(0.01)
     pids = client.run(os.getpid, workers=busy[:1])
     pid = next(iter(pids.values()))
     os.kill(pid, signal.SIGKILL)

@@ -418,9 +418,10 @@ class ChainModel:
     def evaluate(self, speed_rad_s: float, torque_Nm: float) -> ChainResult:
         """The drive at one operating point, the scalar fast path: finite inputs
         (see :meth:`input_error`), the continuation's rules in their order."""
-        # Rule 6 (power direction) begins here: the equations see magnitudes.
-        speed = speed_rad_s if speed_rad_s >= 0.0 else -speed_rad_s
-        torque = torque_Nm if torque_Nm >= 0.0 else -torque_Nm
+        # Rule 6 (power direction) begins here: the equations see magnitudes,
+        # +0.0 for either zero (0.0 - x), as numpy's abs gives them.
+        speed = speed_rad_s if speed_rad_s > 0.0 else 0.0 - speed_rad_s
+        torque = torque_Nm if torque_Nm > 0.0 else 0.0 - torque_Nm
         flags = self.static_flags if speed_rad_s >= 0.0 else self.static_flags | REVERSE
         if speed > self.speed_max_rad_s:
             flags |= SPEED_ABOVE_ENVELOPE
@@ -434,7 +435,7 @@ class ChainModel:
         loss_fraction = 1.0 - efficiency
         share, flags = loss_share(SCALAR, self.k1, self.k2, efficiency, loss_fraction, flags)
         power = speed_rad_s * torque_Nm
-        power_magnitude = power if power >= 0.0 else -power
+        power_magnitude = power if power > 0.0 else 0.0 - power
         loss_fraction, flags = low_power_blend(
             SCALAR, loss_fraction, power_magnitude, self.power_threshold_W, self._inv_power_threshold, flags
         )

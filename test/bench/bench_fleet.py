@@ -75,9 +75,8 @@ def sweep_figures(cases_per_worker: int = 6) -> dict[str, float]:
     time one case takes in this process; the start of a two-worker cluster."""
     out: dict[str, float] = {}
     pairs = [(15, 41), (16, 41), (17, 41), (15, 43), (16, 43), (17, 43)]
-    t0 = time.perf_counter()
-    ride_case(grid(pairs[:1], ["drag"])[0])
-    out["sweep_drag_case_s"] = time.perf_counter() - t0
+    drag = grid(pairs[:1], ["drag"])[0]
+    out["sweep_drag_case_s"] = _best(lambda: ride_case(drag), 2)  # the first of the process imports too
     for workers in (1, 2):
         cases = grid((pairs * 4)[: cases_per_worker * workers], ["launch"])
         t0 = time.perf_counter()

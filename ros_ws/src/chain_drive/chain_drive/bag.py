@@ -484,7 +484,8 @@ class Column:
 
     @property
     def log_time_ns(self) -> npt.NDArray[np.int64]:
-        return self.rows.log_time_ns[self.index]
+        """Each message's log time (the reader keeps only those below 2^63)."""
+        return self.rows.log_time_ns[self.index].astype(np.int64)
 
     def messages(self, topic: str, index: npt.NDArray[np.int64] | None = None) -> list[BagMessage]:
         """The rows ``index`` (default: all) as messages."""
@@ -838,21 +839,32 @@ def read_bag(path: str | os.PathLike[str], topics: Iterable[str] | None = None, 
                 schema.data if schema else b"",
                 dict(channel.metadata),
             )
-    orphans = _columns(bag, joined(rows), channels) if bulk else _messages(bag, messages, channels)
+    orphans, late = _columns(bag, joined(rows), channels) if bulk else _messages(bag, messages, channels)
     if orphans:
         bag.left_out += orphans
         bag.warnings.append(f"{path}: skipped {orphans} messages of channels the file does not define")
+    if late:
+        bag.left_out += late
+        bag.warnings.append(f"{path}: skipped {late} messages stamped past 2^63 ns, beyond rosbag2's signed time")
     bag.messages.sort(key=lambda m: m.log_time_ns)
     return bag
 
 
-def _messages(bag: Bag, messages: list[Message], channels: dict[int, Channel]) -> int:
-    """The messages of ``bag``'s topics into it; how many name no channel."""
-    orphans = 0
+_TIME_LIMIT = 1 << 63
+"""rosbag2's times are signed 64-bit nanoseconds; a record's fields are unsigned."""
+
+
+def _messages(bag: Bag, messages: list[Message], channels: dict[int, Channel]) -> tuple[int, int]:
+    """The messages of ``bag``'s topics into it; how many name no channel,
+    and how many of the others are stamped past rosbag2's times."""
+    orphans = late = 0
     for order, m in enumerate(messages):
         on = channels.get(m.channel_id)
         if on is None:
             orphans += 1
+            continue
+        if m.log_time >= _TIME_LIMIT or m.publish_time >= _TIME_LIMIT:
+            late += 1
             continue
         topic = bag.topics.get(on.topic)
         if topic is None:
@@ -861,16 +873,19 @@ def _messages(bag: Bag, messages: list[Message], channels: dict[int, Channel]) -
             BagMessage(on.topic, topic.type_name, m.log_time, m.publish_time, m.data, m.sequence, order)
         )
         topic.count += 1
-    return orphans
+    return orphans, late
 
 
-def _columns(bag: Bag, rows: Rows, channels: dict[int, Channel]) -> int:
+def _columns(bag: Bag, rows: Rows, channels: dict[int, Channel]) -> tuple[int, int]:
     """The rows of ``bag``'s topics into it, the single-number topics as
-    columns; how many rows name no channel."""
-    orphans = int(np.count_nonzero(~np.isin(rows.channel, np.array(list(channels), dtype=np.uint16))))
+    columns; how many rows name no channel, and how many of the others are
+    stamped past rosbag2's times."""
+    known = np.isin(rows.channel, np.array(list(channels), dtype=np.uint16))
+    in_time = (rows.log_time_ns < _TIME_LIMIT) & (rows.publish_time_ns < _TIME_LIMIT)
+    counts = int(np.count_nonzero(~known)), int(np.count_nonzero(known & ~in_time))
     for topic in bag.topics.values():
         ids = np.array([i for i, c in channels.items() if c.topic == topic.name], dtype=np.uint16)
-        index = np.flatnonzero(np.isin(rows.channel, ids))
+        index = np.flatnonzero(np.isin(rows.channel, ids) & in_time)
         index = index[np.argsort(rows.log_time_ns[index], kind="stable")]
         topic.count = int(index.size)
         column = Column(topic.type_name, rows, index)
@@ -879,7 +894,7 @@ def _columns(bag: Bag, rows: Rows, channels: dict[int, Channel]) -> int:
         else:
             bag.messages.extend(column.messages(topic.name))
     bag.messages.sort(key=lambda m: m.order)
-    return orphans
+    return counts
 
 
 def reindex_bag(bag: Bag, target: str | os.PathLike[str]) -> None:

@@ -19,14 +19,14 @@ from typing import NamedTuple
 import numpy as np
 import numpy.typing as npt
 from mcap.data_stream import ReadDataStream
-from mcap.exceptions import EndOfFile, McapError
+from mcap.exceptions import EndOfFile
 from mcap.opcode import Opcode
 from mcap.records import Channel, McapRecord, Schema
 
 _PREFIX = struct.Struct("<BQ")
-_FIELDS = struct.Struct("<HIQQ")  # a message's channel, sequence, log and publish time
+_U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
 _PREFIX_BYTES = _PREFIX.size
-_FIELDS_BYTES = _FIELDS.size
+_FIELDS_BYTES = 22  # a message's channel, sequence, log and publish time
 # A run is looked for only past this many steps since the last short one:
 # a numpy view costs what a few steps do.
 _RUN_MIN = 8
@@ -56,18 +56,22 @@ NUMBER_LAYOUTS: dict[str, np.dtype[np.generic]] = {
 
 class Rows(NamedTuple):
     """Message records as arrays, in file order; ``offset`` and ``size``
-    locate each payload in ``buffer``."""
+    locate each payload in ``buffer``. The times are the records' own
+    unsigned 64-bit fields."""
 
     buffer: bytes
     channel: npt.NDArray[np.uint16]
     sequence: npt.NDArray[np.uint32]
-    log_time_ns: npt.NDArray[np.int64]
-    publish_time_ns: npt.NDArray[np.int64]
+    log_time_ns: npt.NDArray[np.uint64]
+    publish_time_ns: npt.NDArray[np.uint64]
     offset: npt.NDArray[np.int64]
     size: npt.NDArray[np.int64]
 
     def __len__(self) -> int:  # the row count, not the tuple's
         return int(self.channel.size)
+
+
+_ROW_TYPES = (np.uint16, np.uint32, np.uint64, np.uint64, np.int64, np.int64)
 
 
 @functools.cache
@@ -84,25 +88,46 @@ def _run_view(stride: int) -> np.dtype[np.void]:
 
 
 def _rows(buffer: bytes, parts: list[tuple[npt.NDArray[np.generic], ...]]) -> Rows:
-    if not parts:
-        empty = np.empty(0, dtype=np.int64)
-        return Rows(buffer, empty.astype(np.uint16), empty.astype(np.uint32), empty, empty, empty, empty)
-    columns = [np.concatenate(c) if len(c) > 1 else c[0] for c in zip(*parts, strict=True)]
-    return Rows(
-        buffer,
-        columns[0].astype(np.uint16, copy=False),
-        columns[1].astype(np.uint32, copy=False),
-        columns[2].astype(np.int64),
-        columns[3].astype(np.int64),
-        columns[4].astype(np.int64, copy=False),
-        columns[5].astype(np.int64, copy=False),
-    )
+    columns = [
+        np.concatenate([p[i] for p in parts]).astype(kind, copy=False) if parts else np.empty(0, dtype=kind)
+        for i, kind in enumerate(_ROW_TYPES)
+    ]
+    return Rows(buffer, *columns)
+
+
+def _singles(single: list[tuple[int, int, int, int, int, int]]) -> tuple[npt.NDArray[np.generic], ...]:
+    return tuple(np.array(c, dtype=kind) for c, kind in zip(zip(*single, strict=True), _ROW_TYPES, strict=True))
+
+
+def _field(data: bytes, pos: int, n: int, fmt: struct.Struct) -> int:
+    """A field at ``pos`` as ReadDataStream reads it: EndOfFile at the end,
+    struct's own error for a field cut short."""
+    if pos >= n:
+        raise EndOfFile()
+    (value,) = fmt.unpack(data[pos : pos + fmt.size])
+    return int(value)
+
+
+def _skipped(pos: int, n: int, count: int) -> int:
+    """Where ReadDataStream.read(count) leaves a stream at ``pos``: nothing
+    for 0, BytesIO's OverflowError past its ssize_t, EndOfFile at the end,
+    the rest for a negative count, what there is for a long one."""
+    if count == 0:
+        return pos
+    if count >= _SSIZE_LIMIT:
+        io.BytesIO().read(count)  # raises the library's OverflowError
+    if pos >= n:
+        raise EndOfFile()
+    return n if count < 0 else min(pos + count, n)
+
+
+_SSIZE_LIMIT = 1 << 63
 
 
 def chunk_rows(data: bytes) -> tuple[Rows, list[McapRecord]]:
     """A chunk's records (decompressed, CRC already checked): its messages
-    as rows and its channel and schema records; an exception where
-    ``breakup_chunk`` raises one."""
+    as rows and its channel and schema records; where ``breakup_chunk``
+    raises, the same exception."""
     n = len(data)
     pos = 0
     parts: list[tuple[npt.NDArray[np.generic], ...]] = []
@@ -111,9 +136,10 @@ def chunk_rows(data: bytes) -> tuple[Rows, list[McapRecord]]:
     since_short = _RUN_MIN
     probe = _RUN_MIN
     while pos < n:
-        if n - pos < _PREFIX_BYTES:
-            raise EndOfFile() if n - pos == 1 else McapError("a record's length is cut short")
-        opcode, length = _PREFIX.unpack_from(data, pos)
+        if n - pos >= _PREFIX_BYTES:
+            opcode, length = _PREFIX.unpack_from(data, pos)
+        else:
+            opcode, length = data[pos], _field(data, pos + 1, n, _U64)
         stride = _PREFIX_BYTES + length
         if opcode == Opcode.MESSAGE and length >= _FIELDS_BYTES and since_short >= _RUN_MIN:
             count = min((n - pos) // stride, probe)
@@ -123,9 +149,8 @@ def chunk_rows(data: bytes) -> tuple[Rows, list[McapRecord]]:
                 run = count if bool(same.all()) else int(np.argmin(same))
                 if run > 1:
                     if single:
-                        parts.append(tuple(np.array(c, dtype=np.int64) for c in zip(*single, strict=True)))
+                        parts.append(_singles(single))
                         single = []
-                    starts = pos + stride * np.arange(run, dtype=np.int64)
                     head = view[:run]
                     parts.append(
                         (
@@ -133,7 +158,7 @@ def chunk_rows(data: bytes) -> tuple[Rows, list[McapRecord]]:
                             head["sequence"],
                             head["log"],
                             head["publish"],
-                            starts + (_PREFIX_BYTES + _FIELDS_BYTES),
+                            pos + stride * np.arange(run, dtype=np.int64) + (_PREFIX_BYTES + _FIELDS_BYTES),
                             np.full(run, length - _FIELDS_BYTES, dtype=np.int64),
                         )
                     )
@@ -142,10 +167,10 @@ def chunk_rows(data: bytes) -> tuple[Rows, list[McapRecord]]:
                     continue
             since_short = 0
             probe = _RUN_MIN
-        pos = _step(data, pos, n, opcode, length, single, others)
+        pos = _step(data, pos + _PREFIX_BYTES, n, opcode, length, single, others)
         since_short += 1
     if single:
-        parts.append(tuple(np.array(c, dtype=np.int64) for c in zip(*single, strict=True)))
+        parts.append(_singles(single))
     return _rows(data, parts), others
 
 
@@ -158,21 +183,16 @@ def _step(
     single: list[tuple[int, int, int, int, int, int]],
     others: list[McapRecord],
 ) -> int:
-    """One record at ``pos`` read by the library's rules; the position after it."""
-    pos += _PREFIX_BYTES
+    """One record's body at ``pos`` read by the library's rules; the position after it."""
     if opcode == Opcode.MESSAGE:
-        if n - pos < _FIELDS_BYTES:
-            raise McapError("a message record is cut short")
-        channel, sequence, log_time, publish_time = _FIELDS.unpack_from(data, pos)
+        channel = _field(data, pos, n, _U16)
+        sequence = _field(data, pos + 2, n, _U32)
+        log_time = _field(data, pos + 6, n, _U64)
+        publish_time = _field(data, pos + 14, n, _U64)
         pos += _FIELDS_BYTES
-        left = length - _FIELDS_BYTES
-        # ReadDataStream.read: nothing for 0, the rest for a negative count
-        # (a length below the fields'), what there is for a long one.
-        if left != 0 and pos >= n:
-            raise EndOfFile()
-        size = 0 if left == 0 else (n - pos if left < 0 else min(left, n - pos))
-        single.append((channel, sequence, log_time, publish_time, pos, size))
-        return pos + size
+        end = _skipped(pos, n, length - _FIELDS_BYTES)
+        single.append((channel, sequence, log_time, publish_time, pos, end - pos))
+        return end
     if opcode in (Opcode.CHANNEL, Opcode.SCHEMA):
         # Rare, and parsed by the library itself, from where it stands.
         buffer = io.BytesIO(data)
@@ -180,22 +200,12 @@ def _step(
         stream = ReadDataStream(buffer)
         others.append(Channel.read(stream) if opcode == Opcode.CHANNEL else Schema.read(stream))
         return pos + stream.count
-    if length != 0 and pos >= n:
-        raise EndOfFile()
-    return min(pos + length, n)
+    return _skipped(pos, n, length)
 
 
 def loose_rows(channel: int, sequence: int, log_time: int, publish_time: int, data: bytes) -> Rows:
     """A message record outside any chunk, as one row."""
-    return Rows(
-        data,
-        np.array([channel], dtype=np.uint16),
-        np.array([sequence], dtype=np.uint32),
-        np.array([log_time], dtype=np.int64),
-        np.array([publish_time], dtype=np.int64),
-        np.zeros(1, dtype=np.int64),
-        np.array([len(data)], dtype=np.int64),
-    )
+    return _rows(data, [_singles([(channel, sequence, log_time, publish_time, 0, len(data))])])
 
 
 def joined(parts: list[Rows]) -> Rows:

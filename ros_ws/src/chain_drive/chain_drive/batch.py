@@ -12,7 +12,9 @@ Outcomes come back in the cases' order, whatever the number of workers.
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
+import importlib
 import logging
 import os
 import sys
@@ -82,13 +84,24 @@ class Progress:
             )
 
 
+def _distributed(name: str) -> Any:
+    """A name from distributed, imported only when a cluster is used (BatchError without it)."""
+    try:
+        module = importlib.import_module("distributed")
+    except ImportError:
+        raise BatchError(
+            "Dask is not installed (pip install dask distributed, see README); --scheduler serial runs in this process"
+        ) from None
+    return getattr(module, name)
+
+
 @contextlib.contextmanager
 def _client(scheduler: str, workers: int | None) -> Iterator[Any]:
     """A Dask client of ``scheduler`` (an address, or ``local`` for a
     LocalCluster of ``workers`` single-threaded processes)."""
     # distributed's own logging would print each worker's start and stop.
     logging.getLogger("distributed").setLevel(logging.ERROR)
-    from distributed import Client, LocalCluster
+    Client, LocalCluster = _distributed("Client"), _distributed("LocalCluster")
 
     if scheduler == DEFAULT_SCHEDULER:
         n = workers or len(os.sched_getaffinity(0))
@@ -126,8 +139,7 @@ def run_cases(
             if progress is not None:
                 progress(outcomes[-1])
         return outcomes
-    from distributed import as_completed
-
+    as_completed = _distributed("as_completed")
     with _client(scheduler, workers) as client:
         # pure=False: two equal cases are still two cases.
         futures = client.map(attempt, [work] * len(cases), list(cases), pure=False)
@@ -137,7 +149,7 @@ def run_cases(
             i = slot[future.key]
             try:
                 results[i] = future.result()
-            except Exception as exc:  # KilledWorker: the case took down worker after worker
+            except (Exception, asyncio.CancelledError) as exc:  # KilledWorker, or cancelled by the scheduler
                 results[i] = Outcome(cases[i], None, f"lost: {_one_line(exc)}")
             if progress is not None:
                 progress(results[i])  # type: ignore[arg-type]

@@ -24,6 +24,7 @@ from .compare import NUMERIC_TYPES
 from .scenarios import INPUT_TOPICS, OUTPUTS, base_params, expected_topic, output_values
 
 PARAMETER_EVENT = "rcl_interfaces/msg/ParameterEvent"
+_NOTHING = "replay nothing: the node steps nothing at a held input the limits refuse"
 
 
 @dataclass
@@ -151,6 +152,14 @@ class _OutputComparison:
                     self.mismatches.append(f"{topic} at {tick_ns * 1e-9:.3f} s: expected {value!r}, replay {got!r}")
             self.worst = max(self.worst, err / max(abs(value), 1e-300))
 
+    def unanswered(self, tick_ns: int, expected: dict[str, float], reason: str) -> None:
+        """A tick the node steps nothing at: each expected output a mismatch."""
+        for topic, value in expected.items():
+            self.compared += 1
+            self.failures += 1
+            if self.failures <= 20:
+                self.mismatches.append(f"{topic} at {tick_ns * 1e-9:.3f} s: expected {value!r}, {_NOTHING} ({reason})")
+
     def listed(self) -> list[str]:
         """The mismatches, with a count of those left out."""
         if self.failures > len(self.mismatches):
@@ -178,7 +187,13 @@ def replay_per_message(
         # The step in whole nanoseconds, divided once: what the node steps by.
         dt = 0.0 if last is None else (tick_ns - last) / 1e9
         last = tick_ns
-        state = sim.step(dt, feed.held["/engine/speed"], feed.held["/engine/torque"])
+        try:
+            state = sim.step(dt, feed.held["/engine/speed"], feed.held["/engine/torque"])
+        except ValueError as exc:
+            # As the node: a held input that limits lowered since refuse steps
+            # nothing and publishes nothing.
+            comparison.unanswered(tick_ns, expected[tick_ns], str(exc))
+            continue
         times.append(tick_ns * 1e-9)
         ticks.append(tick_ns)
         outside.append(state.result.extrapolated)
@@ -325,31 +340,36 @@ def replay(bag: Bag, params: ChainParams | None = None, rtol: float = 1e-9, atol
         (np.abs(speed) <= models.limit(size, "max_speed_rad_s", taking=False))
         & (np.abs(torque) <= models.limit(size, "max_torque_Nm", taking=False))
     )
-    if unusable.any():  # a held input beyond a limit lowered since it was taken
-        k = int(np.argmax(unusable))
-        raise ValueError(models.stepping(k).input_error(float(speed[k]), float(torque[k])))
+    # As the node: a held input that limits lowered since refuse steps
+    # nothing at that tick (the angle stays) and publishes nothing.
+    stepped = ~unusable
+    reasons = {
+        int(k): str(models.stepping(int(k)).input_error(float(speed[k]), float(torque[k])))
+        for k in np.flatnonzero(unusable)[:20]
+    }
     # The step in whole nanoseconds, divided once: what the node steps by.
     dt = np.concatenate([[0.0], np.diff(ticks).astype(np.float64) / 1e9]) if size else np.empty(0)
-    ripple = _ripple(models, speed, dt)
-    outputs = {topic: np.empty(size) for topic in OUTPUTS}
-    outside = np.empty(size, dtype=bool)
+    ripple = _ripple(models, np.where(stepped, speed, 0.0), dt)
+    outputs = {topic: np.full(size, np.nan) for topic in OUTPUTS}
+    outside = np.zeros(size, dtype=bool)
     for a, b, model in zip(models.starts, models.ends, models.models, strict=True):
-        r = model.evaluate_array(speed[a:b], torque[a:b])
+        at = np.flatnonzero(stepped[a:b]) + a
+        r = model.evaluate_array(speed[at], torque[at])
         for topic, attr in OUTPUTS.items():
-            outputs[topic][a:b] = getattr(r, attr)
-        outside[a:b] = r.extrapolated
+            outputs[topic][at] = getattr(r, attr)
+        outside[at] = r.extrapolated
     outputs["wheel/torque"] /= ripple
     outputs["wheel/speed"] *= ripple
-    compared, failures, worst, mismatches = _compared(ticks, expected, outputs, rtol, atol)
+    compared, failures, worst, mismatches = _compared(ticks, expected, outputs, unusable, reasons, rtol, atol)
     return ReplayReport(
         size,
         compared,
         mismatches if failures <= len(mismatches) else [*mismatches, f"... {failures - len(mismatches)} more"],
         worst,
-        (ticks * 1e-9).tolist(),
-        outside.tolist(),
-        ticks.tolist(),
-        {topic: values.tolist() for topic, values in outputs.items()} if size else {},
+        (ticks[stepped] * 1e-9).tolist(),
+        outside[stepped].tolist(),
+        ticks[stepped].tolist(),
+        {topic: values[stepped].tolist() for topic, values in outputs.items()} if stepped.any() else {},
     )
 
 
@@ -357,19 +377,22 @@ def _compared(
     ticks: Ints,
     expected: dict[str, tuple[npt.NDArray[np.intp], Floats]],
     outputs: dict[str, Floats],
+    unanswered: npt.NDArray[np.bool_],
+    reasons: dict[int, str],
     rtol: float,
     atol: float,
 ) -> tuple[int, int, float, list[str]]:
     """The outputs against the expected values as arrays: how many were
-    compared and failed, the largest relative error, and the first 20
-    mismatches in the order of the ticks, then of the outputs."""
+    compared and failed (every one of an ``unanswered`` tick, for its
+    ``reasons``), the largest relative error, and the first 20 mismatches in
+    the order of the ticks, then of the outputs."""
     failed: list[tuple[int, int, str, float, float]] = []
     compared = failures = 0
     worst = 0.0
     for rank, (topic, (at, values)) in enumerate(expected.items()):
         got = outputs[topic][at]
         err = np.abs(got - values)
-        bad = np.flatnonzero(err > atol + rtol * np.abs(values))
+        bad = np.flatnonzero((err > atol + rtol * np.abs(values)) | unanswered[at])
         compared += at.size
         failures += bad.size
         if at.size:
@@ -382,7 +405,8 @@ def _compared(
         failures,
         worst,
         [
-            f"{topic} at {int(ticks[k]) * 1e-9:.3f} s: expected {value!r}, replay {got!r}"
+            f"{topic} at {int(ticks[k]) * 1e-9:.3f} s: expected {value!r}, "
+            + (f"{_NOTHING} ({reasons[k]})" if unanswered[k] else f"replay {got!r}")
             for k, _, topic, value, got in failed[:20]
         ],
     )

@@ -91,8 +91,8 @@ class Case:
 
 def recorded_ride(path: str) -> RecordedRide:
     """The rider's inputs in a bag (a closed-loop recording or regression
-    bag), from its first message to its last; ValueError for a bag that
-    lacks them or is damaged (BagError for one that is not a bag)."""
+    bag), from the first of them to the bag's last message; ValueError for a
+    bag that lacks them or is damaged (BagError for one that is not a bag)."""
     bag = read_bag(path, bulk=True)
     (t_t, t_v), (c_t, c_v) = (bag.numbers(topic) for topic in RIDER_TOPICS)
     if bag.warnings:
