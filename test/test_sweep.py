@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 import cloudpickle  # type: ignore[import-untyped]  # no stubs; a dependency of distributed
+import psutil  # type: ignore[import-untyped]  # no stubs; a dependency of distributed
 import pytest
 from chain_drive.batch import BatchError, Outcome, run_cases
 from distributed import Client, LocalCluster
@@ -190,3 +191,32 @@ def test_replay_and_duty_over_a_folder_report_each_bag(tmp_path: Path) -> None:
     assert run.returncode == 2
     assert sorted(p.name for p in out.iterdir()) == ["sprocket_change.csv", "torque_sweep.csv"]
     assert len((out / "torque_sweep.csv").read_text().splitlines()) == 1 + 500
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_stops_a_sweep_and_its_workers(sig: int, tmp_path: Path) -> None:
+    args = ["--pairs", "16/41", "17/41", "15/40", "--rides", "drag", "--workers", "2", "-o", str(tmp_path / "s.csv")]
+    sweep = subprocess.Popen(
+        [installed("motorcycle-sweep"), *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        workers: list[psutil.Process] = []
+        deadline = time.monotonic() + 60
+        while len(workers) < 2 and time.monotonic() < deadline:  # the nannies and their workers
+            workers = psutil.Process(sweep.pid).children(recursive=True)
+            time.sleep(0.2)
+        assert len(workers) >= 2
+        time.sleep(1.0)
+        sweep.send_signal(sig)
+        _, err = sweep.communicate(timeout=60)
+    finally:
+        sweep.kill()
+    assert sweep.returncode == 130
+    assert err.strip().splitlines()[-1] == "motorcycle-sweep: interrupted"
+    assert "Traceback" not in err
+    psutil.wait_procs(workers, timeout=20)
+    assert not [w.pid for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
+    assert not (tmp_path / "s.csv").exists()

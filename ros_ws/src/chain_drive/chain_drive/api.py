@@ -14,12 +14,15 @@ if TYPE_CHECKING:
     from .batch import DEFAULT_SCHEDULER, BatchError, Outcome, Progress, run_cases, scheduler_arg
     from .compare import series
     from .conductor import GRAPH_AWAITED, Conductor, LockstepError
+    from .entry import INTERRUPTED
     from .runtime import interrupt_all
     from .scenarios import expected_topic
+    from .signals import interrupt_on_signal
 
 __all__ = [
     "DEFAULT_SCHEDULER",
     "GRAPH_AWAITED",
+    "INTERRUPTED",
     "Bag",
     "BagError",
     "BagWriter",
@@ -30,6 +33,7 @@ __all__ = [
     "Progress",
     "expected_topic",
     "interrupt_all",
+    "interrupt_on_signal",
     "read_bag",
     "run_cases",
     "scheduler_arg",
@@ -52,6 +56,8 @@ _HOMES = {
     "Conductor": "conductor",
     "LockstepError": "conductor",
     "interrupt_all": "runtime",
+    "INTERRUPTED": "entry",
+    "interrupt_on_signal": "signals",
     "expected_topic": "scenarios",
 }
 """Each public name's module."""

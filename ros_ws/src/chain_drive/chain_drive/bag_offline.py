@@ -31,8 +31,10 @@ from .bag_names import TopicNames, topic_names
 from .batch import Progress, run_cases
 from .compare import NUMERIC_TYPES, compare_bags
 from .conductor import GRAPH_AWAITED
+from .entry import INTERRUPTED
 from .replay import replay
 from .scenarios import INPUT_TOPICS, OUTPUT_TOPICS, SCENARIOS, expected_base, expected_topic, write_bag
+from .signals import interrupt_on_signal
 
 RIDER_TOPICS = ("/throttle", "/clutch")
 """The closed-loop graph's inputs from its rider."""
@@ -197,6 +199,9 @@ def _bags_in(folder: str, command: str) -> list[str]:
 def _over_folder(args: argparse.Namespace, command: str, work: Callable[[Any], BagOutcome], cases: list[Any]) -> int:
     """Each bag of a folder as a case on the batch engine: a line a bag,
     its warnings, and the worst exit status of them all."""
+    if args.scheduler is not None:
+        # The cluster's workers are stopped on the way out, not left behind.
+        interrupt_on_signal(INTERRUPTED, "chain-bag: interrupted")
     outcomes = run_cases(work, cases, args.scheduler, args.workers, Progress(len(cases), f"chain-bag {command}"))
     worst = 0
     for o in outcomes:

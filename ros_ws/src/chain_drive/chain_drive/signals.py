@@ -38,6 +38,24 @@ def raise_on_signal() -> None:
         signal.signal(sig, signal.default_int_handler)
 
 
+def interrupt_on_signal(status: int, line: str) -> None:
+    """For work that must be stopped cleanly (a Dask cluster's worker
+    processes): the first signal says ``line`` on standard error and raises
+    KeyboardInterrupt, which unwinds the work; a second ends the process at
+    once with ``status``."""
+    signalled = threading.Event()
+
+    def handler(_signum: int, _frame: FrameType | None) -> None:
+        if signalled.is_set():
+            os._exit(status)
+        signalled.set()
+        os.write(2, f"{line}\n".encode())
+        raise KeyboardInterrupt
+
+    for sig in SIGNALS:
+        signal.signal(sig, handler)
+
+
 def stop_on_signal(status: int = 0) -> threading.Event:
     """For a loop that ends on a signal itself: the first signal sets the
     event; a second ends the process at once with ``status``."""

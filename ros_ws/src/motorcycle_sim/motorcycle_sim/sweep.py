@@ -33,7 +33,17 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from chain_drive.api import DEFAULT_SCHEDULER, BatchError, Outcome, Progress, read_bag, run_cases, scheduler_arg
+from chain_drive.api import (
+    DEFAULT_SCHEDULER,
+    INTERRUPTED,
+    BatchError,
+    Outcome,
+    Progress,
+    interrupt_on_signal,
+    read_bag,
+    run_cases,
+    scheduler_arg,
+)
 from chain_model_py.cliargs import OneLineParser, UsageError, exit_status, finite_float, positive_count
 from chain_model_py.outputs import output_file
 
@@ -317,6 +327,16 @@ def plot(outcomes: list[Outcome[Case, dict[str, float]]], path: str) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """The sweep's exit status; Ctrl-C or SIGTERM stops it, its workers
+    with it, with one line and 130 (a second signal ends it at once)."""
+    interrupt_on_signal(INTERRUPTED, "motorcycle-sweep: interrupted")
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        return INTERRUPTED
+
+
+def _main(argv: Sequence[str] | None) -> int:
     def run() -> int:
         args = build_parser().parse_args(argv)
         cases = _cases(args)
