@@ -28,7 +28,6 @@ import json
 import os
 import re
 import stat
-import struct
 import time
 import zlib
 from collections.abc import Callable, Collection, Iterable, Iterator
@@ -50,7 +49,15 @@ from mcap.stream_reader import CRCValidationError, breakup_chunk
 from mcap.writer import MCAP0_MAGIC, CompressionType, Writer
 from rclpy.serialization import deserialize_message, serialize_message
 
-from .bag_columns import NUMBER_LAYOUTS, Rows, canonical_numbers, chunk_rows, joined, loose_rows
+from .bag_columns import (
+    NUMBER_LAYOUTS,
+    RECORD_PREFIX,
+    Rows,
+    canonical_numbers,
+    chunk_rows,
+    joined,
+    loose_rows,
+)
 from .msg_types import type_name
 
 PRIMITIVES = {
@@ -534,10 +541,6 @@ class Bag:
         return max([*lasts, self.messages[-1].log_time_ns] if self.messages else lasts, default=0)
 
     @property
-    def message_count(self) -> int:
-        return len(self.messages) + sum(c.size for c in self.columns.values())
-
-    @property
     def duration_s(self) -> float:
         return (self.end_ns - self.start_ns) * 1e-9
 
@@ -688,7 +691,6 @@ def _chunk_rows(chunk: Chunk) -> list[McapRecord | Rows]:
     return [rows, *others]
 
 
-_PREFIX = struct.Struct("<BQ")  # a record's opcode and length
 # The records a bag is read from; the others (indexes, statistics,
 # attachments) are skipped unparsed, so their damage costs nothing.
 _PARSERS: dict[int, Callable[[ReadDataStream], McapRecord]] = {
@@ -741,11 +743,11 @@ def _records(
     stop = ""
     f.seek(len(MCAP0_MAGIC))
     while footer is None:
-        prefix = f.read(_PREFIX.size)
-        if len(prefix) < _PREFIX.size:
+        prefix = f.read(RECORD_PREFIX.size)
+        if len(prefix) < RECORD_PREFIX.size:
             stop = "the file ends inside a record" if prefix else "the file ends without a footer"
             break
-        opcode, length = _PREFIX.unpack(prefix)
+        opcode, length = RECORD_PREFIX.unpack(prefix)
         left = size - f.tell()
         if length > min(left, MAX_CHUNK_BYTES):
             stop = f"a record claims {length} bytes, {'more than the file holds' if length > left else 'over 1 GiB'}"

@@ -23,9 +23,10 @@ from mcap.exceptions import EndOfFile
 from mcap.opcode import Opcode
 from mcap.records import Channel, McapRecord, Schema
 
-_PREFIX = struct.Struct("<BQ")
+RECORD_PREFIX = struct.Struct("<BQ")
+"""A record's opcode and length, before its body."""
 _U16, _U32, _U64 = struct.Struct("<H"), struct.Struct("<I"), struct.Struct("<Q")
-_PREFIX_BYTES = _PREFIX.size
+_PREFIX_BYTES = RECORD_PREFIX.size
 _FIELDS_BYTES = 22  # a message's channel, sequence, log and publish time
 # A run is looked for only past this many steps since the last short one:
 # a numpy view costs what a few steps do.
@@ -137,7 +138,7 @@ def chunk_rows(data: bytes) -> tuple[Rows, list[McapRecord]]:
     probe = _RUN_MIN
     while pos < n:
         if n - pos >= _PREFIX_BYTES:
-            opcode, length = _PREFIX.unpack_from(data, pos)
+            opcode, length = RECORD_PREFIX.unpack_from(data, pos)
         else:
             opcode, length = data[pos], _field(data, pos + 1, n, _U64)
         stride = _PREFIX_BYTES + length

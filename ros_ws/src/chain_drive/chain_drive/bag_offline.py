@@ -213,10 +213,14 @@ def _over_folder(args: argparse.Namespace, command: str, work: Callable[[Any], B
         for warning in warnings:
             print(f"chain-bag: warning: {warning}", file=sys.stderr)
         print(f"{path}: {line}")
-        # A mismatch outranks damage, damage a clean result; a bag that cannot be used outranks them all.
-        worst = max(worst, {0: 0, DAMAGED: 1, 1: 2, 2: 3}.get(status, 3))
+        worst = max(worst, status, key=_SEVERITY.index)
     print(f"{len(outcomes)} bags: {sum(o.result is not None and o.result.status == 0 for o in outcomes)} clean")
-    return {0: 0, 1: DAMAGED, 2: 1, 3: 2}[worst]
+    return worst
+
+
+_SEVERITY = (0, DAMAGED, 1, 2)
+"""Exit statuses, least severe first: a mismatch outranks damage, and a bag
+that cannot be used outranks them all."""
 
 
 def _replay_folder(args: argparse.Namespace, names: TopicNames) -> int:

@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .bag import Bag, BagError
+from .bag_columns import NUMBER_LAYOUTS
 from .scenarios import expected_base
 
 # For recordings made on sim time: the recorder stamps on receipt, and
@@ -29,10 +30,8 @@ from .scenarios import expected_base
 # clock runs ahead of a backlog of data and stamps it late.
 RECORDED_WINDOW_S = 0.2
 
-NUMERIC_TYPES = {
-    f"std_msgs/msg/{t}"
-    for t in ("Float64", "Float32", "Int8", "Int16", "Int32", "Int64", "UInt8", "UInt16", "UInt32", "UInt64")
-}
+NUMERIC_TYPES = frozenset(NUMBER_LAYOUTS)
+"""The single-number std_msgs types: the numeric topics."""
 
 
 @dataclass
