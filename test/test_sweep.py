@@ -220,3 +220,16 @@ def test_a_signal_stops_a_sweep_and_its_workers(sig: int, tmp_path: Path) -> Non
     psutil.wait_procs(workers, timeout=20)
     assert not [w.pid for w in workers if w.is_running() and w.status() != psutil.STATUS_ZOMBIE]
     assert not (tmp_path / "s.csv").exists()
+
+
+def test_an_output_that_cannot_be_written_is_refused_before_the_rides(tmp_path: Path) -> None:
+    for output, said in ((tmp_path / "absent" / "s.csv", "cannot write into"), (tmp_path, "is not a file name")):
+        run = subprocess.run(
+            [installed("motorcycle-sweep"), "--rides", "launch", "-o", str(output)],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+        assert run.returncode == 2
+        assert len(run.stderr.strip().splitlines()) == 1 and said in run.stderr

@@ -28,6 +28,7 @@ import csv
 import dataclasses
 import itertools
 import math
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -201,6 +202,17 @@ def _ride(text: str) -> str:
     raise argparse.ArgumentTypeError(f"{text!r} is neither a ride ({', '.join(RIDES)}) nor a bag (FILE.mcap)")
 
 
+def _output(text: str) -> str:
+    """An argparse type: a file to write in a folder that exists, known
+    before the rides rather than after them."""
+    folder = os.path.dirname(text) or "."
+    if not text or text.endswith(os.sep) or os.path.isdir(text):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a file name")
+    if not os.path.isdir(folder) or not os.access(folder, os.W_OK):
+        raise argparse.ArgumentTypeError(f"cannot write into {folder!r}")
+    return text
+
+
 def _values(text: str) -> tuple[str, list[float]]:
     """``NAME=V1,V2,...``."""
     name, sep, rest = text.partition("=")
@@ -230,22 +242,13 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"rider scripts ({', '.join(RIDES)}; default drag) or bags whose /throttle and /clutch to ride by "
         "(FILE.mcap, at the same path on every worker)",
     )
-    parser.add_argument(
-        "--chain",
-        action="append",
-        type=_values,
-        default=[],
-        metavar="NAME=V1,V2",
-        help="a chain_drive parameter's values (e.g. drive.cush_stiffness=3000,5000); repeatable",
-    )
-    parser.add_argument(
-        "--vehicle",
-        action="append",
-        type=_values,
-        default=[],
-        metavar="FIELD=V1,V2",
-        help="a vehicle parameter's values (e.g. mass_kg=255,275); repeatable",
-    )
+    for option, metavar, what in (
+        ("--chain", "NAME=V1,V2", "a chain_drive parameter's values (e.g. drive.cush_stiffness=3000,5000)"),
+        ("--vehicle", "FIELD=V1,V2", "a vehicle parameter's values (e.g. mass_kg=255,275)"),
+    ):
+        parser.add_argument(
+            option, action="append", type=_values, default=[], metavar=metavar, help=f"{what}; repeatable"
+        )
     parser.add_argument(
         "--scheduler",
         type=scheduler_arg,
@@ -254,8 +257,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="a Dask scheduler (tcp://host:8786), 'local' (default: a LocalCluster here) or 'serial' (this process)",
     )
     parser.add_argument("--workers", type=positive_count, help="with 'local': worker processes (default: the cores)")
-    parser.add_argument("-o", "--output", default="sweep.csv", metavar="OUT.csv", help="the cases (default sweep.csv)")
-    parser.add_argument("--plot", metavar="OUT.png", help="the plot (default: OUT's name, .png)")
+    parser.add_argument(
+        "-o", "--output", type=_output, default="sweep.csv", metavar="OUT.csv", help="the cases (default sweep.csv)"
+    )
+    parser.add_argument("--plot", type=_output, metavar="OUT.png", help="the plot (default: OUT's name, .png)")
     parser.add_argument(
         "--rank-by",
         choices=[name for name, _ in FIGURES],
