@@ -78,6 +78,7 @@ from dataclasses import dataclass, field, fields
 from itertools import pairwise
 from typing import Any, NamedTuple
 
+from .coulomb import sign
 from .paramset import field_values, from_field_values
 
 RPM = math.pi / 30.0
@@ -293,10 +294,6 @@ class EngineState(NamedTuple):
     """Lost in the primary gears and the gearbox (never negative)."""
 
 
-def _sign(x: float) -> float:
-    return 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0
-
-
 def _power_direction(eta: float, clutch_torque: Callable[[float], tuple[float, float]]) -> tuple[float, float, float]:
     """The gears' factor eta^s for the power's direction over a step, with
     the clutch torque (N*m at the crank) and the countershaft's mean speed
@@ -405,14 +402,14 @@ class EngineModel:
         slip = self._w_e - i * self._w_cs
         if not self._locked and slip == 0.0 and cap > 0.0:
             self._locked = True
-        direction = _sign(slip)
+        direction = sign(slip)
         if self._locked:
             needed = self._step_locked(dt, i, t_eng, load_torque_Nm, cap)
             if needed is None:
                 self._maybe_schedule()
                 return self._last
             self._locked = False
-            direction = _sign(needed)
+            direction = sign(needed)
         self._step_slipping(dt, i, t_eng, load_torque_Nm, cap, direction)
         self._maybe_schedule()
         return self._last

@@ -63,6 +63,7 @@ import math
 from dataclasses import dataclass, fields
 from typing import Any, NamedTuple
 
+from .coulomb import sign
 from .paramset import field_values, from_field_values
 
 GRAVITY_M_S2 = 9.80665
@@ -222,10 +223,6 @@ class VehicleState(NamedTuple):
     """Lost in the rear tyre's slip."""
 
 
-def _sign(x: float) -> float:
-    return 1.0 if x > 0.0 else -1.0 if x < 0.0 else 0.0
-
-
 class VehicleModel:
     """The motorcycle's longitudinal dynamics, stepped explicitly (see the module)."""
 
@@ -299,7 +296,7 @@ class VehicleModel:
         if self._gripping:
             self._step_gripping(dt, hub_torque_Nm, brake_torque_Nm, may_slip=True)
         else:
-            self._step_slipping(dt, hub_torque_Nm, brake_torque_Nm, _sign(self._w * self._p.wheel_radius_m - self._v))
+            self._step_slipping(dt, hub_torque_Nm, brake_torque_Nm, sign(self._w * self._p.wheel_radius_m - self._v))
         self._last = self._state()
         return self._last
 
@@ -326,7 +323,7 @@ class VehicleModel:
         front = p.front_load_N(r * alpha, r * w)
         if may_slip and abs(traction) > p.tyre_friction_coefficient * (p.weight_N - max(front, 0.0)):
             self._gripping = False
-            self._step_slipping(dt, hub, brake, _sign(traction))
+            self._step_slipping(dt, hub, brake, sign(traction))
             return
         w_new = w + dt * alpha
         span = dt
@@ -375,7 +372,7 @@ class VehicleModel:
         p = self._p
         r = p.wheel_radius_m
         w, v = self._w, self._v
-        roll_sense = _sign(v) if v != 0.0 else sense
+        roll_sense = sign(v) if v != 0.0 else sense
         acc, front, traction = self._body_acceleration(sense, roll_sense)
         if v == 0.0 and acc * roll_sense < 0.0:
             acc = 0.0  # static friction holds the body: the tyre spins on the spot
@@ -383,7 +380,7 @@ class VehicleModel:
         if w == 0.0 and abs(wheel_drive) <= brake:
             alpha = 0.0  # the brake holds the wheel: it skids
         else:
-            alpha = (wheel_drive - (_sign(w) if w != 0.0 else _sign(wheel_drive)) * brake) / p.rear_wheel_inertia_kgm2
+            alpha = (wheel_drive - (sign(w) if w != 0.0 else sign(wheel_drive)) * brake) / p.rear_wheel_inertia_kgm2
         slip, slip_rate = r * w - v, r * alpha - acc
         span = dt
         if slip * sense > 0.0 and (slip + dt * slip_rate) * sense <= 0.0:
