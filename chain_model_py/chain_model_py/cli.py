@@ -919,6 +919,20 @@ def point_xz(text: str) -> tuple[float, float]:
     return _within_spec("swingarm.countershaft_x", x, text), _within_spec("swingarm.countershaft_z", z, text)
 
 
+def cmd_fmu(args: argparse.Namespace) -> int:
+    """The FMI 2.0 co-simulation FMU, its start values the parameter file's."""
+    from .fmu_build import build_fmu  # pythonfmu only for this command
+
+    params = params_from_args(args)
+    if args.mode is not None:
+        params = params.with_values({"drive.mode": args.mode})
+    if not args.output.endswith(".fmu"):
+        raise UsageError(f"chain-model fmu: -o {args.output}: an FMU's file name ends in .fmu")
+    build_fmu(args.output, params)
+    print(f"{args.output}: {params.drive.mode} chain drive FMU, sprocket set {params.sprocket_set or 'none'}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="chain-model",
@@ -1142,6 +1156,17 @@ def build_parser() -> argparse.ArgumentParser:
     )
     dyn.add_argument("--json", action="store_true", help="print one JSON object")
     dyn.set_defaults(func=cmd_dynamics)
+
+    fmu_help = "write the chain drive as an FMI 2.0 co-simulation FMU (pythonfmu), for FMPy, Simulink, Dymola, ..."
+    fmu = sub.add_parser("fmu", help=fmu_help, description=fmu_help[0].upper() + fmu_help[1:] + ".")
+    fmu.add_argument("-o", "--output", metavar="FILE.fmu", required=True, help="the FMU to write")
+    params_option(fmu)
+    fmu.add_argument(
+        "--mode",
+        choices=("kinematic", "coupled"),
+        help="drive.mode's start value (default: the parameter file's); a master may set it until initialisation",
+    )
+    fmu.set_defaults(func=cmd_fmu)
 
     prm = sub.add_parser("params", help="write the parameter file of the built-in defaults, with every description")
     prm.add_argument("-o", "--output", metavar="FILE.yaml", help="file to write (default: standard output)")

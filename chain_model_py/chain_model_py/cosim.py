@@ -1,0 +1,225 @@
+"""The chain drive as a co-simulation slave: parameters and inputs set by a
+master, steps of the master's length, the outputs after each step.
+
+What the FMU (``fmu_slave``) wraps, with no FMI in it: the node's rules in
+the node's order, on the same core.  The inputs are held over each step;
+the swingarm's geometry follows the held angle once per step, before the
+step; a parameter change is validated as a whole with the geometry at the
+current angle and taken between steps, or refused with the model untouched.
+Every method that can refuse returns the reason (None: taken), so that a
+master gets a status and a message, never an exception.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+from .coupled import CoupledDrive
+from .fmi_variables import BY_NAME, OUTPUTS
+from .model import ChainModel, ChainResult
+from .parameters import ChainParams
+from .simulator import ChainSimulator
+from .specs import PARAMETER_SPECS, ParameterError, ParameterValue
+from .swingarm import SwingarmPose, swingarm_angle_error, swingarm_pose
+
+OUTPUT_NAMES = tuple(v.name for v in OUTPUTS)
+
+
+class DriveCosim:
+    """One instance of the drive.  Parameters take their start values from
+    ``params``; ``drive.mode`` can be set until :meth:`initialize`, the
+    others at any time."""
+
+    def __init__(self, params: ChainParams) -> None:
+        self.values: dict[str, ParameterValue] = dict(params.values)
+        self.base_dir = params.base_dir
+        self.inputs = {"engine_speed": 0.0, "engine_torque": 0.0, "hub_speed": 0.0}
+        self.inputs["swingarm_angle"] = params.swingarm.angle
+        self.outputs: dict[str, float | bool] = {name: 0.0 for name in OUTPUT_NAMES}
+        self.outputs["extrapolated"] = False
+        self.initialized = False
+        self.model = ChainModel(params)
+        self.pose: SwingarmPose | None = None
+        self._kinematic: ChainSimulator | None = None
+        self._coupled: CoupledDrive | None = None
+
+    # -- parameters ------------------------------------------------------------
+
+    def set_parameter(self, name: str, value: Any) -> str | None:
+        """Take a parameter's value, or say why not.  Before initialisation
+        each value is checked alone (the set is checked whole by
+        :meth:`initialize`); after it, the set with the change is checked
+        whole and the new model taken at once, as the node takes a
+        ``ros2 param set``."""
+        spec = PARAMETER_SPECS.get(name)
+        if spec is None or name not in BY_NAME:
+            return f"{name}: not a parameter of the FMU"
+        try:
+            checked = spec.check(value)
+        except ParameterError as exc:
+            return str(exc)
+        if not self.initialized:
+            self.values[name] = checked
+            return None
+        if spec.read_only:
+            return f"{name}: fixed at instantiation, as the node's (now {self.values[name]!r})"
+        try:
+            params = self.model.params.with_values({name: checked})
+            model = ChainModel(params)
+            pose = self._pose_for(params)
+        except (ParameterError, ValueError) as exc:
+            return str(exc)
+        self.values = dict(params.values)
+        self._take(model, pose)
+        return None
+
+    def _params(self) -> ChainParams:
+        return ChainParams.from_values(self.values, source="the FMU's parameters", base_dir=self.base_dir)
+
+    def _pose_for(self, params: ChainParams) -> SwingarmPose | None:
+        """The geometry at the held angle (None with the swingarm disabled);
+        ValueError where the sprockets would overlap."""
+        if not params.swingarm.enabled:
+            return None
+        angle = self.inputs["swingarm_angle"]
+        try:
+            return swingarm_pose(params.swingarm_layout(), angle)
+        except ValueError as exc:
+            raise ValueError(f"swingarm: at the swingarm angle {angle:g} rad: {exc}") from None
+
+    def _take(self, model: ChainModel, pose: SwingarmPose | None) -> None:
+        self.model = model
+        stepper = self._coupled or self._kinematic
+        if stepper is not None:
+            stepper.set_model(model)
+        self._set_pose(pose)
+
+    def _set_pose(self, pose: SwingarmPose | None) -> None:
+        self.pose = pose
+        if self._coupled is not None:
+            # The lash follows the geometry: the chain's extra length at this angle.
+            self._coupled.set_lash(None if pose is None else max(pose.extra_length_m, 0.0))
+
+    # -- inputs ----------------------------------------------------------------
+
+    def set_input(self, name: str, value: float) -> str | None:
+        """Hold an input, or say why not (the last one is then held): the
+        current limits refuse a speed or torque, the layout an angle where
+        the sprockets would overlap, and none takes a value that is not finite."""
+        if name not in self.inputs:
+            return f"{name}: not an input of the FMU"
+        error = self._input_error(name, value)
+        if error is not None:
+            return f"{name}: {error}; the last value ({self.inputs[name]:g}) is held"
+        self.inputs[name] = value
+        return None
+
+    def _input_error(self, name: str, value: float) -> str | None:
+        if not math.isfinite(value):
+            return f"{value} is not finite"
+        if not self.initialized:
+            return None  # checked against the initial model by initialize()
+        model = self.model
+        if name == "engine_torque":
+            return model.torque_error(value)
+        if name == "swingarm_angle":
+            params = model.params
+            return swingarm_angle_error(params.swingarm_layout(), value) if params.swingarm.enabled else None
+        return model.speed_error(value)
+
+    # -- time --------------------------------------------------------------------
+
+    def initialize(self) -> str | None:
+        """The parameter set checked whole, the mode's stepper built, the
+        held inputs checked, and the outputs at the start (a step of zero
+        length); or why not, with nothing built."""
+        try:
+            params = self._params()
+            model = ChainModel(params)
+            pose = self._pose_for(params)
+        except (ParameterError, ValueError) as exc:
+            return str(exc)
+        self.model = model
+        self.initialized = True
+        for name, value in self.inputs.items():
+            error = self._input_error(name, value)
+            if error is not None:
+                self.initialized = False
+                return f"{name}: {error}"
+        if params.drive.mode == "coupled":
+            self._coupled = CoupledDrive(model)
+        else:
+            self._kinematic = ChainSimulator(model)
+        self._set_pose(pose)
+        return self.step(0.0)
+
+    def step(self, dt_s: float) -> str | None:
+        """Advance by ``dt_s`` seconds on the held inputs; or say why nothing
+        was stepped (a held input that lowered limits refuse, as the node
+        steps nothing then)."""
+        if not self.initialized:
+            return "the FMU steps only after initialisation"
+        if not (0.0 <= dt_s < math.inf):
+            return f"communication step {dt_s} s must be finite and non-negative"
+        self._follow_angle()
+        u = self.inputs
+        try:
+            if self._coupled is not None:
+                c = self._coupled.step(dt_s, u["engine_speed"], u["hub_speed"])
+                r = c.result
+                wheel_torque, wheel_speed, load = c.hub_torque_Nm, u["hub_speed"], c.load_torque_Nm
+                stretch, force = c.stretch_m, c.chain_force_N
+            else:
+                assert self._kinematic is not None
+                k = self._kinematic.step(dt_s, u["engine_speed"], u["engine_torque"])
+                r = k.result
+                wheel_torque, wheel_speed, load = k.wheel_torque_Nm, k.wheel_speed_rad_s, r.torque_Nm
+                stretch = force = 0.0
+        except (ValueError, ArithmeticError) as exc:
+            return f"nothing stepped: {exc}"
+        self._publish(r, wheel_torque, wheel_speed, load, stretch, force)
+        return None
+
+    def _follow_angle(self) -> None:
+        """The geometry anew when the held angle moved (the angle was checked when it was set)."""
+        pose = self.pose
+        angle = self.inputs["swingarm_angle"]
+        if pose is not None and angle != pose.swingarm_angle_rad:
+            self._set_pose(swingarm_pose(self.model.params.swingarm_layout(), angle))
+
+    def _publish(
+        self, r: ChainResult, wheel_torque: float, wheel_speed: float, load: float, stretch: float, force: float
+    ) -> None:
+        out = self.outputs
+        out["wheel_torque"] = wheel_torque
+        out["wheel_speed"] = wheel_speed
+        out["load_torque"] = load
+        out["tight_span_tension"] = r.tight_tension_N
+        out["slack_span_tension"] = r.slack_tension_N
+        out["efficiency"] = r.efficiency
+        out["tension_efficiency"] = r.tension_efficiency
+        out["loss_power"] = r.loss_power_W
+        out["driving_loss_power"] = r.driving_loss_power_W
+        out["driven_loss_power"] = r.driven_loss_power_W
+        out["chain_stretch"] = stretch
+        out["chain_force"] = force
+        pose = self.pose
+        if pose is None:
+            out["axle_force_x"] = out["axle_force_z"] = out["pivot_moment"] = 0.0
+            out["center_distance"] = self.model.center_distance_m
+        else:
+            out["axle_force_x"], out["axle_force_z"], out["pivot_moment"], _ = pose.loads_for(r)
+            out["center_distance"] = pose.center_distance_m
+        out["extrapolated"] = r.extrapolated
+
+    def value(self, name: str) -> ParameterValue:
+        """A variable's current value: a parameter's, an input's or an output's."""
+        if name in self.outputs:
+            return self.outputs[name]
+        if name in self.inputs:
+            return self.inputs[name]
+        return self.values[name]
+
+
+__all__ = ["OUTPUT_NAMES", "DriveCosim"]

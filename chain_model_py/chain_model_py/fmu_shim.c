@@ -1,0 +1,229 @@
+/* The chain drive FMU's entry points: pythonfmu's launcher behind the FMI 2.0
+ * co-simulation functions, with the status of each call the Python side
+ * refuses returned as the Python side gives it.
+ *
+ * pythonfmu's launcher (pythonfmu-export.so, beside this library) returns
+ * fmi2Fatal for any Python exception and fmi2OK otherwise, so it cannot say
+ * fmi2Error for a parameter or an input that is refused while the instance
+ * stays usable.  The Python side (chain_model_py/fmu_slave.py) never raises:
+ * it logs each refusal and keeps the call's status, which this library reads
+ * after the call through fmi2GetInteger on a value reference outside the
+ * model description (STATUS_REFERENCE) and returns.  Everything else is passed
+ * through unchanged.  Built by `chain-model fmu` with the host's C compiler.
+ */
+#define _GNU_SOURCE
+#include <dlfcn.h>
+#include <limits.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <string.h>
+
+typedef void *fmi2Component;
+typedef void *fmi2ComponentEnvironment;
+typedef void *fmi2FMUstate;
+typedef unsigned int fmi2ValueReference;
+typedef double fmi2Real;
+typedef int fmi2Integer;
+typedef int fmi2Boolean;
+typedef char fmi2Char;
+typedef const fmi2Char *fmi2String;
+typedef char fmi2Byte;
+typedef enum { fmi2OK, fmi2Warning, fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending } fmi2Status;
+typedef enum { fmi2ModelExchange, fmi2CoSimulation } fmi2Type;
+typedef enum { fmi2DoStepStatus, fmi2PendingStatus, fmi2LastSuccessfulTime, fmi2Terminated } fmi2StatusKind;
+typedef void (*fmi2CallbackLogger)(fmi2ComponentEnvironment, fmi2String, fmi2Status, fmi2String, fmi2String, ...);
+typedef struct {
+    fmi2CallbackLogger logger;
+    void *(*allocateMemory)(size_t, size_t);
+    void (*freeMemory)(void *);
+    void (*stepFinished)(fmi2ComponentEnvironment, fmi2Status);
+    fmi2ComponentEnvironment componentEnvironment;
+} fmi2CallbackFunctions;
+
+#define STATUS_REFERENCE 0x7FFFFFFFu
+#define LAUNCHER "pythonfmu-export.so"
+
+static void *launcher = NULL;
+static char launcher_error[PATH_MAX + 256] = "";
+
+/* The launcher beside this library, opened once. */
+static void *open_launcher(void)
+{
+    Dl_info info;
+    char path[PATH_MAX];
+    char *slash;
+    if (launcher != NULL) {
+        return launcher;
+    }
+    if (dladdr((void *)&open_launcher, &info) == 0 || info.dli_fname == NULL) {
+        snprintf(launcher_error, sizeof launcher_error, "cannot find the FMU's own library");
+        return NULL;
+    }
+    snprintf(path, sizeof path, "%s", info.dli_fname);
+    slash = strrchr(path, '/');
+    snprintf(slash ? slash + 1 : path, sizeof path - (size_t)(slash ? slash + 1 - path : 0), "%s", LAUNCHER);
+    launcher = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+    if (launcher == NULL) {
+        snprintf(launcher_error, sizeof launcher_error,
+                 "cannot load %s (%s): the host process must hold a Python 3 (a Python host does; "
+                 "elsewhere set LD_PRELOAD to libpython3.so)", path, dlerror());
+    }
+    return launcher;
+}
+
+static void *launcher_function(const char *name)
+{
+    void *handle = open_launcher();
+    return handle == NULL ? NULL : dlsym(handle, name);
+}
+
+typedef fmi2Status (*GetInteger)(fmi2Component, const fmi2ValueReference[], size_t, fmi2Integer[]);
+
+/* The Python side's status of the call just made (fmi2OK if it cannot say). */
+static fmi2Status refused(fmi2Component c, fmi2Status status)
+{
+    static GetInteger get = NULL;
+    const fmi2ValueReference vr[1] = {STATUS_REFERENCE};
+    fmi2Integer value[1] = {0};
+    if (status != fmi2OK) {
+        return status;
+    }
+    if (get == NULL) {
+        get = (GetInteger)launcher_function("fmi2GetInteger");
+    }
+    if (get == NULL || get(c, vr, 1, value) != fmi2OK) {
+        return fmi2OK;
+    }
+    return value[0] == fmi2Warning || value[0] == fmi2Error ? (fmi2Status)value[0] : fmi2OK;
+}
+
+/* A function passed through; CHECKED: its status then the Python side's. */
+#define FORWARD(ret, fail, name, params, args)                                \
+    ret name params                                                           \
+    {                                                                         \
+        static ret(*f) params = NULL;                                         \
+        if (f == NULL) {                                                      \
+            f = (ret(*) params)launcher_function(#name);                      \
+        }                                                                     \
+        if (f == NULL) {                                                      \
+            return fail;                                                      \
+        }                                                                     \
+        return f args;                                                        \
+    }
+#define CHECKED(name, params, args)                                           \
+    fmi2Status name params                                                    \
+    {                                                                         \
+        static fmi2Status(*f) params = NULL;                                  \
+        if (f == NULL) {                                                      \
+            f = (fmi2Status(*) params)launcher_function(#name);               \
+        }                                                                     \
+        if (f == NULL) {                                                      \
+            return fmi2Fatal;                                                 \
+        }                                                                     \
+        return refused(c, f args);                                            \
+    }
+
+const char *fmi2GetTypesPlatform(void) { return "default"; }
+const char *fmi2GetVersion(void) { return "2.0"; }
+
+typedef fmi2Component (*Instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String, const fmi2CallbackFunctions *,
+                                     fmi2Boolean, fmi2Boolean);
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    Instantiate f = (Instantiate)launcher_function("fmi2Instantiate");
+    if (f == NULL) {
+        if (functions != NULL && functions->logger != NULL) {
+            functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError", "%s",
+                              launcher_error);
+        }
+        return NULL;
+    }
+    (void)loggingOn; /* see fmi2SetDebugLogging */
+    return f(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, 1);
+}
+
+void fmi2FreeInstance(fmi2Component c)
+{
+    typedef void (*Free)(fmi2Component);
+    Free f = (Free)launcher_function("fmi2FreeInstance");
+    if (f != NULL) {
+        f(c);
+    }
+}
+
+/* The Python side logs only warnings and errors, which FMI 2.0 has an FMU
+ * report whatever the debug logging; pythonfmu's launcher logs nothing with
+ * it off, so it stays on (the categories still choose). */
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[])
+{
+    typedef fmi2Status (*SetDebugLogging)(fmi2Component, fmi2Boolean, size_t, const fmi2String[]);
+    SetDebugLogging f = (SetDebugLogging)launcher_function("fmi2SetDebugLogging");
+    (void)loggingOn;
+    return f == NULL ? fmi2Error : f(c, 1, nCategories, categories);
+}
+
+FORWARD(fmi2Status, fmi2Error, fmi2SetupExperiment,
+        (fmi2Component c, fmi2Boolean toleranceDefined, fmi2Real tolerance, fmi2Real startTime,
+         fmi2Boolean stopTimeDefined, fmi2Real stopTime),
+        (c, toleranceDefined, tolerance, startTime, stopTimeDefined, stopTime))
+CHECKED(fmi2EnterInitializationMode, (fmi2Component c), (c))
+CHECKED(fmi2ExitInitializationMode, (fmi2Component c), (c))
+FORWARD(fmi2Status, fmi2Error, fmi2Terminate, (fmi2Component c), (c))
+FORWARD(fmi2Status, fmi2Error, fmi2Reset, (fmi2Component c), (c))
+CHECKED(fmi2GetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]),
+        (c, vr, nvr, value))
+CHECKED(fmi2GetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]),
+        (c, vr, nvr, value))
+CHECKED(fmi2GetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]),
+        (c, vr, nvr, value))
+CHECKED(fmi2GetString, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]),
+        (c, vr, nvr, value))
+CHECKED(fmi2SetReal, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]),
+        (c, vr, nvr, value))
+CHECKED(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]),
+        (c, vr, nvr, value))
+CHECKED(fmi2SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]),
+        (c, vr, nvr, value))
+CHECKED(fmi2SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]),
+        (c, vr, nvr, value))
+FORWARD(fmi2Status, fmi2Error, fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *state), (c, state))
+FORWARD(fmi2Status, fmi2Error, fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate state), (c, state))
+FORWARD(fmi2Status, fmi2Error, fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *state), (c, state))
+FORWARD(fmi2Status, fmi2Error, fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate state, size_t *size),
+        (c, state, size))
+FORWARD(fmi2Status, fmi2Error, fmi2SerializeFMUstate,
+        (fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size),
+        (c, state, serializedState, size))
+FORWARD(fmi2Status, fmi2Error, fmi2DeSerializeFMUstate,
+        (fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *state),
+        (c, serializedState, size, state))
+FORWARD(fmi2Status, fmi2Error, fmi2GetDirectionalDerivative,
+        (fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+         const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[]),
+        (c, vUnknown_ref, nUnknown, vKnown_ref, nKnown, dvKnown, dvUnknown))
+FORWARD(fmi2Status, fmi2Error, fmi2SetRealInputDerivatives,
+        (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[],
+         const fmi2Real value[]),
+        (c, vr, nvr, order, value))
+FORWARD(fmi2Status, fmi2Error, fmi2GetRealOutputDerivatives,
+        (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], fmi2Real value[]),
+        (c, vr, nvr, order, value))
+CHECKED(fmi2DoStep,
+        (fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+         fmi2Boolean noSetFMUStatePriorToCurrentPoint),
+        (c, currentCommunicationPoint, communicationStepSize, noSetFMUStatePriorToCurrentPoint))
+FORWARD(fmi2Status, fmi2Error, fmi2CancelStep, (fmi2Component c), (c))
+FORWARD(fmi2Status, fmi2Error, fmi2GetStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Status *value),
+        (c, s, value))
+FORWARD(fmi2Status, fmi2Error, fmi2GetRealStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Real *value),
+        (c, s, value))
+FORWARD(fmi2Status, fmi2Error, fmi2GetIntegerStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Integer *value),
+        (c, s, value))
+FORWARD(fmi2Status, fmi2Error, fmi2GetBooleanStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value),
+        (c, s, value))
+FORWARD(fmi2Status, fmi2Error, fmi2GetStringStatus, (fmi2Component c, const fmi2StatusKind s, fmi2String *value),
+        (c, s, value))

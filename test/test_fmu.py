@@ -1,0 +1,419 @@
+"""The FMI 2.0 co-simulation FMU (``chain-model fmu``), built by the
+installed command and run under FMPy in a process of its own
+(``test/fmu_master.py``), so that it runs the chain_model_py it carries.
+
+Oracles: FMPy's own validation; the spec table for the parameters' names,
+units and ranges; the offline replay of the ride-cycle bags, sample for
+sample; the one-process closed loop of the coupled drive on the same
+inertias, and the linearised two-inertia frequency and Newton's steady
+state that it must show."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+from typing import Any
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+from chain_drive.bag import read_bag
+from chain_drive.replay import PARAMETER_EVENT, replay
+from chain_drive.scenarios import INPUT_TOPICS
+from chain_model_py.coupled import CoupledDrive
+from chain_model_py.geometry import kinematic_radius_m
+from chain_model_py.simulator import ChainSimulator
+from chain_model_py.swingarm import swingarm_pose
+from fmpy import read_model_description
+from fmpy.validation import validate_fmu
+from motorcycle_sim.closed_loop import ring_frequency_Hz
+from rclpy.parameter import parameter_value_to_python
+
+from chain_model_py import PARAMETER_SPECS, ChainModel, ChainParams
+
+from .conftest import ROOT, installed
+
+BAGS = ROOT / "bags"
+REPLAYED = {  # the node's float outputs and the FMU's names for them
+    "wheel/torque": "wheel_torque",
+    "wheel/speed": "wheel_speed",
+    "chain/efficiency": "efficiency",
+    "chain/tension_efficiency": "tension_efficiency",
+    "chain/tight_span_tension": "tight_span_tension",
+    "chain/slack_span_tension": "slack_span_tension",
+    "chain/loss_power": "loss_power",
+}
+
+
+def chain_model(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [installed("chain-model"), *args], capture_output=True, text=True, timeout=120, check=False, cwd=cwd
+    )
+
+
+@pytest.fixture(scope="module")
+def fmu(tmp_path_factory: pytest.TempPathFactory) -> str:
+    path = tmp_path_factory.mktemp("fmu") / "chain_drive.fmu"
+    done = chain_model("fmu", "-o", str(path), "--params", str(ROOT / "params" / "chain_drive.yaml"))
+    assert done.returncode == 0, done.stderr
+    assert done.stderr == ""
+    return str(path)
+
+
+def run_master(job: dict[str, Any], tmp_path: Path) -> dict[str, np.ndarray]:
+    """A job of test/fmu_master.py, in a Python of its own."""
+    spec, result = tmp_path / "job.json", tmp_path / "result.npz"
+    spec.write_text(json.dumps(job))
+    done = subprocess.run(
+        [sys.executable, "-m", "test.fmu_master", str(spec), str(result)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+        cwd=ROOT,
+    )
+    assert done.returncode == 0, done.stderr[-3000:]
+    with np.load(result) as data:
+        return {name: data[name] for name in data.files}
+
+
+# -- well-formed -------------------------------------------------------------------
+
+
+def test_fmpy_validates_the_fmu(fmu: str) -> None:
+    assert validate_fmu(fmu) == []
+
+
+def test_the_parameters_are_the_spec_tables_with_units_ranges_and_descriptions(fmu: str) -> None:
+    md = read_model_description(fmu)
+    variables = {v.name: v for v in md.modelVariables}
+    scalar = {n: s for n, s in PARAMETER_SPECS.items() if s.kind in ("bool", "int", "float", "str")}
+    parameters = {n for n, v in variables.items() if v.causality == "parameter"}
+    # The lists have no FMI form; swingarm.angle is the angle input's start.
+    assert parameters == set(scalar) - {"swingarm.angle"}
+    assert {n for n in PARAMETER_SPECS if n.startswith("sprocket_sets.")} == set(PARAMETER_SPECS) - set(scalar)
+    for name in parameters:
+        spec, v = PARAMETER_SPECS[name], variables[name]
+        assert v.type == {"bool": "Boolean", "int": "Integer", "float": "Real", "str": "String"}[spec.kind]
+        assert v.variability == ("fixed" if spec.read_only else "tunable"), name
+        assert spec.description in v.description
+        if spec.low is not None:
+            assert float(v.min) == spec.low and float(v.max) == spec.high, name
+        if spec.kind == "float" and spec.unit:
+            assert v.unit, name
+    assert variables["drive.mode"].variability == "fixed"
+    units = {u.name: u for u in md.unitDefinitions}
+    assert {v.unit for v in md.modelVariables if v.unit} <= set(units)
+    # SI units carry their base units: N.m is kg m^2 s^-2.
+    newton_metre = units["N.m"].baseUnit
+    assert (newton_metre.kg, newton_metre.m, newton_metre.s) == (1, 2, -2)
+    assert variables["engine_speed"].unit == "rad/s" and variables["wheel_torque"].unit == "N.m"
+    assert all(v.description for v in md.modelVariables)
+    assert float(variables["swingarm_angle"].start) == PARAMETER_SPECS["swingarm.angle"].default
+
+
+def test_the_initial_unknowns_and_outputs_are_declared(fmu: str) -> None:
+    with zipfile.ZipFile(fmu) as z:
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    variables = root.findall("ModelVariables/ScalarVariable")
+    outputs = {str(i) for i, v in enumerate(variables, start=1) if v.get("causality") == "output"}
+    assert {u.get("index") for u in root.findall("ModelStructure/InitialUnknowns/Unknown")} == outputs
+    assert {u.get("index") for u in root.findall("ModelStructure/Outputs/Unknown")} == outputs
+    # A step's outputs come from the inputs held over it: no direct feedthrough.
+    assert {u.get("dependencies") for u in root.findall("ModelStructure/Outputs/Unknown")} == {""}
+    names = {v.get("name") for v in variables if v.get("causality") == "output"}
+    assert {"wheel_torque", "load_torque", "tight_span_tension", "slack_span_tension", "efficiency"} <= names
+    assert {"loss_power", "axle_force_x", "axle_force_z", "pivot_moment"} <= names
+
+
+def test_the_fmu_carries_its_python_its_parameters_and_requirements(fmu: str) -> None:
+    with zipfile.ZipFile(fmu) as z:
+        names = set(z.namelist())
+        requirements = z.read("resources/requirements.txt").decode()
+        parameters = z.read("resources/parameters.yaml").decode()
+    assert {"binaries/linux64/ChainDrive.so", "binaries/linux64/pythonfmu-export.so"} <= names
+    assert "resources/chain_model_py/cosim.py" in names and "resources/fmu_slave.py" in names
+    assert not any(n.startswith("binaries/win64") for n in names)
+    assert "numpy==" in requirements and "scipy==" in requirements and "PyYAML==" in requirements
+    assert "sprocket_sets:" in parameters and '"15-36"' in parameters
+
+
+# -- the same answers as the replay --------------------------------------------------
+
+
+def ride_job(fmu: str, bag_path: Path) -> tuple[dict[str, Any], Any]:
+    """simulate_fmu over a bag's inputs and parameter changes, against its replay.
+
+    The node's tick at t_k steps t_k - t_(k-1) on the inputs it holds at
+    t_k; an FMI master sets a step's inputs at its start.  So the FMU
+    starts one tick before the first, and the input row at t_(k-1) is the
+    bag's input held at t_k; the step ending at t_k is sample k + 1."""
+    bag = read_bag(str(bag_path))
+    report = replay(bag)
+    assert report.ok and not bag.warnings
+    ticks = np.array(report.tick_ns, dtype=np.int64)
+    period = int(ticks[1] - ticks[0])
+    assert np.all(np.diff(ticks) == period)  # evenly spaced, as FMPy steps
+    inputs: dict[str, list[float]] = {}
+    for topic, name in zip(INPUT_TOPICS, ("engine_speed", "engine_torque"), strict=True):
+        messages = bag.decoded(topic)
+        times = np.array([t for t, _ in messages], dtype=np.int64)
+        values = np.array([float(m.data) for _, m in messages])
+        held = values[np.searchsorted(times, ticks, side="right") - 1]
+        inputs[name] = [*held.tolist(), float(held[-1])]
+    changes = []
+    for t, event in bag.decoded("/parameter_events", {PARAMETER_EVENT}):
+        tick = int(np.searchsorted(ticks, t, side="left"))  # the first tick that steps on it
+        assert tick > 0
+        changes += [[tick, p.name, parameter_value_to_python(p.value)] for p in event.changed_parameters]
+    job = {
+        "job": "simulate",
+        "fmu": fmu,
+        "start_time": (int(ticks[0]) - period) / 1e9,
+        "step": period / 1e9,
+        "inputs": inputs,
+        "start_values": {},
+        "changes": changes,
+        "outputs": list(REPLAYED.values()),
+    }
+    return job, report
+
+
+@pytest.mark.parametrize("bag", ["ride_cycle.mcap", "sprocket_change.mcap"])
+def test_simulate_fmu_gives_the_replays_outputs_sample_for_sample(fmu: str, bag: str, tmp_path: Path) -> None:
+    job, report = ride_job(fmu, BAGS / bag)
+    assert job["changes"]  # the sprocket changes go through the FMU's parameters
+    result = run_master(job, tmp_path)
+    assert result["failed"].size == 0, result["failed"]
+    assert len(result["time"]) == report.ticks + 1
+    for topic, name in REPLAYED.items():
+        expected = np.array(report.outputs[topic])
+        np.testing.assert_allclose(result[name][1:], expected, rtol=1e-12, atol=0.0, err_msg=topic)
+    assert np.ptp(result["wheel_torque"]) > 1.0  # the outputs move: a ride, or the sprocket changes
+    # The FMU ran the chain_model_py it carries, not this checkout's.
+    module = Path(str(result["chain_model_py"]))
+    assert module.parts[-3:] == ("resources", "chain_model_py", "__init__.py")
+    assert ROOT not in module.parents
+
+
+def test_swingarm_loads_follow_the_angle_input(fmu: str, tmp_path: Path) -> None:
+    """The axle force and pivot moment at each step's held angle, as the
+    core's pose gives them for the step's result; the centre distance too."""
+    n = 200
+    k = np.arange(n + 1)
+    angle = -0.25 + 0.05 * np.sin(2.0 * np.pi * k / n)
+    speed = 100.0 + 2.0 * k
+    torque = 80.0 * np.cos(2.0 * np.pi * k / n)  # drive and engine braking: the spans swap
+    job = {
+        "job": "simulate",
+        "fmu": fmu,
+        "start_time": 0.0,
+        "step": 1e-3,
+        "inputs": {"engine_speed": speed.tolist(), "engine_torque": torque.tolist(), "swingarm_angle": angle.tolist()},
+        "start_values": {"swingarm.enabled": True},
+        "changes": [],
+        "outputs": ["wheel_torque", "axle_force_x", "axle_force_z", "pivot_moment", "center_distance"],
+    }
+    result = run_master(job, tmp_path)
+    params = ChainParams.from_values({"swingarm.enabled": True})
+    sim = ChainSimulator(ChainModel(params))
+    layout = params.swingarm_layout()
+    for i in range(1, n + 1):
+        state = sim.step(1e-3, speed[i - 1], torque[i - 1])
+        pose = swingarm_pose(layout, angle[i - 1])
+        fx, fz, moment, _ = pose.loads_for(state.result)
+        got = (result[name][i] for name in ("axle_force_x", "axle_force_z", "pivot_moment", "center_distance"))
+        assert tuple(got) == pytest.approx((fx, fz, moment, pose.center_distance_m), rel=1e-12, abs=1e-9)
+    assert np.ptp(result["center_distance"]) > 5e-5  # the geometry followed the angle
+    assert result["axle_force_x"].min() < 0.0 < result["axle_force_x"].max() or np.ptp(result["axle_force_z"]) > 100.0
+
+
+# -- coupled mode in a closed loop ---------------------------------------------------------
+
+
+R_P, R_C = kinematic_radius_m(16, 0.015875), kinematic_radius_m(40, 0.015875)
+
+
+def one_process_loop(values: dict[str, Any], job: dict[str, Any]) -> dict[str, np.ndarray]:
+    """The loop of fmu_master's ``loop`` job on the drive in this process."""
+    drive = CoupledDrive(ChainModel(ChainParams.from_values(values)))
+    dt, j_e, j_v, torque, drag = job["dt"], job["j_engine"], job["j_vehicle"], job["engine_torque"], job["drag"]
+    w_p, w_w = job["engine_speed"], job["hub_speed"]
+    drive.step(0.0, w_p, w_w)
+    rows = []
+    for _ in range(job["steps"]):
+        s = drive.step(dt, w_p, w_w)
+        rows.append((s.load_torque_Nm, s.hub_torque_Nm, s.stretch_m, s.chain_force_N))
+        w_p += (torque - s.load_torque_Nm) / j_e * dt
+        w_w += (s.hub_torque_Nm - drag * w_w) / j_v * dt
+    table = np.array(rows)
+    return {name: table[:, i] for i, name in enumerate(("load_torque", "wheel_torque", "chain_stretch", "chain_force"))}
+
+
+def loop_job(fmu: str, values: dict[str, Any], **loop: Any) -> dict[str, Any]:
+    return {
+        "job": "loop",
+        "fmu": fmu,
+        "start_values": values,
+        "outputs": ["load_torque", "wheel_torque", "chain_stretch", "chain_force"],
+        **loop,
+    }
+
+
+def test_coupled_steady_state_is_the_one_process_loops_and_newtons(fmu: str, tmp_path: Path) -> None:
+    values = {"drive.mode": "coupled", "drive.chain_damping": 2.0e4}
+    # Drag 2 N*m s/rad on 2 kg m^2: a 1 s time constant, 30 s is 30 of them.
+    job = loop_job(
+        fmu, values, dt=1e-3, steps=30_000, j_engine=0.3, j_vehicle=2.0, engine_torque=100.0, drag=2.0,
+        engine_speed=300.0, hub_speed=300.0 * R_P / R_C,
+    )  # fmt: skip
+    result = run_master(job, tmp_path)
+    alone = one_process_loop(values, job)
+    for name, trace in alone.items():
+        np.testing.assert_allclose(result[name], trace, rtol=1e-12, atol=1e-12, err_msg=name)
+    w_p, w_w = result["engine_speed"][-1], result["hub_speed"][-1]
+    # Newton at steady state: the engine's torque is the chain's load, the
+    # hub's is the drag, and the sprockets turn at the ratio.
+    assert result["load_torque"][-1] == pytest.approx(100.0, rel=1e-6)
+    assert result["wheel_torque"][-1] == pytest.approx(2.0 * w_w, rel=1e-6)
+    assert w_w == pytest.approx(w_p * R_P / R_C, rel=1e-6)
+    kinematic = ChainModel(ChainParams.defaults()).evaluate(w_p, 100.0)
+    assert result["wheel_torque"][-1] == pytest.approx(kinematic.wheel_torque_Nm, rel=1e-6)
+
+
+def test_coupled_loop_rings_at_the_two_inertia_frequency(fmu: str, tmp_path: Path) -> None:
+    """A torque step on a taut chain (no lash), both inertias free: the
+    stretch rings at omega^2 = k (1/m_e + 1/m_v), m = J / r^2, as in the
+    one-process loop, sample for sample."""
+    values = {"drive.mode": "coupled", "drive.chain_damping": 8000.0, "drive.chain_free_play_mm": 0.0}
+    j_e, j_v = 0.3, 20.0
+    job = loop_job(
+        fmu, values, dt=1e-4, steps=3000, j_engine=j_e, j_vehicle=j_v, engine_torque=100.0, drag=0.0,
+        engine_speed=300.0, hub_speed=300.0 * R_P / R_C,
+    )  # fmt: skip
+    result = run_master(job, tmp_path)
+    alone = one_process_loop(values, job)
+    np.testing.assert_allclose(result["chain_stretch"], alone["chain_stretch"], rtol=1e-12, atol=1e-15)
+    t = np.arange(1, job["steps"] + 1) * job["dt"]
+    stretch = result["chain_stretch"] - np.polyval(np.polyfit(t, result["chain_stretch"], 1), t)
+    k = ChainParams.defaults().drive.chain_stiffness
+    expected_Hz = math.sqrt(k * (R_P**2 / j_e + R_C**2 / j_v)) / (2.0 * math.pi)
+    assert ring_frequency_Hz(t, stretch, smoothing_s=0.0) == pytest.approx(expected_Hz, rel=0.03)
+    assert ring_frequency_Hz(t, stretch, smoothing_s=0.0) == ring_frequency_Hz(
+        t, alone["chain_stretch"] - np.polyval(np.polyfit(t, alone["chain_stretch"], 1), t), smoothing_s=0.0
+    )
+
+
+# -- refusals ---------------------------------------------------------------------------------
+
+
+REFUSALS = [
+    # setter, name, value, in initialisation mode, what the log names
+    ("Real", "efficiency.c", 200.0, True, "efficiency.c"),
+    ("Real", "pitch", float("nan"), True, "pitch"),
+    ("Integer", "driving_teeth", 3, True, "driving_teeth"),
+    ("String", "model.tension_efficiency_form", "half", True, "model.tension_efficiency_form"),
+    ("String", "sprocket_set", "x" * 5000, True, "sprocket_set"),
+    ("Real", "driving_teeth", 16.0, True, "value reference"),  # the wrong type's setter
+    ("Real", "no_such_variable", 1.0, True, "value reference"),
+    ("Real", "drive.chain_stiffness", -1.0, False, "drive.chain_stiffness"),
+    ("String", "drive.mode", "coupled", False, "fixed at instantiation"),
+    ("String", "sprocket_set", "99-99", False, "no set named"),
+    ("Integer", "envelope.driving_teeth_min", 30, False, "envelope"),
+    ("Real", "engine_speed", float("inf"), False, "engine_speed"),
+    ("Real", "engine_torque", 1e9, False, "limits.max_torque"),
+    ("Real", "wheel_torque", 1.0, False, "value reference"),  # an output
+]
+
+
+def test_a_refused_value_is_fmi2error_with_a_log_line_and_the_instance_runs_on(fmu: str, tmp_path: Path) -> None:
+    calls = [[kind, name, value, in_init] for kind, name, value, in_init, _ in REFUSALS]
+    result = run_master({"job": "refusals", "fmu": fmu, "calls": calls}, tmp_path)
+    for (_, name, value, _, said), status, message in zip(REFUSALS, result["status"], result["message"], strict=True):
+        assert status == "error", (name, value, message)
+        assert said in message, (name, message)
+        assert "Traceback" not in message and "\n" not in message
+    # Nothing refused was taken: the default model's wheel torque at 300 rad/s, 100 N*m.
+    state = ChainSimulator(ChainModel(ChainParams.defaults())).step(1e-3, 300.0, 100.0)
+    assert result["wheel_torque_after"][0] == pytest.approx(state.wheel_torque_Nm, rel=1e-12)
+
+
+def test_an_inconsistent_set_fails_initialisation_with_a_reason(fmu: str, tmp_path: Path) -> None:
+    """Values each in range but not together (the driving sprocket over
+    eq. 12's teeth offset) are refused when initialisation ends."""
+    calls = [
+        ["String", "sprocket_set", "", True],
+        ["Integer", "driving_teeth", 110, True],
+        ["Real", "slack_tension.d", 100.0, True],
+        ["exit", "", 0, True],
+        ["Real", "slack_tension.d", 144.1, True],
+        ["Integer", "driving_teeth", 16, True],
+        ["exit", "", 0, True],
+    ]
+    result = run_master({"job": "refusals", "fmu": fmu, "calls": calls}, tmp_path)
+    assert list(result["status"]) == ["ok", "ok", "ok", "error", "ok", "ok", "ok"]
+    assert "driving_teeth" in result["message"][3] and "eq. 12" in result["message"][3]
+
+
+def test_a_parameter_change_while_running_is_taken_whole(fmu: str, tmp_path: Path) -> None:
+    """A sprocket set chosen by name between steps gives that set's answer at the next step."""
+    job = {
+        "job": "simulate",
+        "fmu": fmu,
+        "start_time": 0.0,
+        "step": 1e-3,
+        "inputs": {"engine_speed": [300.0] * 11, "engine_torque": [100.0] * 11},
+        "start_values": {},
+        "changes": [[5, "sprocket_set", "15-36"]],
+        "outputs": ["wheel_torque"],
+    }
+    result = run_master(job, tmp_path)
+    before = ChainModel(ChainParams.defaults()).evaluate(300.0, 100.0).wheel_torque_Nm
+    after = ChainModel(ChainParams.from_values({"sprocket_set": "15-36"})).evaluate(300.0, 100.0).wheel_torque_Nm
+    assert result["wheel_torque"][5] == pytest.approx(before, rel=1e-12)
+    assert result["wheel_torque"][6] == pytest.approx(after, rel=1e-12)
+
+
+# -- the command ------------------------------------------------------------------------------------
+
+
+def test_fmu_command_takes_the_mode_and_a_parameter_file(tmp_path: Path) -> None:
+    params = tmp_path / "bike.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    sprocket_set: '15-36'\n    drive:\n      chain_stiffness: 2.0e7\n")
+    out = tmp_path / "bike.fmu"
+    done = chain_model("fmu", "-o", str(out), "--params", str(params), "--mode", "coupled")
+    assert done.returncode == 0, done.stderr
+    assert "coupled" in done.stdout and "15-36" in done.stdout
+    variables = {v.name: v for v in read_model_description(str(out)).modelVariables}
+    assert variables["sprocket_set"].start == "15-36"
+    assert variables["drive.mode"].start == "coupled"
+    assert float(variables["drive.chain_stiffness"].start) == 2.0e7
+
+
+@pytest.mark.parametrize(
+    ("args", "said"),
+    [
+        (["-o", "x.zip"], "ends in .fmu"),
+        (["-o", "no/such/folder/x.fmu"], "no/such/folder/x.fmu"),
+        (["-o", "x.fmu", "--params", "missing.yaml"], "missing.yaml"),
+        (["-o", "x.fmu", "--mode", "sideways"], "sideways"),
+        (["-o", "x.fmu", "--params", "bad.yaml"], "efficiency.c"),
+    ],
+)
+def test_fmu_command_refuses_in_one_line(args: list[str], said: str, tmp_path: Path) -> None:
+    (tmp_path / "bad.yaml").write_text("/**:\n  ros__parameters:\n    efficiency:\n      c: 300.0\n")
+    done = chain_model("fmu", *args, cwd=tmp_path)
+    assert done.returncode == 2
+    assert said in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert not [p for p in os.listdir(tmp_path) if p.endswith(".fmu")]  # nothing half-written
+
+
+def test_fmu_help_names_the_options() -> None:
+    done = chain_model("fmu", "--help")
+    assert done.returncode == 0
+    assert "--mode" in done.stdout and "--params" in done.stdout and "FMI 2.0" in done.stdout
