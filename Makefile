@@ -15,7 +15,7 @@ ROS_ENV := source $(CURDIR)/env.sh
 LIB := $(WS)/install/chain_drive/lib/chain_drive
 MS_LIB := $(WS)/install/motorcycle_sim/lib/motorcycle_sim
 
-.PHONY: all setup build test lint demo run bench bags params sweep clean
+.PHONY: all setup build test lint demo run bench bags params sweep fmu clean
 
 all: test
 
@@ -69,6 +69,11 @@ bench: build
 sweep: build
 	@mkdir -p out
 	$(ROS_ENV) && $(MS_LIB)/motorcycle-sweep --driving 15-19 --driven 40-43 --rides drag sprint launch -o out/sweep.csv $(ARGS)
+
+# `make fmu ARGS='--mode coupled'`: the FMI 2.0 co-simulation FMU (docs/fmu.md).
+fmu: build
+	@mkdir -p out
+	$(ROS_ENV) && chain-model fmu -o out/chain_drive.fmu $(ARGS)
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log out .pytest_cache .mypy_cache .ruff_cache .hypothesis

@@ -417,3 +417,17 @@ def test_fmu_help_names_the_options() -> None:
     done = chain_model("fmu", "--help")
     assert done.returncode == 0
     assert "--mode" in done.stdout and "--params" in done.stdout and "FMI 2.0" in done.stdout
+
+
+@pytest.mark.parametrize(("page", "where"), [("docs/fmu.md", "chain_drive.fmu"), ("README.md", "out/chain_drive.fmu")])
+def test_the_pages_fmpy_examples_run(page: str, where: str, fmu: str, tmp_path: Path) -> None:
+    text = (ROOT / page).read_text()
+    start = text.index("```python\n", text.index("FMU")) + len("```python\n")
+    example = text[start : text.index("```", start)]
+    assert "simulate_fmu" in example
+    (tmp_path / where).parent.mkdir(parents=True, exist_ok=True)
+    (tmp_path / where).write_bytes(Path(fmu).read_bytes())
+    done = subprocess.run(
+        [sys.executable, "-c", example], capture_output=True, text=True, timeout=120, check=False, cwd=tmp_path
+    )
+    assert done.returncode == 0, done.stderr[-2000:]

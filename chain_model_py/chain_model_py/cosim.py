@@ -12,6 +12,7 @@ master gets a status and a message, never an exception.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any
 
@@ -33,7 +34,11 @@ class DriveCosim:
 
     def __init__(self, params: ChainParams) -> None:
         self.values: dict[str, ParameterValue] = dict(params.values)
-        self.base_dir = params.base_dir
+        # Refusals name the parameter, not the file in the FMU the values came from.
+        self._start = dataclasses.replace(params, source=None)
+        self._changes: dict[str, ParameterValue] = {}
+        """The values set before initialisation, taken together by it under
+        the sprocket-set rule (a set named with its teeth, or teeth that leave it)."""
         self.inputs = {"engine_speed": 0.0, "engine_torque": 0.0, "hub_speed": 0.0}
         self.inputs["swingarm_angle"] = params.swingarm.angle
         self.outputs: dict[str, float | bool] = {name: 0.0 for name in OUTPUT_NAMES}
@@ -60,7 +65,7 @@ class DriveCosim:
         except ParameterError as exc:
             return str(exc)
         if not self.initialized:
-            self.values[name] = checked
+            self.values[name] = self._changes[name] = checked
             return None
         if spec.read_only:
             return f"{name}: fixed at instantiation, as the node's (now {self.values[name]!r})"
@@ -73,9 +78,6 @@ class DriveCosim:
         self.values = dict(params.values)
         self._take(model, pose)
         return None
-
-    def _params(self) -> ChainParams:
-        return ChainParams.from_values(self.values, source="the FMU's parameters", base_dir=self.base_dir)
 
     def _pose_for(self, params: ChainParams) -> SwingarmPose | None:
         """The geometry at the held angle (None with the swingarm disabled);
@@ -135,12 +137,13 @@ class DriveCosim:
         held inputs checked, and the outputs at the start (a step of zero
         length); or why not, with nothing built."""
         try:
-            params = self._params()
+            params = self._start.with_values(self._changes)
             model = ChainModel(params)
             pose = self._pose_for(params)
         except (ParameterError, ValueError) as exc:
             return str(exc)
         self.model = model
+        self.values = dict(params.values)
         self.initialized = True
         for name, value in self.inputs.items():
             error = self._input_error(name, value)

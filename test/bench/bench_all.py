@@ -11,7 +11,17 @@ import platform
 import sys
 from pathlib import Path
 
-from . import bench_bags, bench_core, bench_fleet, bench_flood, bench_graph, bench_lockstep, bench_node, bench_startup
+from . import (
+    bench_bags,
+    bench_core,
+    bench_fleet,
+    bench_flood,
+    bench_fmu,
+    bench_graph,
+    bench_lockstep,
+    bench_node,
+    bench_startup,
+)
 
 TARGETS = {
     "startup_chain_drive_s": ("<=", 1.5, "s"),
@@ -55,6 +65,8 @@ TARGETS = {
     "sweep_cases_per_s_2_workers": ("", 0.0, "cases/s"),
     "sweep_cluster_start_s": ("", 0.0, "s"),
     "sweep_10000_drag_cases_64_cores_min": ("", 0.0, "min"),
+    "fmu_kinematic_step_us": ("<=", 1000.0, "us"),
+    "fmu_coupled_step_us": ("<=", 1000.0, "us"),
     "record_messages_per_s": ("", 0.0, "msg/s"),
     "record_loss_on_sigkill_s": ("<=", 1.0, "s"),
     "flood_base_ticks_per_s": ("", 0.0, "ticks/s"),
@@ -90,6 +102,7 @@ def main() -> int:
     results.update(bench_flood.run(out))
     results.update(bench_bags.run())
     results.update(bench_fleet.run())
+    results.update(bench_fmu.run())
     os.sched_setaffinity(0, {min(cores)})  # the model's figures are for one core
     results.update(bench_core.run())
     (out / "bench.json").write_text(json.dumps(results, indent=2) + "\n")
