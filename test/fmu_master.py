@@ -13,21 +13,23 @@ Jobs (JSON):
   explicit Euler, as an engine model and a vehicle model step: the engine
   driven by ``engine_torque``, the vehicle by the hub torque against
   ``drag`` (N*m s/rad) times its speed; the outputs at each step.
-- ``refusals``: each ``[setter, name, value, in_initialization]`` call; its
-  status and the last log message, and whether the instance then still steps.
+- ``calls``: each ``[kind, name, value]``: a setter of the FMU's
+  (``Real``, ``Integer``, ``Boolean``, ``String``; ``RawString`` for bytes
+  not encoded), ``exit`` (initialisation), ``step`` (of ``value`` s),
+  ``get``, ``reset`` (back to initialisation mode) or ``getFMUstate``; its
+  status, log lines, the variable's value before and after, what it got.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from ctypes import c_char_p, c_uint
 from typing import Any
 
 import numpy as np
 from fmpy import extract, instantiate_fmu, read_model_description, simulate_fmu
 from fmpy.fmi1 import FMICallException
-
-STATUS_NAMES = {0: "ok", 1: "warning", 2: "discard", 3: "error", 4: "fatal"}
 
 
 def _setter(fmu: Any, variable: Any) -> Any:
@@ -83,7 +85,10 @@ def simulate(job: dict[str, Any]) -> dict[str, np.ndarray]:
     return out
 
 
-def _instance(job: dict[str, Any], logs: list[str] | None = None) -> tuple[Any, dict[str, Any]]:
+def _instance(
+    job: dict[str, Any], logs: list[str] | None = None, statuses: list[str] | None = None
+) -> tuple[Any, dict[str, Any]]:
+    """An instance; the FMU's log lines to ``logs``, each FMI call's status to ``statuses``."""
     md = read_model_description(job["fmu"])
     by_name = {v.name: v for v in md.modelVariables}
 
@@ -91,7 +96,11 @@ def _instance(job: dict[str, Any], logs: list[str] | None = None) -> tuple[Any, 
         if logs is not None:
             logs.append(message.decode())
 
-    fmu = instantiate_fmu(extract(job["fmu"]), md, fmi_type="CoSimulation", logger=logger)
+    def call_logger(message: str) -> None:
+        if statuses is not None and " -> " in message:
+            statuses.append(message.rsplit(" -> ", 1)[1].lower())
+
+    fmu = instantiate_fmu(extract(job["fmu"]), md, fmi_type="CoSimulation", logger=logger, fmi_call_logger=call_logger)
     return fmu, by_name
 
 
@@ -127,51 +136,65 @@ def loop(job: dict[str, Any]) -> dict[str, np.ndarray]:
     return out
 
 
-def refusals(job: dict[str, Any]) -> dict[str, np.ndarray]:
+def _read(fmu: Any, v: dict[str, Any], name: str) -> str:
+    """A variable's value as text ("" for a name that is not the FMU's)."""
+    variable = v.get(name)
+    if variable is None:
+        return ""
+    getter = {"Real": fmu.getReal, "Integer": fmu.getInteger, "Boolean": fmu.getBoolean, "String": fmu.getString}
+    try:
+        return repr(getter[variable.type]([variable.valueReference])[0])
+    except FMICallException as exc:
+        return f"status {exc.status}"
+
+
+def calls(job: dict[str, Any]) -> dict[str, np.ndarray]:
     logs: list[str] = []
-    fmu, v = _instance(job, logs)
+    statuses: list[str] = []
+    fmu, v = _instance(job, logs, statuses)
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
-    initializing = True
-    statuses, messages = [], []
+    time = [0.0]
+    worst = ["ok", "warning", "discard", "error", "fatal"]
 
-    def call(kind: str, *args: Any) -> str:
-        before = len(logs)
+    def call(kind: str, name: str, value: Any) -> str:
+        if kind == "exit":
+            fmu.exitInitializationMode()
+        elif kind == "step":
+            fmu.doStep(currentCommunicationPoint=time[0], communicationStepSize=value)
+            time[0] += value
+        elif kind == "get":
+            return _read(fmu, v, name)
+        elif kind == "reset":
+            fmu.reset()
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+        elif kind == "getFMUstate":
+            fmu.getFMUstate()
+        elif kind == "RawString":  # bytes as given, not UTF-8 encoded
+            vr = (c_uint * 1)(v[name].valueReference)
+            fmu.fmi2SetString(fmu.component, vr, 1, (c_char_p * 1)(value.encode("latin-1")))
+        else:
+            reference = v[name].valueReference if name in v else 999_999
+            getattr(fmu, "set" + kind)([reference], [value])
+        return ""
+
+    rows = []
+    for kind, name, value in job["calls"]:
+        before, n, m = _read(fmu, v, name), len(logs), len(statuses)
         try:
-            if kind == "exit":
-                fmu.exitInitializationMode()
-            elif kind == "step":
-                fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
-            else:
-                name, value = args
-                setter = getattr(fmu, "set" + kind)
-                setter([v[name].valueReference if name in v else 999999], [value])
-            status = "ok"
-        except FMICallException as exc:
-            status = STATUS_NAMES.get(exc.status, str(exc.status))
-        messages.append(" | ".join(logs[before:]))
-        return status
-
-    for kind, name, value, in_init in job["calls"]:
-        if initializing and not in_init:
-            if call("exit") != "ok":
-                raise SystemExit(f"exitInitializationMode failed: {logs[-1:]}")
-            messages.pop()
-            initializing = False
-        statuses.append(call(kind, name, value) if kind not in ("exit", "step") else call(kind))
-        if kind == "exit" and statuses[-1] == "ok":
-            initializing = False
-    if initializing and call("exit") != "ok":
-        raise SystemExit(f"exitInitializationMode failed: {logs[-1:]}")
-    fmu.setReal([v["engine_speed"].valueReference, v["engine_torque"].valueReference], [300.0, 100.0])
-    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
-    after = fmu.getReal([v["wheel_torque"].valueReference])
+            got = call(kind, name, value)
+        except FMICallException:
+            got = ""
+        status = max(statuses[m:] or ["ok"], key=lambda s: worst.index(s) if s in worst else len(worst))
+        rows.append((status, " | ".join(logs[n:]), before, _read(fmu, v, name), got))
     fmu.terminate()
     fmu.freeInstance()
-    return {"status": np.array(statuses), "message": np.array(messages), "wheel_torque_after": np.array(after)}
+    keys = ("status", "log", "before", "after", "got")
+    return {key: np.array([row[i] for row in rows], dtype=str) for i, key in enumerate(keys)}
 
 
-JOBS = {"simulate": simulate, "loop": loop, "refusals": refusals}
+JOBS = {"simulate": simulate, "loop": loop, "calls": calls}
 
 if __name__ == "__main__":
     with open(sys.argv[1], encoding="utf-8") as f:

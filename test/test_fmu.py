@@ -16,6 +16,7 @@ import os
 import subprocess
 import sys
 import zipfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 from xml.etree import ElementTree
@@ -28,7 +29,6 @@ from chain_drive.scenarios import INPUT_TOPICS
 from chain_model_py.coupled import CoupledDrive
 from chain_model_py.geometry import kinematic_radius_m
 from chain_model_py.simulator import ChainSimulator
-from chain_model_py.swingarm import swingarm_pose
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 from motorcycle_sim.closed_loop import ring_frequency_Hz
@@ -202,13 +202,18 @@ def test_simulate_fmu_gives_the_replays_outputs_sample_for_sample(fmu: str, bag:
 
 
 def test_swingarm_loads_follow_the_angle_input(fmu: str, tmp_path: Path) -> None:
-    """The axle force and pivot moment at each step's held angle, as the
-    core's pose gives them for the step's result; the centre distance too."""
+    """At each step's held angle, by statics and the geometry alone: the
+    axle where the swingarm puts it (REP-103, about +y, 0 rearwards), the
+    centre distance from it to the countershaft, and the spans' moment about
+    the pivot as their resultant's at the axle plus their moment about the
+    axle, where each pulls along a tangent of the driven pitch circle:
+    (T_t - T_s) R_2 in magnitude; the resultant between |T_t - T_s| and T_t + T_s."""
     n = 200
     k = np.arange(n + 1)
     angle = -0.25 + 0.05 * np.sin(2.0 * np.pi * k / n)
     speed = 100.0 + 2.0 * k
     torque = 80.0 * np.cos(2.0 * np.pi * k / n)  # drive and engine braking: the spans swap
+    outputs = ["axle_force_x", "axle_force_z", "pivot_moment", "center_distance"]
     job = {
         "job": "simulate",
         "fmu": fmu,
@@ -217,20 +222,22 @@ def test_swingarm_loads_follow_the_angle_input(fmu: str, tmp_path: Path) -> None
         "inputs": {"engine_speed": speed.tolist(), "engine_torque": torque.tolist(), "swingarm_angle": angle.tolist()},
         "start_values": {"swingarm.enabled": True},
         "changes": [],
-        "outputs": ["wheel_torque", "axle_force_x", "axle_force_z", "pivot_moment", "center_distance"],
+        "outputs": [*outputs, "tight_span_tension", "slack_span_tension"],
     }
-    result = run_master(job, tmp_path)
-    params = ChainParams.from_values({"swingarm.enabled": True})
-    sim = ChainSimulator(ChainModel(params))
-    layout = params.swingarm_layout()
-    for i in range(1, n + 1):
-        state = sim.step(1e-3, speed[i - 1], torque[i - 1])
-        pose = swingarm_pose(layout, angle[i - 1])
-        fx, fz, moment, _ = pose.loads_for(state.result)
-        got = (result[name][i] for name in ("axle_force_x", "axle_force_z", "pivot_moment", "center_distance"))
-        assert tuple(got) == pytest.approx((fx, fz, moment, pose.center_distance_m), rel=1e-12, abs=1e-9)
-    assert np.ptp(result["center_distance"]) > 5e-5  # the geometry followed the angle
-    assert result["axle_force_x"].min() < 0.0 < result["axle_force_x"].max() or np.ptp(result["axle_force_z"]) > 100.0
+    r = run_master(job, tmp_path)
+    arm = ChainParams.defaults().swingarm
+    theta = angle[:-1]  # each sample's step held the angle set at its start
+    ax, az = -arm.length * np.cos(theta), arm.length * np.sin(theta)
+    centre = np.hypot(ax - arm.countershaft_x, az - arm.countershaft_z)
+    np.testing.assert_allclose(r["center_distance"][1:], centre, rtol=1e-12)
+    fx, fz, moment = r["axle_force_x"][1:], r["axle_force_z"][1:], r["pivot_moment"][1:]
+    tight, slack = r["tight_span_tension"][1:], r["slack_span_tension"][1:]
+    radius = 0.015875 / (2.0 * math.sin(math.pi / 40))
+    np.testing.assert_allclose(np.abs(moment - (az * fx - ax * fz)), (tight - slack) * radius, rtol=1e-9, atol=1e-9)
+    force = np.hypot(fx, fz)
+    assert np.all(force <= (tight + slack) * (1 + 1e-12)) and np.all(force >= (tight - slack) * (1 - 1e-12))
+    assert np.ptp(r["center_distance"]) > 5e-5  # the geometry followed the angle
+    assert r["pivot_moment"].min() < 0.0 < r["pivot_moment"].max()  # drive and braking pull opposite ways
 
 
 # -- coupled mode in a closed loop ---------------------------------------------------------
@@ -312,12 +319,22 @@ def test_coupled_loop_rings_at_the_two_inertia_frequency(fmu: str, tmp_path: Pat
 # -- refusals ---------------------------------------------------------------------------------
 
 
+def run_calls(fmu: str, calls: list[list[Any]], tmp_path: Path) -> list[dict[str, str]]:
+    """fmu_master's ``calls`` job: per call its status, log, value before and after, what it got."""
+    result = run_master({"job": "calls", "fmu": fmu, "calls": calls}, tmp_path)
+    keys = ("status", "log", "before", "after", "got")
+    return [dict(zip(keys, (str(x) for x in row), strict=True)) for row in zip(*(result[k] for k in keys), strict=True)]
+
+
 REFUSALS = [
     # setter, name, value, in initialisation mode, what the log names
     ("Real", "efficiency.c", 200.0, True, "efficiency.c"),
     ("Real", "pitch", float("nan"), True, "pitch"),
     ("Integer", "driving_teeth", 3, True, "driving_teeth"),
     ("String", "model.tension_efficiency_form", "half", True, "model.tension_efficiency_form"),
+    ("String", "model.tension_efficiency_form", "%s%s%s%s%s%s%n", True, "%s%s%s%s%s%s%n"),  # no printf format
+    ("RawString", "model.tension_efficiency_form", "\xff\xfe", True, "not UTF-8"),
+    ("String", "sprocket_set", None, True, "NULL"),
     ("String", "sprocket_set", "x" * 5000, True, "sprocket_set"),
     ("Real", "driving_teeth", 16.0, True, "value reference"),  # the wrong type's setter
     ("Real", "no_such_variable", 1.0, True, "value reference"),
@@ -331,33 +348,135 @@ REFUSALS = [
 ]
 
 
-def test_a_refused_value_is_fmi2error_with_a_log_line_and_the_instance_runs_on(fmu: str, tmp_path: Path) -> None:
-    calls = [[kind, name, value, in_init] for kind, name, value, in_init, _ in REFUSALS]
-    result = run_master({"job": "refusals", "fmu": fmu, "calls": calls}, tmp_path)
-    for (_, name, value, _, said), status, message in zip(REFUSALS, result["status"], result["message"], strict=True):
-        assert status == "error", (name, value, message)
-        assert said in message, (name, message)
-        assert "Traceback" not in message and "\n" not in message
-    # Nothing refused was taken: the default model's wheel torque at 300 rad/s, 100 N*m.
+def test_a_refused_value_is_fmi2error_with_a_log_line_and_nothing_taken(fmu: str, tmp_path: Path) -> None:
+    calls: list[list[Any]] = []
+    for kind, name, value, in_init, _ in REFUSALS:
+        if not in_init and ["exit", "", 0] not in calls:
+            calls.append(["exit", "", 0])
+        calls.append([kind, name, value])
+    calls += [["Real", "engine_speed", 300.0], ["Real", "engine_torque", 100.0], ["step", "", 1e-3]]
+    calls += [["get", "wheel_torque", 0]]
+    rows = run_calls(fmu, calls, tmp_path)
+    refused = [row for row, call in zip(rows, calls, strict=True) if call[0] != "exit"][: len(REFUSALS)]
+    for (_, name, value, _, said), row in zip(REFUSALS, refused, strict=True):
+        assert row["status"] == "error", (name, value, row)
+        assert said in row["log"], (name, row["log"])
+        assert "Traceback" not in row["log"] and "\n" not in row["log"]
+        assert row["after"] == row["before"], (name, row)  # nothing taken
+    assert all(row["status"] == "ok" for row in rows[len(REFUSALS) + 1 :])
+    # The instance runs on, on the values it had: the default model at 300 rad/s, 100 N*m.
     state = ChainSimulator(ChainModel(ChainParams.defaults())).step(1e-3, 300.0, 100.0)
-    assert result["wheel_torque_after"][0] == pytest.approx(state.wheel_torque_Nm, rel=1e-12)
+    assert float(rows[-1]["got"]) == pytest.approx(state.wheel_torque_Nm, rel=1e-12)
 
 
 def test_an_inconsistent_set_fails_initialisation_with_a_reason(fmu: str, tmp_path: Path) -> None:
     """Values each in range but not together (the driving sprocket over
     eq. 12's teeth offset) are refused when initialisation ends."""
-    calls = [
-        ["String", "sprocket_set", "", True],
-        ["Integer", "driving_teeth", 110, True],
-        ["Real", "slack_tension.d", 100.0, True],
-        ["exit", "", 0, True],
-        ["Real", "slack_tension.d", 144.1, True],
-        ["Integer", "driving_teeth", 16, True],
-        ["exit", "", 0, True],
+    calls: list[list[Any]] = [
+        ["String", "sprocket_set", ""],
+        ["Integer", "driving_teeth", 110],
+        ["Real", "slack_tension.d", 100.0],
+        ["exit", "", 0],
+        ["Real", "slack_tension.d", 144.1],
+        ["Integer", "driving_teeth", 16],
+        ["exit", "", 0],
     ]
-    result = run_master({"job": "refusals", "fmu": fmu, "calls": calls}, tmp_path)
-    assert list(result["status"]) == ["ok", "ok", "ok", "error", "ok", "ok", "ok"]
-    assert "driving_teeth" in result["message"][3] and "eq. 12" in result["message"][3]
+    rows = run_calls(fmu, calls, tmp_path)
+    assert [row["status"] for row in rows] == ["ok", "ok", "ok", "error", "ok", "ok", "ok"]
+    assert "driving_teeth" in rows[3]["log"] and "eq. 12" in rows[3]["log"]
+
+
+def test_a_step_on_held_inputs_that_lowered_limits_refuse_steps_nothing(fmu: str, tmp_path: Path) -> None:
+    """fmi2Discard, as the node steps nothing then; raising the limit again steps."""
+    calls = [
+        ["exit", "", 0],
+        ["Real", "engine_speed", 300.0],
+        ["Real", "engine_torque", 100.0],
+        ["step", "", 1e-3],
+        ["Real", "limits.max_speed", 100.0],
+        ["step", "", 1e-3],
+        ["Real", "limits.max_speed", 3000.0],
+        ["step", "", 1e-3],
+    ]
+    rows = run_calls(fmu, calls, tmp_path)
+    assert [row["status"] for row in rows] == ["ok"] * 5 + ["discard", "ok", "ok"]
+    assert "nothing stepped" in rows[5]["log"] and "limits.max_speed" in rows[5]["log"]
+
+
+def test_the_step_a_coupled_chain_breaks_on_warns_and_says_so(fmu: str, tmp_path: Path) -> None:
+    """Engine and hub held 10 % apart: the chain stretches until its tight
+    span passes twice the rated load, and breaks; fmi2Warning once, then it
+    carries nothing and chain_broken says so."""
+    calls: list[list[Any]] = [
+        ["String", "drive.mode", "coupled"],
+        ["Real", "engine_speed", 300.0],
+        ["Real", "hub_speed", 108.0],
+        ["exit", "", 0],
+    ]
+    calls += [["step", "", 1e-3]] * 30 + [["get", "chain_broken", 0], ["get", "wheel_torque", 0]]
+    rows = run_calls(fmu, calls, tmp_path)
+    statuses = [row["status"] for row in rows[4:-2]]
+    assert statuses.count("warning") == 1 and set(statuses) == {"ok", "warning"}
+    broke = rows[4 + statuses.index("warning")]["log"]
+    assert "broke" in broke and "rated tensile load" in broke
+    assert rows[-2]["got"] == "1" and float(rows[-1]["got"]) == 0.0  # fmi2True
+
+
+def test_outputs_read_in_initialisation_are_the_starts(fmu: str, tmp_path: Path) -> None:
+    """FMI's initial unknowns: the outputs the start would give, read before it ends."""
+    calls = [
+        ["Real", "engine_speed", 300.0],
+        ["Real", "engine_torque", 100.0],
+        ["get", "wheel_speed", 0],
+        ["get", "efficiency", 0],
+        ["exit", "", 0],
+        ["get", "efficiency", 0],
+    ]
+    rows = run_calls(fmu, calls, tmp_path)
+    assert float(rows[2]["got"]) == pytest.approx(300.0 * 16 / 40, rel=1e-12)
+    assert rows[3]["got"] == rows[5]["got"]
+    assert 0.9 < float(rows[3]["got"]) < 1.0
+
+
+def test_reset_starts_over_and_the_state_cannot_be_saved(fmu: str, tmp_path: Path) -> None:
+    calls: list[list[Any]] = [
+        ["exit", "", 0],
+        ["Real", "engine_speed", 300.0],
+        ["step", "", 1e-3],
+        ["getFMUstate", "", 0],
+        ["reset", "", 0],
+        ["get", "engine_speed", 0],
+        ["String", "drive.mode", "coupled"],  # settable again: a new instance's initialisation
+        ["exit", "", 0],
+        ["step", "", 1e-3],
+    ]
+    rows = run_calls(fmu, calls, tmp_path)
+    assert [row["status"] for row in rows] == ["ok", "ok", "ok", "error", "ok", "ok", "ok", "ok", "ok"]
+    assert "canGetAndSetFMUstate" in rows[3]["log"]
+    assert rows[5]["got"] == "0.0"  # the engine speed back at its start
+
+
+def test_every_parameter_at_its_start_and_another_sprocket_set_initialises(fmu: str, tmp_path: Path) -> None:
+    """As Dymola or Simulink set them: every parameter's start value, with
+    only sprocket_set changed; the set's teeth follow it."""
+    md = read_model_description(fmu)
+    typed: dict[str, Callable[[str], Any]] = {"Real": float, "Integer": int, "Boolean": "true".__eq__, "String": str}
+    starts: dict[str, Any] = {v.name: typed[v.type](v.start) for v in md.modelVariables if v.causality == "parameter"}
+    starts["sprocket_set"] = "15-36"
+    job = {
+        "job": "simulate",
+        "fmu": fmu,
+        "start_time": 0.0,
+        "step": 1e-3,
+        "inputs": {"engine_speed": [300.0] * 3, "engine_torque": [100.0] * 3},
+        "start_values": starts,
+        "changes": [],
+        "outputs": ["wheel_torque", "wheel_speed"],
+    }
+    result = run_master(job, tmp_path)
+    expected = ChainModel(ChainParams.from_values({"sprocket_set": "15-36"})).evaluate(300.0, 100.0)
+    assert result["wheel_torque"][1] == pytest.approx(expected.wheel_torque_Nm, rel=1e-12)
+    assert result["wheel_speed"][1] == pytest.approx(300.0 * 15 / 36, rel=1e-12)
 
 
 def test_a_parameter_change_while_running_is_taken_whole(fmu: str, tmp_path: Path) -> None:

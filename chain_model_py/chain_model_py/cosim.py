@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 from .coupled import CoupledDrive
 from .fmi_variables import BY_NAME, OUTPUTS
@@ -25,6 +25,21 @@ from .specs import PARAMETER_SPECS, ParameterError, ParameterValue
 from .swingarm import SwingarmPose, swingarm_angle_error, swingarm_pose
 
 OUTPUT_NAMES = tuple(v.name for v in OUTPUTS)
+
+
+class StepOutcome(NamedTuple):
+    """What a step says: at most one of the three."""
+
+    error: str | None = None
+    """Refused as asked (before initialisation, a step not finite or negative): fmi2Error."""
+    nothing: str | None = None
+    """Nothing stepped: a held input that lowered limits refuse, as the node steps nothing then: fmi2Discard."""
+    warning: str | None = None
+    """Stepped, with news: the coupled chain broke on this step: fmi2Warning."""
+
+    @property
+    def refusal(self) -> str | None:
+        return self.error or self.nothing
 
 
 class DriveCosim:
@@ -42,7 +57,9 @@ class DriveCosim:
         self.inputs = {"engine_speed": 0.0, "engine_torque": 0.0, "hub_speed": 0.0}
         self.inputs["swingarm_angle"] = params.swingarm.angle
         self.outputs: dict[str, float | bool] = {name: 0.0 for name in OUTPUT_NAMES}
-        self.outputs["extrapolated"] = False
+        for flag in ("extrapolated", "over_rated", "chain_broken"):
+            self.outputs[flag] = False
+        self._trial: tuple[object, dict[str, float | bool]] | None = None
         self.initialized = False
         self.model = ChainModel(params)
         self.pose: SwingarmPose | None = None
@@ -65,8 +82,16 @@ class DriveCosim:
         except ParameterError as exc:
             return str(exc)
         if not self.initialized:
-            self.values[name] = self._changes[name] = checked
+            self.values[name] = checked
+            if checked == self._start.values[name] and type(checked) is type(self._start.values[name]):
+                # A master may set every parameter to its start value (FMPy and
+                # most tools do); only the others are changes, under the set rule.
+                self._changes.pop(name, None)
+            else:
+                self._changes[name] = checked
             return None
+        if checked == self.values[name] and type(checked) is type(self.values[name]):
+            return None  # a master may set every parameter at every step (FMPy's inputs do)
         if spec.read_only:
             return f"{name}: fixed at instantiation, as the node's (now {self.values[name]!r})"
         try:
@@ -136,6 +161,8 @@ class DriveCosim:
         """The parameter set checked whole, the mode's stepper built, the
         held inputs checked, and the outputs at the start (a step of zero
         length); or why not, with nothing built."""
+        if self.initialized:
+            return "initialisation has ended already"
         try:
             params = self._start.with_values(self._changes)
             model = ChainModel(params)
@@ -143,46 +170,68 @@ class DriveCosim:
         except (ParameterError, ValueError) as exc:
             return str(exc)
         self.model = model
-        self.values = dict(params.values)
         self.initialized = True
         for name, value in self.inputs.items():
             error = self._input_error(name, value)
             if error is not None:
                 self.initialized = False
+                self.model = ChainModel(self._start)
                 return f"{name}: {error}"
+        self.values = dict(params.values)
         if params.drive.mode == "coupled":
             self._coupled = CoupledDrive(model)
         else:
             self._kinematic = ChainSimulator(model)
         self._set_pose(pose)
-        return self.step(0.0)
+        return self.step(0.0).refusal
 
-    def step(self, dt_s: float) -> str | None:
-        """Advance by ``dt_s`` seconds on the held inputs; or say why nothing
-        was stepped (a held input that lowered limits refuse, as the node
-        steps nothing then)."""
+    def step(self, dt_s: float) -> StepOutcome:
+        """Advance by ``dt_s`` seconds on the held inputs."""
         if not self.initialized:
-            return "the FMU steps only after initialisation"
+            return StepOutcome(error="the FMU steps only after initialisation")
         if not (0.0 <= dt_s < math.inf):
-            return f"communication step {dt_s} s must be finite and non-negative"
+            return StepOutcome(error=f"communication step {dt_s} s must be finite and non-negative")
         self._follow_angle()
         u = self.inputs
+        rated = self.model.params.drive.rated_tensile_load
         try:
             if self._coupled is not None:
+                whole = not self._coupled.broken
                 c = self._coupled.step(dt_s, u["engine_speed"], u["hub_speed"])
                 r = c.result
                 wheel_torque, wheel_speed, load = c.hub_torque_Nm, u["hub_speed"], c.load_torque_Nm
-                stretch, force = c.stretch_m, c.chain_force_N
+                stretch, force, over, broken = c.stretch_m, c.chain_force_N, c.over_rated, c.broken
             else:
                 assert self._kinematic is not None
+                whole = True
                 k = self._kinematic.step(dt_s, u["engine_speed"], u["engine_torque"])
                 r = k.result
                 wheel_torque, wheel_speed, load = k.wheel_torque_Nm, k.wheel_speed_rad_s, r.torque_Nm
                 stretch = force = 0.0
+                over, broken = r.tight_tension_N > rated, False
         except (ValueError, ArithmeticError) as exc:
-            return f"nothing stepped: {exc}"
+            return StepOutcome(nothing=f"nothing stepped: {exc}")
         self._publish(r, wheel_torque, wheel_speed, load, stretch, force)
-        return None
+        self.outputs["over_rated"], self.outputs["chain_broken"] = over, broken
+        if broken and whole:
+            assert self._coupled is not None
+            return StepOutcome(
+                warning=f"{self._coupled.broken}; it carries nothing until a parameter change or fmi2Reset"
+            )
+        return StepOutcome()
+
+    def _provisional(self) -> dict[str, float | bool]:
+        """In initialisation mode: the outputs the start would give with the
+        values set so far (FMI's initial unknowns), on a copy; zeros while
+        they do not hold together."""
+        key = (tuple(self._changes.items()), tuple(self.inputs.items()))
+        if self._trial is None or self._trial[0] != key:
+            trial = DriveCosim(self._start)
+            trial._changes = dict(self._changes)
+            trial.inputs = dict(self.inputs)
+            trial.initialize()
+            self._trial = (key, trial.outputs)
+        return self._trial[1]
 
     def _follow_angle(self) -> None:
         """The geometry anew when the held angle moved (the angle was checked when it was set)."""
@@ -219,10 +268,10 @@ class DriveCosim:
     def value(self, name: str) -> ParameterValue:
         """A variable's current value: a parameter's, an input's or an output's."""
         if name in self.outputs:
-            return self.outputs[name]
+            return self.outputs[name] if self.initialized else self._provisional()[name]
         if name in self.inputs:
             return self.inputs[name]
         return self.values[name]
 
 
-__all__ = ["OUTPUT_NAMES", "DriveCosim"]
+__all__ = ["OUTPUT_NAMES", "DriveCosim", "StepOutcome"]

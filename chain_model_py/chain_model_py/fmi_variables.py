@@ -177,6 +177,19 @@ OUTPUTS: tuple[FmiVariable, ...] = (
         "chain_links gives.",
     ),
     _output(
+        "over_rated",
+        "",
+        "The tight span is over drive.rated_tensile_load (in coupled mode an error in the node's diagnostics).",
+        "Boolean",
+    ),
+    _output(
+        "chain_broken",
+        "",
+        "Coupled mode: the chain broke (its tight span passed twice drive.rated_tensile_load) and carries "
+        "nothing until a parameter change; the step it broke on returns fmi2Warning with the reason.",
+        "Boolean",
+    ),
+    _output(
         "extrapolated",
         "",
         "The operating point is outside the fitted envelope (the node's diagnostics say why).",

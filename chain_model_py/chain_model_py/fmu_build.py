@@ -19,6 +19,7 @@ import sys
 import tempfile
 import zipfile
 
+from .model import ChainModel
 from .outputs import output_file
 from .parameters import ChainParams
 from .paramfile import parameter_file_text
@@ -103,6 +104,7 @@ def _pack(script_dir: str, folder: str, project: list[str]) -> str:
 def build_fmu(output: str, params: ChainParams) -> None:
     """Write the FMU to ``output``, its parameters' start values ``params``'
     (its sprocket sets too); whole or not at all."""
+    ChainModel(params)  # an efficiency map that does not load is named as the user gave it, not as packed
     if platform.system() != "Linux" or platform.machine() not in ("x86_64", "AMD64"):
         raise FmuBuildError(f"the FMU is built on 64-bit Linux only (pythonfmu's launcher), not {platform.platform()}")
     with tempfile.TemporaryDirectory(prefix="chain_drive_fmu_") as folder:

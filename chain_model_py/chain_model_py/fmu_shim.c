@@ -16,6 +16,7 @@
 #include <limits.h>
 #include <stddef.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 typedef void *fmi2Component;
@@ -123,8 +124,55 @@ static fmi2Status refused(fmi2Component c, fmi2Status status)
         return refused(c, f args);                                            \
     }
 
+/* The drive's state is the core's objects, not its variables, which is all
+ * pythonfmu's state functions would save: canGetAndSetFMUstate is false. */
+#define NO_STATE(name, params)                                                \
+    fmi2Status name params                                                    \
+    {                                                                         \
+        say(c, fmi2Error, #name ": the FMU cannot save or restore its state (canGetAndSetFMUstate is false)"); \
+        return fmi2Error;                                                     \
+    }
+
 const char *fmi2GetTypesPlatform(void) { return "default"; }
 const char *fmi2GetVersion(void) { return "2.0"; }
+
+/* Each instance's logger and name, for what this library says itself. */
+typedef struct Instance {
+    fmi2Component component;
+    fmi2CallbackFunctions functions;
+    char *name;
+    struct Instance *next;
+} Instance;
+static Instance *instances = NULL;
+
+static void say(fmi2Component c, fmi2Status status, const char *message)
+{
+    Instance *i;
+    for (i = instances; i != NULL; i = i->next) {
+        if (i->component == c && i->functions.logger != NULL) {
+            i->functions.logger(i->functions.componentEnvironment, i->name, status,
+                                status == fmi2Error ? "logStatusError" : "logStatusWarning", "%s", message);
+            return;
+        }
+    }
+}
+
+/* Whether a string is UTF-8, which the launcher needs to hand it to Python. */
+static int utf8(const unsigned char *s)
+{
+    while (*s) {
+        int n = *s < 0x80 ? 0 : (*s & 0xE0) == 0xC0 ? 1 : (*s & 0xF0) == 0xE0 ? 2 : (*s & 0xF8) == 0xF0 ? 3 : -1;
+        if (n < 0 || (n == 1 && *s < 0xC2)) {
+            return 0;
+        }
+        for (s++; n > 0; n--, s++) {
+            if ((*s & 0xC0) != 0x80) {
+                return 0;
+            }
+        }
+    }
+    return 1;
+}
 
 typedef fmi2Component (*Instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String, const fmi2CallbackFunctions *,
                                      fmi2Boolean, fmi2Boolean);
@@ -142,15 +190,34 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     (void)loggingOn; /* see fmi2SetDebugLogging */
-    return f(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, 1);
+    fmi2Component c = f(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, 1);
+    Instance *i = c == NULL || functions == NULL ? NULL : malloc(sizeof *i);
+    if (i != NULL) {
+        i->component = c;
+        i->functions = *functions;
+        i->name = strdup(instanceName != NULL ? instanceName : "");
+        i->next = instances;
+        instances = i;
+    }
+    return c;
 }
 
 void fmi2FreeInstance(fmi2Component c)
 {
     typedef void (*Free)(fmi2Component);
     Free f = (Free)launcher_function("fmi2FreeInstance");
+    Instance **link = &instances;
     if (f != NULL) {
         f(c);
+    }
+    while (*link != NULL && (*link)->component != c) {
+        link = &(*link)->next;
+    }
+    if (*link != NULL) {
+        Instance *gone = *link;
+        *link = gone->next;
+        free(gone->name);
+        free(gone);
     }
 }
 
@@ -188,19 +255,29 @@ CHECKED(fmi2SetInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t 
         (c, vr, nvr, value))
 CHECKED(fmi2SetBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]),
         (c, vr, nvr, value))
-CHECKED(fmi2SetString, (fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]),
-        (c, vr, nvr, value))
-FORWARD(fmi2Status, fmi2Error, fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *state), (c, state))
-FORWARD(fmi2Status, fmi2Error, fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate state), (c, state))
-FORWARD(fmi2Status, fmi2Error, fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *state), (c, state))
-FORWARD(fmi2Status, fmi2Error, fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate state, size_t *size),
-        (c, state, size))
-FORWARD(fmi2Status, fmi2Error, fmi2SerializeFMUstate,
-        (fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size),
-        (c, state, serializedState, size))
-FORWARD(fmi2Status, fmi2Error, fmi2DeSerializeFMUstate,
-        (fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *state),
-        (c, serializedState, size, state))
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+{
+    size_t k;
+    for (k = 0; k < nvr; k++) {
+        if (value[k] == NULL || !utf8((const unsigned char *)value[k])) {
+            say(c, fmi2Error, value[k] == NULL ? "fmi2SetString: a string is NULL; nothing set"
+                                               : "fmi2SetString: a string is not UTF-8; nothing set");
+            return fmi2Error;
+        }
+    }
+    typedef fmi2Status (*SetString)(fmi2Component, const fmi2ValueReference[], size_t, const fmi2String[]);
+    static SetString f = NULL;
+    if (f == NULL) {
+        f = (SetString)launcher_function("fmi2SetString");
+    }
+    return f == NULL ? fmi2Fatal : refused(c, f(c, vr, nvr, value));
+}
+NO_STATE(fmi2GetFMUstate, (fmi2Component c, fmi2FMUstate *state))
+NO_STATE(fmi2SetFMUstate, (fmi2Component c, fmi2FMUstate state))
+NO_STATE(fmi2FreeFMUstate, (fmi2Component c, fmi2FMUstate *state))
+NO_STATE(fmi2SerializedFMUstateSize, (fmi2Component c, fmi2FMUstate state, size_t *size))
+NO_STATE(fmi2SerializeFMUstate, (fmi2Component c, fmi2FMUstate state, fmi2Byte serializedState[], size_t size))
+NO_STATE(fmi2DeSerializeFMUstate, (fmi2Component c, const fmi2Byte serializedState[], size_t size, fmi2FMUstate *state))
 FORWARD(fmi2Status, fmi2Error, fmi2GetDirectionalDerivative,
         (fmi2Component c, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
          const fmi2ValueReference vKnown_ref[], size_t nKnown, const fmi2Real dvKnown[], fmi2Real dvUnknown[]),

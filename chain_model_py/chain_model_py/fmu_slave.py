@@ -7,7 +7,9 @@ launcher turns any Python exception into fmi2Fatal, after which a host may
 not touch the instance again; so nothing here raises.  A refusal is logged
 and kept as the call's status, which the FMU's entry points (``fmu_shim.c``)
 read back through :data:`STATUS_REFERENCE` and return: fmi2Error for a value
-not taken or a step not made, the instance unchanged and still usable.
+not taken or a call out of order, the instance unchanged and still usable;
+fmi2Discard for a step on held inputs that lowered limits refuse (nothing
+stepped) and fmi2Warning for the step the coupled chain breaks on.
 """
 
 from __future__ import annotations
@@ -95,8 +97,13 @@ class ChainDrive(Fmi2Slave):
 
     def _refused(self, error: str | None) -> None:
         if error is not None:
-            self.log(error, Fmi2Status.error)
-            self.status = Fmi2Status.error
+            self._say(error, Fmi2Status.error)
+
+    def _say(self, message: str, status: Fmi2Status) -> None:
+        """Log ``message`` and make ``status`` this call's (the worse one wins)."""
+        # The host's logger takes the message as a printf format.
+        self.log(message.replace("%", "%%"), status)
+        self.status = max(self.status, status)
 
     def _guarded(self, call: str, work: Callable[[], Any], fallback: Any = None) -> Any:
         """``work()``, with the status of this call; an exception is logged
@@ -118,8 +125,18 @@ class ChainDrive(Fmi2Slave):
         self._guarded("fmi2ExitInitializationMode", lambda: self._refused(self.drive.initialize()))
 
     def do_step(self, current_time: float, step_size: float) -> bool:
-        self._guarded("fmi2DoStep", lambda: self._refused(self.drive.step(step_size)))
-        return True
+        """False (fmi2Discard: the last successful time is the step's start)
+        when nothing was stepped."""
+
+        def step() -> bool:
+            outcome = self.drive.step(step_size)
+            self._refused(outcome.error)
+            for said in (outcome.nothing, outcome.warning):
+                if said is not None:
+                    self._say(said, Fmi2Status.warning)
+            return outcome.nothing is None
+
+        return bool(self._guarded("fmi2DoStep", step, True))
 
     def set_real(self, vrs: list[int], values: list[float]) -> None:
         self._guarded("fmi2SetReal", lambda: self._set(vrs, values, "Real"))
