@@ -34,7 +34,7 @@ from fmpy.validation import validate_fmu
 from motorcycle_sim.closed_loop import ring_frequency_Hz
 from rclpy.parameter import parameter_value_to_python
 
-from chain_model_py import PARAMETER_SPECS, ChainModel, ChainParams
+from chain_model_py import PARAMETER_SPECS, ChainModel, ChainParams, load_params
 
 from .conftest import ROOT, installed
 
@@ -514,6 +514,32 @@ def test_fmu_command_takes_the_mode_and_a_parameter_file(tmp_path: Path) -> None
     assert float(variables["drive.chain_stiffness"].start) == 2.0e7
 
 
+def test_an_fmu_built_from_a_map_file_carries_the_map(tmp_path: Path) -> None:
+    """params/chain_drive_map.yaml names its map relative to itself: the
+    FMU carries a copy and gives the map model's answers."""
+    out = tmp_path / "map.fmu"
+    done = chain_model("fmu", "-o", str(out), "--params", str(ROOT / "params" / "chain_drive_map.yaml"))
+    assert done.returncode == 0, done.stderr
+    with zipfile.ZipFile(out) as z:
+        assert (
+            z.read("resources/efficiency_map_16_40.csv") == (ROOT / "params" / "efficiency_map_16_40.csv").read_bytes()
+        )
+    job = {
+        "job": "simulate",
+        "fmu": str(out),
+        "start_time": 0.0,
+        "step": 1e-3,
+        "inputs": {"engine_speed": [250.0] * 3, "engine_torque": [60.0] * 3},
+        "start_values": {"sprocket_set": "18-45"},
+        "changes": [],
+        "outputs": ["efficiency"],
+    }
+    result = run_master(job, tmp_path)
+    params = load_params(str(ROOT / "params" / "chain_drive_map.yaml"), overrides={"sprocket_set": "18-45"})
+    assert params.model.efficiency_source == "map"
+    assert result["efficiency"][1] == pytest.approx(ChainModel(params).evaluate(250.0, 60.0).efficiency, rel=1e-12)
+
+
 @pytest.mark.parametrize(
     ("args", "said"),
     [
@@ -522,10 +548,15 @@ def test_fmu_command_takes_the_mode_and_a_parameter_file(tmp_path: Path) -> None
         (["-o", "x.fmu", "--params", "missing.yaml"], "missing.yaml"),
         (["-o", "x.fmu", "--mode", "sideways"], "sideways"),
         (["-o", "x.fmu", "--params", "bad.yaml"], "efficiency.c"),
+        (["-o", "x.fmu", "--params", "badmap.yaml"], "broken.csv"),  # the user's file, not the FMU's copy
     ],
 )
 def test_fmu_command_refuses_in_one_line(args: list[str], said: str, tmp_path: Path) -> None:
     (tmp_path / "bad.yaml").write_text("/**:\n  ros__parameters:\n    efficiency:\n      c: 300.0\n")
+    (tmp_path / "broken.csv").write_text("speed,20,40\n100,0.9\n")
+    (tmp_path / "badmap.yaml").write_text(
+        "/**:\n  ros__parameters:\n    model:\n      efficiency_source: map\n      efficiency_map_file: broken.csv\n"
+    )
     done = chain_model("fmu", *args, cwd=tmp_path)
     assert done.returncode == 2
     assert said in done.stderr and len(done.stderr.strip().splitlines()) == 1, done.stderr
