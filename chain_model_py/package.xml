@@ -12,6 +12,7 @@
   <!-- chain-model fit and map only -->
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- pythonfmu, for chain-model fmu only, is pip-installed (see README); the FMU's C entry points need a C compiler. -->
 
   <test_depend>python3-pytest</test_depend>
 
