@@ -16,12 +16,15 @@ Jobs (JSON):
 - ``calls``: each ``[kind, name, value]``: a setter of the FMU's
   (``Real``, ``Integer``, ``Boolean``, ``String``; ``RawString`` for bytes
   not encoded), ``exit`` (initialisation), ``step`` (of ``value`` s),
-  ``get``, ``reset`` (back to initialisation mode) or ``getFMUstate``; its
-  status, log lines, the variable's value before and after, what it got.
+  ``get``, ``reset`` (back to initialisation mode), ``terminate`` or
+  ``getFMUstate``; its status, log lines, the variable's value before and
+  after, what it got.  ``block``: modules the host's Python lacks;
+  ``unzip_dir``: where the FMU is unpacked.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 from ctypes import c_char_p, c_uint
@@ -100,7 +103,10 @@ def _instance(
         if statuses is not None and " -> " in message:
             statuses.append(message.rsplit(" -> ", 1)[1].lower())
 
-    fmu = instantiate_fmu(extract(job["fmu"]), md, fmi_type="CoSimulation", logger=logger, fmi_call_logger=call_logger)
+    for module in job.get("block", []):
+        sys.modules[module] = None  # type: ignore[assignment]  # a host's Python without it
+    folder = extract(job["fmu"], unzipdir=job.get("unzip_dir"))
+    fmu = instantiate_fmu(folder, md, fmi_type="CoSimulation", logger=logger, fmi_call_logger=call_logger)
     return fmu, by_name
 
 
@@ -136,8 +142,11 @@ def loop(job: dict[str, Any]) -> dict[str, np.ndarray]:
     return out
 
 
-def _read(fmu: Any, v: dict[str, Any], name: str) -> str:
-    """A variable's value as text ("" for a name that is not the FMU's)."""
+def _read(fmu: Any, v: dict[str, Any], name: str | list[str]) -> str:
+    """A variable's value as text ("" for a name that is not the FMU's);
+    for a list of names, their values."""
+    if isinstance(name, list):
+        return ", ".join(_read(fmu, v, n) for n in name)
     variable = v.get(name)
     if variable is None:
         return ""
@@ -152,12 +161,13 @@ def calls(job: dict[str, Any]) -> dict[str, np.ndarray]:
     logs: list[str] = []
     statuses: list[str] = []
     fmu, v = _instance(job, logs, statuses)
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
+    with contextlib.suppress(FMICallException):  # an instance that refuses every call says so below
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
     time = [0.0]
     worst = ["ok", "warning", "discard", "error", "fatal"]
 
-    def call(kind: str, name: str, value: Any) -> str:
+    def call(kind: str, name: str | list[str], value: Any) -> str:
         if kind == "exit":
             fmu.exitInitializationMode()
         elif kind == "step":
@@ -171,12 +181,15 @@ def calls(job: dict[str, Any]) -> dict[str, np.ndarray]:
             fmu.enterInitializationMode()
         elif kind == "getFMUstate":
             fmu.getFMUstate()
+        elif kind == "terminate":
+            fmu.terminate()
         elif kind == "RawString":  # bytes as given, not UTF-8 encoded
-            vr = (c_uint * 1)(v[name].valueReference)
+            vr = (c_uint * 1)(v[str(name)].valueReference)
             fmu.fmi2SetString(fmu.component, vr, 1, (c_char_p * 1)(value.encode("latin-1")))
-        else:
-            reference = v[name].valueReference if name in v else 999_999
-            getattr(fmu, "set" + kind)([reference], [value])
+        else:  # a setter, of one value or of a list of them in one call
+            names, values = (name, value) if isinstance(name, list) else ([name], [value])
+            references = [v[n].valueReference if n in v else 999_999 for n in names]
+            getattr(fmu, "set" + kind)(references, values)
         return ""
 
     rows = []
@@ -188,7 +201,8 @@ def calls(job: dict[str, Any]) -> dict[str, np.ndarray]:
             got = ""
         status = max(statuses[m:] or ["ok"], key=lambda s: worst.index(s) if s in worst else len(worst))
         rows.append((status, " | ".join(logs[n:]), before, _read(fmu, v, name), got))
-    fmu.terminate()
+    with contextlib.suppress(FMICallException):  # terminated already, or refusing every call
+        fmu.terminate()
     fmu.freeInstance()
     keys = ("status", "log", "before", "after", "got")
     return {key: np.array([row[i] for row in rows], dtype=str) for i, key in enumerate(keys)}

@@ -37,6 +37,7 @@ from rclpy.parameter import parameter_value_to_python
 from chain_model_py import PARAMETER_SPECS, ChainModel, ChainParams, load_params
 
 from .conftest import ROOT, installed
+from .test_coupled import closed_loop
 
 BAGS = ROOT / "bags"
 REPLAYED = {  # the node's float outputs and the FMU's names for them
@@ -283,7 +284,13 @@ def test_coupled_steady_state_is_the_one_process_loops_and_newtons(fmu: str, tmp
     alone = one_process_loop(values, job)
     for name, trace in alone.items():
         np.testing.assert_allclose(result[name], trace, rtol=1e-12, atol=1e-12, err_msg=name)
+    # test_coupled's closed loop, the same inertias and drag for as long: the same end.
+    model = ChainModel(ChainParams.from_values(values))
+    _, state, w_p_alone, w_w_alone = closed_loop(model, 100.0, 2.0, 30.0, j_engine=0.3, j_vehicle=2.0)
     w_p, w_w = result["engine_speed"][-1], result["hub_speed"][-1]
+    assert (w_p, w_w) == pytest.approx((w_p_alone, w_w_alone), rel=1e-12)
+    assert result["load_torque"][-1] == pytest.approx(state.load_torque_Nm, rel=1e-12)
+    assert result["wheel_torque"][-1] == pytest.approx(state.hub_torque_Nm, rel=1e-12)
     # Newton at steady state: the engine's torque is the chain's load, the
     # hub's is the drag, and the sprockets turn at the ratio.
     assert result["load_torque"][-1] == pytest.approx(100.0, rel=1e-6)
@@ -319,9 +326,9 @@ def test_coupled_loop_rings_at_the_two_inertia_frequency(fmu: str, tmp_path: Pat
 # -- refusals ---------------------------------------------------------------------------------
 
 
-def run_calls(fmu: str, calls: list[list[Any]], tmp_path: Path) -> list[dict[str, str]]:
+def run_calls(fmu: str, calls: list[list[Any]], tmp_path: Path, **options: Any) -> list[dict[str, str]]:
     """fmu_master's ``calls`` job: per call its status, log, value before and after, what it got."""
-    result = run_master({"job": "calls", "fmu": fmu, "calls": calls}, tmp_path)
+    result = run_master({"job": "calls", "fmu": fmu, "calls": calls, **options}, tmp_path)
     keys = ("status", "log", "before", "after", "got")
     return [dict(zip(keys, (str(x) for x in row), strict=True)) for row in zip(*(result[k] for k in keys), strict=True)]
 
@@ -333,10 +340,18 @@ REFUSALS = [
     ("Integer", "driving_teeth", 3, True, "driving_teeth"),
     ("String", "model.tension_efficiency_form", "half", True, "model.tension_efficiency_form"),
     ("String", "model.tension_efficiency_form", "%s%s%s%s%s%s%n", True, "%s%s%s%s%s%s%n"),  # no printf format
+    # Not UTF-8 as Python reads it: a stray byte, a surrogate, overlong forms, past U+10FFFF, cut short.
     ("RawString", "model.tension_efficiency_form", "\xff\xfe", True, "not UTF-8"),
+    ("RawString", "model.tension_efficiency_form", "\xed\xa0\x80", True, "not UTF-8"),
+    ("RawString", "model.tension_efficiency_form", "\xe0\x80\x80", True, "not UTF-8"),
+    ("RawString", "model.tension_efficiency_form", "\xf0\x80\x80\x80", True, "not UTF-8"),
+    ("RawString", "model.tension_efficiency_form", "\xc0\xaf", True, "not UTF-8"),
+    ("RawString", "model.tension_efficiency_form", "\xf4\x90\x80\x80", True, "not UTF-8"),
+    ("RawString", "model.tension_efficiency_form", "\xf5\x80\x80\x80", True, "not UTF-8"),
+    ("RawString", "model.tension_efficiency_form", "full\xe2\x82", True, "not UTF-8"),
     ("String", "sprocket_set", None, True, "NULL"),
     ("String", "sprocket_set", "x" * 5000, True, "sprocket_set"),
-    ("Real", "driving_teeth", 16.0, True, "value reference"),  # the wrong type's setter
+    ("Real", "driving_teeth", 17.0, True, "value reference"),  # the wrong type's setter
     ("Real", "no_such_variable", 1.0, True, "value reference"),
     ("Real", "drive.chain_stiffness", -1.0, False, "drive.chain_stiffness"),
     ("String", "drive.mode", "coupled", False, "fixed at instantiation"),
@@ -345,6 +360,9 @@ REFUSALS = [
     ("Real", "engine_speed", float("inf"), False, "engine_speed"),
     ("Real", "engine_torque", 1e9, False, "limits.max_torque"),
     ("Real", "wheel_torque", 1.0, False, "value reference"),  # an output
+    # One call, two values, the second refused: neither is taken.
+    ("Real", ["limits.max_speed", "limits.max_torque"], [2000.0, -5.0], False, "limits.max_torque"),
+    ("Real", ["engine_speed", "no_such_variable"], [100.0, 1.0], False, "nothing set"),
 ]
 
 
@@ -362,7 +380,8 @@ def test_a_refused_value_is_fmi2error_with_a_log_line_and_nothing_taken(fmu: str
         assert row["status"] == "error", (name, value, row)
         assert said in row["log"], (name, row["log"])
         assert "Traceback" not in row["log"] and "\n" not in row["log"]
-        assert row["after"] == row["before"], (name, row)  # nothing taken
+        if name not in ("no_such_variable", "wheel_torque"):  # neither can be taken
+            assert row["after"] == row["before"], (name, row)  # nothing taken
     assert all(row["status"] == "ok" for row in rows[len(REFUSALS) + 1 :])
     # The instance runs on, on the values it had: the default model at 300 rad/s, 100 N*m.
     state = ChainSimulator(ChainModel(ChainParams.defaults())).step(1e-3, 300.0, 100.0)
@@ -414,12 +433,14 @@ def test_the_step_a_coupled_chain_breaks_on_warns_and_says_so(fmu: str, tmp_path
         ["exit", "", 0],
     ]
     calls += [["step", "", 1e-3]] * 30 + [["get", "chain_broken", 0], ["get", "wheel_torque", 0]]
+    calls += [["reset", "", 0], ["String", "drive.mode", "coupled"], ["exit", "", 0], ["get", "chain_broken", 0]]
     rows = run_calls(fmu, calls, tmp_path)
-    statuses = [row["status"] for row in rows[4:-2]]
+    statuses = [row["status"] for row in rows[4:-6]]
     assert statuses.count("warning") == 1 and set(statuses) == {"ok", "warning"}
     broke = rows[4 + statuses.index("warning")]["log"]
     assert "broke" in broke and "rated tensile load" in broke
-    assert rows[-2]["got"] == "1" and float(rows[-1]["got"]) == 0.0  # fmi2True
+    assert rows[-6]["got"] == "1" and float(rows[-5]["got"]) == 0.0  # fmi2True, and nothing carried
+    assert rows[-1]["got"] == "0"  # whole again after fmi2Reset
 
 
 def test_outputs_read_in_initialisation_are_the_starts(fmu: str, tmp_path: Path) -> None:
@@ -454,6 +475,27 @@ def test_reset_starts_over_and_the_state_cannot_be_saved(fmu: str, tmp_path: Pat
     assert [row["status"] for row in rows] == ["ok", "ok", "ok", "error", "ok", "ok", "ok", "ok", "ok"]
     assert "canGetAndSetFMUstate" in rows[3]["log"]
     assert rows[5]["got"] == "0.0"  # the engine speed back at its start
+
+
+def test_after_terminate_nothing_steps_or_sets(fmu: str, tmp_path: Path) -> None:
+    calls = [["exit", "", 0], ["step", "", 1e-3], ["terminate", "", 0], ["step", "", 1e-3]]
+    calls += [["Real", "engine_speed", 10.0], ["get", "wheel_speed", 0]]
+    rows = run_calls(fmu, calls, tmp_path)
+    assert [row["status"] for row in rows] == ["ok", "ok", "ok", "error", "error", "ok"]
+    assert "terminated" in rows[3]["log"] and rows[4]["after"] == rows[4]["before"]
+
+
+def test_a_folder_whose_uri_is_percent_encoded_and_a_host_without_pyyaml(fmu: str, tmp_path: Path) -> None:
+    """Unpacked where the resource URI needs escapes (é, #, a space), the
+    FMU runs; in a Python without PyYAML it is made, and every call says
+    what to install, instead of crashing the host."""
+    folder = tmp_path / "d é #x"
+    calls: list[list[Any]] = [["Real", "engine_speed", 300.0], ["exit", "", 0], ["step", "", 1e-3]]
+    rows = run_calls(fmu, calls, tmp_path, unzip_dir=str(folder))
+    assert [row["status"] for row in rows] == ["ok", "ok", "ok"]
+    rows = run_calls(fmu, calls, tmp_path, block=["yaml"])
+    assert [row["status"] for row in rows] == ["error"] * 3
+    assert "yaml" in rows[0]["log"] and "requirements.txt" in rows[0]["log"]
 
 
 def test_every_parameter_at_its_start_and_another_sprocket_set_initialises(fmu: str, tmp_path: Path) -> None:

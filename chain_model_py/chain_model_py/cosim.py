@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Mapping
 from typing import Any, NamedTuple
 
 from .coupled import CoupledDrive
@@ -42,6 +43,24 @@ class StepOutcome(NamedTuple):
         return self.error or self.nothing
 
 
+def _same(a: ParameterValue, b: ParameterValue) -> bool:
+    """Equal and of one type (True is not 1, 16.0 is not 16)."""
+    return a == b and type(a) is type(b)
+
+
+def _input_error(model: ChainModel, name: str, value: float) -> str | None:
+    """Why ``model`` refuses an input's value, or None: the limits a speed
+    or torque, the layout an angle where the sprockets would overlap."""
+    if not math.isfinite(value):
+        return f"{value} is not finite"
+    if name == "engine_torque":
+        return model.torque_error(value)
+    if name == "swingarm_angle":
+        params = model.params
+        return swingarm_angle_error(params.swingarm_layout(), value) if params.swingarm.enabled else None
+    return model.speed_error(value)
+
+
 class DriveCosim:
     """One instance of the drive.  Parameters take their start values from
     ``params``; ``drive.mode`` can be set until :meth:`initialize`, the
@@ -66,50 +85,85 @@ class DriveCosim:
         self._kinematic: ChainSimulator | None = None
         self._coupled: CoupledDrive | None = None
 
-    # -- parameters ------------------------------------------------------------
+    # -- parameters and inputs -------------------------------------------------
 
     def set_parameter(self, name: str, value: Any) -> str | None:
-        """Take a parameter's value, or say why not.  Before initialisation
-        each value is checked alone (the set is checked whole by
-        :meth:`initialize`); after it, the set with the change is checked
-        whole and the new model taken at once, as the node takes a
-        ``ros2 param set``."""
-        spec = PARAMETER_SPECS.get(name)
-        if spec is None or name not in BY_NAME:
-            return f"{name}: not a parameter of the FMU"
-        try:
-            checked = spec.check(value)
-        except ParameterError as exc:
-            return str(exc)
+        """:meth:`set_values` of one parameter."""
+        return self.set_values({name: value})
+
+    def set_input(self, name: str, value: float) -> str | None:
+        """:meth:`set_values` of one input."""
+        return self.set_values({name: value})
+
+    def set_values(self, changes: Mapping[str, Any]) -> str | None:
+        """Take one call's parameters and inputs, all of them or none, or say
+        why not (an input refused leaves the last one held).
+
+        Before initialisation each value is checked alone and the set is
+        checked whole by :meth:`initialize`; after it, the set with the
+        changes is checked whole, the inputs against it, and the new model
+        taken at once, as the node takes a ``ros2 param set``.  A value equal
+        to the one in force is no change: a master may set every parameter
+        at every step (FMPy's tunable inputs do)."""
+        parameters: dict[str, ParameterValue] = {}
+        inputs: dict[str, float] = {}
+        for name, value in changes.items():
+            if name in self.inputs:
+                if isinstance(value, bool) or not isinstance(value, int | float):
+                    return f"{name}: must be a number (got {type(value).__name__})"
+                inputs[name] = float(value)
+                continue
+            spec = PARAMETER_SPECS.get(name)
+            if spec is None or name not in BY_NAME:
+                return f"{name}: not a parameter or an input of the FMU"
+            try:
+                parameters[name] = spec.check(value)
+            except ParameterError as exc:
+                return str(exc)
         if not self.initialized:
-            self.values[name] = checked
-            if checked == self._start.values[name] and type(checked) is type(self._start.values[name]):
-                # A master may set every parameter to its start value (FMPy and
-                # most tools do); only the others are changes, under the set rule.
-                self._changes.pop(name, None)
-            else:
-                self._changes[name] = checked
+            for name, value in inputs.items():
+                if not math.isfinite(value):  # the rest is checked against the initial model by initialize()
+                    return self._held(name, f"{value} is not finite")
+            for name, value in parameters.items():
+                self.values[name] = value
+                if _same(value, self._start.values[name]):
+                    # Most tools set every parameter to its start value; only the
+                    # others are changes, taken together under the sprocket-set rule.
+                    self._changes.pop(name, None)
+                else:
+                    self._changes[name] = value
+            self.inputs.update(inputs)
             return None
-        if checked == self.values[name] and type(checked) is type(self.values[name]):
-            return None  # a master may set every parameter at every step (FMPy's inputs do)
-        if spec.read_only:
-            return f"{name}: fixed at instantiation, as the node's (now {self.values[name]!r})"
-        try:
-            params = self.model.params.with_values({name: checked})
-            model = ChainModel(params)
-            pose = self._pose_for(params)
-        except (ParameterError, ValueError) as exc:
-            return str(exc)
-        self.values = dict(params.values)
-        self._take(model, pose)
+        changed = {name: value for name, value in parameters.items() if not _same(value, self.values[name])}
+        for name in changed:
+            if PARAMETER_SPECS[name].read_only:
+                return f"{name}: fixed at instantiation, as the node's (now {self.values[name]!r})"
+        model, pose = self.model, self.pose
+        if changed:
+            try:
+                params = self.model.params.with_values(changed)
+                model = ChainModel(params)
+                pose = self._pose_for(params, inputs.get("swingarm_angle", self.inputs["swingarm_angle"]))
+            except (ParameterError, ValueError) as exc:
+                return str(exc)
+        for name, value in inputs.items():
+            error = _input_error(model, name, value)
+            if error is not None:
+                return self._held(name, error)
+        if changed:
+            self.values = dict(model.params.values)
+            self._take(model, pose)
+        self.inputs.update(inputs)
         return None
 
-    def _pose_for(self, params: ChainParams) -> SwingarmPose | None:
-        """The geometry at the held angle (None with the swingarm disabled);
+    def _held(self, name: str, error: str) -> str:
+        return f"{name}: {error}; the last value ({self.inputs[name]:g}) is held"
+
+    def _pose_for(self, params: ChainParams, angle: float) -> SwingarmPose | None:
+        """The geometry at ``angle`` (None with the swingarm disabled);
         ValueError where the sprockets would overlap."""
         if not params.swingarm.enabled:
             return None
-        angle = self.inputs["swingarm_angle"]
         try:
             return swingarm_pose(params.swingarm_layout(), angle)
         except ValueError as exc:
@@ -128,33 +182,6 @@ class DriveCosim:
             # The lash follows the geometry: the chain's extra length at this angle.
             self._coupled.set_lash(None if pose is None else max(pose.extra_length_m, 0.0))
 
-    # -- inputs ----------------------------------------------------------------
-
-    def set_input(self, name: str, value: float) -> str | None:
-        """Hold an input, or say why not (the last one is then held): the
-        current limits refuse a speed or torque, the layout an angle where
-        the sprockets would overlap, and none takes a value that is not finite."""
-        if name not in self.inputs:
-            return f"{name}: not an input of the FMU"
-        error = self._input_error(name, value)
-        if error is not None:
-            return f"{name}: {error}; the last value ({self.inputs[name]:g}) is held"
-        self.inputs[name] = value
-        return None
-
-    def _input_error(self, name: str, value: float) -> str | None:
-        if not math.isfinite(value):
-            return f"{value} is not finite"
-        if not self.initialized:
-            return None  # checked against the initial model by initialize()
-        model = self.model
-        if name == "engine_torque":
-            return model.torque_error(value)
-        if name == "swingarm_angle":
-            params = model.params
-            return swingarm_angle_error(params.swingarm_layout(), value) if params.swingarm.enabled else None
-        return model.speed_error(value)
-
     # -- time --------------------------------------------------------------------
 
     def initialize(self) -> str | None:
@@ -166,17 +193,15 @@ class DriveCosim:
         try:
             params = self._start.with_values(self._changes)
             model = ChainModel(params)
-            pose = self._pose_for(params)
+            pose = self._pose_for(params, self.inputs["swingarm_angle"])
         except (ParameterError, ValueError) as exc:
             return str(exc)
+        for name, value in self.inputs.items():
+            error = _input_error(model, name, value)
+            if error is not None:
+                return f"{name}: {error}"
         self.model = model
         self.initialized = True
-        for name, value in self.inputs.items():
-            error = self._input_error(name, value)
-            if error is not None:
-                self.initialized = False
-                self.model = ChainModel(self._start)
-                return f"{name}: {error}"
         self.values = dict(params.values)
         if params.drive.mode == "coupled":
             self._coupled = CoupledDrive(model)
@@ -212,7 +237,8 @@ class DriveCosim:
         except (ValueError, ArithmeticError) as exc:
             return StepOutcome(nothing=f"nothing stepped: {exc}")
         self._publish(r, wheel_torque, wheel_speed, load, stretch, force)
-        self.outputs["over_rated"], self.outputs["chain_broken"] = over, broken
+        # The step it breaks on was over the rated load, though its outputs are the parted chain's.
+        self.outputs["over_rated"], self.outputs["chain_broken"] = over or (broken and whole), broken
         if broken and whole:
             assert self._coupled is not None
             return StepOutcome(

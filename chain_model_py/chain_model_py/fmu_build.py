@@ -67,7 +67,7 @@ def _compile_entry_points(folder: str) -> str:
     if compiler is None:
         raise FmuBuildError("no C compiler (cc or gcc, or set CC) to build the FMU's entry points")
     library = os.path.join(folder, f"{MODEL_IDENTIFIER}.so")
-    command = [compiler, "-shared", "-fPIC", "-O2", "-o", library, os.path.join(HERE, "fmu_shim.c"), "-ldl"]
+    command = [compiler, "-shared", "-fPIC", "-O2", "-pthread", "-o", library, os.path.join(HERE, "fmu_shim.c"), "-ldl"]
     try:
         done = subprocess.run(command, capture_output=True, text=True, check=False)
     except OSError as exc:

@@ -12,7 +12,9 @@
  * through unchanged.  Built by `chain-model fmu` with the host's C compiler.
  */
 #define _GNU_SOURCE
+#include <ctype.h>
 #include <dlfcn.h>
+#include <pthread.h>
 #include <limits.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -144,34 +146,96 @@ typedef struct Instance {
     struct Instance *next;
 } Instance;
 static Instance *instances = NULL;
+static pthread_mutex_t instances_lock = PTHREAD_MUTEX_INITIALIZER;
 
 static void say(fmi2Component c, fmi2Status status, const char *message)
 {
     Instance *i;
+    fmi2CallbackFunctions functions = {0};
+    const char *name = "";
+    pthread_mutex_lock(&instances_lock);
     for (i = instances; i != NULL; i = i->next) {
-        if (i->component == c && i->functions.logger != NULL) {
-            i->functions.logger(i->functions.componentEnvironment, i->name, status,
-                                status == fmi2Error ? "logStatusError" : "logStatusWarning", "%s", message);
-            return;
+        if (i->component == c) {
+            functions = i->functions;
+            name = i->name;
+            break;
         }
+    }
+    pthread_mutex_unlock(&instances_lock);
+    /* The name lives until fmi2FreeInstance of c, which a host does not call during a call on c. */
+    if (functions.logger != NULL) {
+        functions.logger(functions.componentEnvironment, name, status,
+                         status == fmi2Error ? "logStatusError" : "logStatusWarning", "%s", message);
     }
 }
 
-/* Whether a string is UTF-8, which the launcher needs to hand it to Python. */
+/* Whether a string is UTF-8 as Python decodes it (no overlong forms, no
+ * surrogates, nothing past U+10FFFF), which the launcher needs. */
 static int utf8(const unsigned char *s)
 {
     while (*s) {
-        int n = *s < 0x80 ? 0 : (*s & 0xE0) == 0xC0 ? 1 : (*s & 0xF0) == 0xE0 ? 2 : (*s & 0xF8) == 0xF0 ? 3 : -1;
-        if (n < 0 || (n == 1 && *s < 0xC2)) {
+        unsigned char c = *s++, low = 0x80, high = 0xBF;
+        int more;
+        if (c < 0x80) {
+            continue;
+        }
+        if (c >= 0xC2 && c <= 0xDF) {
+            more = 1;
+        } else if (c >= 0xE0 && c <= 0xEF) {
+            more = 2;
+            low = c == 0xE0 ? 0xA0 : 0x80;  /* overlong */
+            high = c == 0xED ? 0x9F : 0xBF; /* surrogates */
+        } else if (c >= 0xF0 && c <= 0xF4) {
+            more = 3;
+            low = c == 0xF0 ? 0x90 : 0x80;  /* overlong */
+            high = c == 0xF4 ? 0x8F : 0xBF; /* past U+10FFFF */
+        } else {
             return 0;
         }
-        for (s++; n > 0; n--, s++) {
+        /* The terminator fails each test, so nothing past it is read. */
+        if (*s < low || *s > high) {
+            return 0;
+        }
+        for (s++, more--; more > 0; more--, s++) {
             if ((*s & 0xC0) != 0x80) {
                 return 0;
             }
         }
     }
     return 1;
+}
+
+/* A file URI's path, percent-decoded into out (pythonfmu's launcher decodes
+ * only %20, and crashes on the path it then cannot import from); 0 if the
+ * URI is not a file URI or does not fit. */
+static int file_path(const char *uri, char *out, size_t size)
+{
+    size_t n = 0;
+    if (uri == NULL || strncmp(uri, "file:", 5) != 0) {
+        return 0;
+    }
+    uri += 5;
+    if (strncmp(uri, "//", 2) == 0) {
+        uri += 2; /* file:///path, file://localhost/path */
+        if (strncmp(uri, "localhost", 9) == 0) {
+            uri += 9;
+        }
+    }
+    for (; *uri && n + 1 < size; n++) {
+        if (uri[0] == '%' && isxdigit((unsigned char)uri[1]) && isxdigit((unsigned char)uri[2])) {
+            char digits[3] = {uri[1], uri[2], '\0'};
+            out[n] = (char)strtol(digits, NULL, 16);
+            if (out[n] == '\0') {
+                return 0;
+            }
+            uri += 3;
+        } else {
+            out[n] = *uri++;
+        }
+    }
+    out[n] = '\0';
+    /* The launcher decodes %20 once more: a folder so named would be another. */
+    return *uri == '\0' && strstr(out, "%20") == NULL;
 }
 
 typedef fmi2Component (*Instantiate)(fmi2String, fmi2Type, fmi2String, fmi2String, const fmi2CallbackFunctions *,
@@ -181,23 +245,42 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
                               fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
                               fmi2Boolean visible, fmi2Boolean loggingOn)
 {
+    static char path[PATH_MAX];
+    static char resources[PATH_MAX + 8];
+    static pthread_mutex_t location_lock = PTHREAD_MUTEX_INITIALIZER;
     Instantiate f = (Instantiate)launcher_function("fmi2Instantiate");
-    if (f == NULL) {
+    fmi2Component c;
+    Instance *i;
+    const char *refused = f == NULL ? launcher_error : NULL;
+    (void)loggingOn; /* see fmi2SetDebugLogging */
+    pthread_mutex_lock(&location_lock);
+    if (refused == NULL && !file_path(fmuResourceLocation, path, sizeof path)) {
+        refused = "the resource location is not a file URI of a local folder";
+    }
+    if (refused != NULL) {
+        pthread_mutex_unlock(&location_lock);
         if (functions != NULL && functions->logger != NULL) {
             functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError", "%s",
-                              launcher_error);
+                              refused);
         }
         return NULL;
     }
-    (void)loggingOn; /* see fmi2SetDebugLogging */
-    fmi2Component c = f(instanceName, fmuType, fmuGUID, fmuResourceLocation, functions, visible, 1);
-    Instance *i = c == NULL || functions == NULL ? NULL : malloc(sizeof *i);
+    snprintf(resources, sizeof resources, "file://%s", path);
+    c = f(instanceName, fmuType, fmuGUID, resources, functions, visible, 1);
+    pthread_mutex_unlock(&location_lock);
+    i = c == NULL || functions == NULL ? NULL : malloc(sizeof *i);
     if (i != NULL) {
         i->component = c;
         i->functions = *functions;
         i->name = strdup(instanceName != NULL ? instanceName : "");
+        if (i->name == NULL) {
+            free(i);
+            return c; /* out of memory: this library's own refusals go unlogged, the launcher's do not */
+        }
+        pthread_mutex_lock(&instances_lock);
         i->next = instances;
         instances = i;
+        pthread_mutex_unlock(&instances_lock);
     }
     return c;
 }
@@ -206,16 +289,20 @@ void fmi2FreeInstance(fmi2Component c)
 {
     typedef void (*Free)(fmi2Component);
     Free f = (Free)launcher_function("fmi2FreeInstance");
-    Instance **link = &instances;
+    Instance **link, *gone = NULL;
     if (f != NULL) {
         f(c);
     }
-    while (*link != NULL && (*link)->component != c) {
-        link = &(*link)->next;
+    pthread_mutex_lock(&instances_lock);
+    for (link = &instances; *link != NULL; link = &(*link)->next) {
+        if ((*link)->component == c) {
+            gone = *link;
+            *link = gone->next;
+            break;
+        }
     }
-    if (*link != NULL) {
-        Instance *gone = *link;
-        *link = gone->next;
+    pthread_mutex_unlock(&instances_lock);
+    if (gone != NULL) {
         free(gone->name);
         free(gone);
     }

@@ -24,10 +24,20 @@ from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Intege
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Status
 
-from chain_model_py.cosim import DriveCosim
-from chain_model_py.fmi_variables import UNITS, VARIABLES, FmiVariable, fmi_unit
-from chain_model_py.parameters import ChainParams
-from chain_model_py.paramfile import load_params
+try:
+    from chain_model_py.cosim import DriveCosim
+    from chain_model_py.fmi_variables import UNITS, VARIABLES, FmiVariable, fmi_unit
+    from chain_model_py.parameters import ChainParams
+    from chain_model_py.paramfile import load_params
+except ImportError as exc:  # the host's Python lacks numpy, scipy or PyYAML
+    # An exception at instantiation would crash the host in pythonfmu's
+    # launcher: the instance is made and every call says what is missing.
+    MISSING: str | None = (
+        f"the FMU's Python cannot import {exc.name or exc} (pip install -r resources/requirements.txt, "
+        "or pythonfmu deploy)"
+    )
+else:
+    MISSING = None
 
 PARAMETER_FILE = "parameters.yaml"
 """The parameter file in the FMU's resources: its values are the start values."""
@@ -37,6 +47,7 @@ gives the status of the call before (0 fmi2OK, 3 fmi2Error)."""
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean, "String": String}
 _CONVERT: dict[str, Callable[[Any], Any]] = {"Real": float, "Integer": int, "Boolean": bool, "String": str}
+_SETTABLE = (Fmi2Causality.parameter, Fmi2Causality.input)
 
 
 def _params(resources: str | None) -> ChainParams:
@@ -61,10 +72,13 @@ class ChainDrive(Fmi2Slave):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(**kwargs)
         self.status = Fmi2Status.ok
+        self.terminated = False
+        if MISSING is not None:
+            return
         try:
             params = _params(self.resources)
         except Exception as exc:  # a parameter file edited in the FMU: the defaults, said why
-            self.log(f"{exc}; the built-in defaults are used", Fmi2Status.warning)
+            self._say(f"{exc}; the built-in defaults are used", Fmi2Status.warning)
             params = ChainParams.defaults()
         self.drive = DriveCosim(params)
         for variable in VARIABLES:
@@ -79,19 +93,9 @@ class ChainDrive(Fmi2Slave):
         def getter() -> Any:
             return convert(drive.value(name))
 
-        setter: Callable[[Any], None] | None = None
-        if v.causality == "parameter":
-
-            def setter(value: Any) -> None:
-                self._refused(drive.set_parameter(name, value))
-
-        elif v.causality == "input":
-
-            def setter(value: Any) -> None:
-                self._refused(drive.set_input(name, float(value)))
-
+        # Values are set by _set, a call's all together, not one by one.
         var = _TYPES[v.fmi_type](
-            name, causality=causality, variability=variability, description=v.description, getter=getter, setter=setter
+            name, causality=causality, variability=variability, description=v.description, getter=getter
         )
         self.register_variable(var, nested=False)
 
@@ -109,6 +113,9 @@ class ChainDrive(Fmi2Slave):
         """``work()``, with the status of this call; an exception is logged
         as an error, never passed to the launcher."""
         self.status = Fmi2Status.ok
+        if MISSING is not None:
+            self._refused(f"{call}: {MISSING}")
+            return fallback
         try:
             return work()
         except Exception as exc:
@@ -124,11 +131,17 @@ class ChainDrive(Fmi2Slave):
     def exit_initialization_mode(self) -> None:
         self._guarded("fmi2ExitInitializationMode", lambda: self._refused(self.drive.initialize()))
 
+    def terminate(self) -> None:
+        self._guarded("fmi2Terminate", lambda: setattr(self, "terminated", True))
+
     def do_step(self, current_time: float, step_size: float) -> bool:
         """False (fmi2Discard: the last successful time is the step's start)
         when nothing was stepped."""
 
         def step() -> bool:
+            if self.terminated:
+                self._refused("the FMU has terminated: fmi2Reset or fmi2FreeInstance")
+                return True
             outcome = self.drive.step(step_size)
             self._refused(outcome.error)
             for said in (outcome.nothing, outcome.warning):
@@ -151,12 +164,18 @@ class ChainDrive(Fmi2Slave):
         self._guarded("fmi2SetString", lambda: self._set(vrs, values, "String"))
 
     def _set(self, vrs: Iterable[int], values: Iterable[Any], fmi_type: str) -> None:
+        """One call's values, all of them or none (``DriveCosim.set_values``)."""
+        if self.terminated:
+            self._refused("the FMU has terminated: fmi2Reset or fmi2FreeInstance")
+            return
+        changes = {}
         for vr, value in zip(vrs, values, strict=False):
             var = self.vars.get(vr)
-            if var is None or not isinstance(var, _TYPES[fmi_type]) or var.setter is None:
-                self._refused(f"value reference {vr} is no {fmi_type} input or parameter of the FMU")
-                continue
-            var.setter(value)
+            if var is None or not isinstance(var, _TYPES[fmi_type]) or var.causality not in _SETTABLE:
+                self._refused(f"value reference {vr} is no {fmi_type} input or parameter of the FMU; nothing set")
+                return
+            changes[var.name] = _CONVERT[fmi_type](value)
+        self._refused(self.drive.set_values(changes))
 
     def get_real(self, vrs: list[int]) -> list[float]:
         return self._get("fmi2GetReal", vrs, "Real", 0.0)
