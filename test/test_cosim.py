@@ -33,6 +33,11 @@ calls = st.lists(
             st.sampled_from([v.name for v in INPUTS]),
             st.floats(allow_nan=True, allow_infinity=True) | st.floats(-400.0, 400.0),
         ),
+        st.tuples(
+            st.just("many"),
+            st.just(""),
+            st.dictionaries(st.sampled_from([*NAMES, *(v.name for v in INPUTS)]), values, max_size=3),
+        ),
         st.tuples(st.just("step"), st.just(""), st.floats(-1.0, 0.01) | st.just(math.inf)),
         st.tuples(st.just("initialize"), st.just(""), st.none()),
     ),
@@ -46,6 +51,8 @@ def apply(drive: DriveCosim, call: tuple[str, str, Any]) -> str | None:
         return drive.set_parameter(name, value)
     if kind == "input":
         return drive.set_input(name, value)
+    if kind == "many":
+        return drive.set_values(value)
     if kind == "step":
         outcome = drive.step(value)
         return outcome.refusal or outcome.warning
@@ -60,10 +67,14 @@ def test_any_call_sequence_gets_a_reason_or_is_taken(
     drive = DriveCosim(ChainParams.from_values({"drive.mode": mode, "swingarm.enabled": swingarm}))
     for call in sequence:
         model = drive.model if drive.initialized else None
+        values, inputs = dict(drive.values), dict(drive.inputs)
         reason = apply(drive, call)
         assert reason is None or (isinstance(reason, str) and reason and "\n" not in reason)
-        if reason is not None and call[0] == "parameter" and model is not None:
-            assert drive.model is model  # a refused change leaves the model as it was
+        if reason is not None and call[0] in ("parameter", "input", "many"):
+            # A refused call takes nothing: not one of its values.
+            assert drive.values == values and drive.inputs == inputs
+            if model is not None:
+                assert drive.model is model
         for name, value in drive.outputs.items():
             assert isinstance(value, bool) or math.isfinite(value), (name, value)
 
