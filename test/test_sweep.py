@@ -193,8 +193,15 @@ def test_replay_and_duty_over_a_folder_report_each_bag(tmp_path: Path) -> None:
     assert len((out / "torque_sweep.csv").read_text().splitlines()) == 1 + 500
 
 
-@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_a_signal_stops_a_sweep_and_its_workers(sig: int, tmp_path: Path) -> None:
+@pytest.mark.parametrize(
+    ("sig", "delay_s"),
+    [(signal.SIGINT, 1.0), (signal.SIGTERM, 1.0), (signal.SIGINT, 0.0)],
+    ids=["SIGINT", "SIGTERM", "SIGINT while the cluster starts"],
+)
+def test_a_signal_stops_a_sweep_and_its_workers(sig: int, delay_s: float, tmp_path: Path) -> None:
+    """One line and status 130, no worker left, no CSV: also when the
+    signal comes as the workers start (a cluster cut short there would
+    stay registered with distributed, whose exit hook then fails on it)."""
     args = ["--pairs", "16/41", "17/41", "15/40", "--rides", "drag", "--workers", "2", "-o", str(tmp_path / "s.csv")]
     sweep = subprocess.Popen(
         [installed("motorcycle-sweep"), *args],
@@ -209,7 +216,7 @@ def test_a_signal_stops_a_sweep_and_its_workers(sig: int, tmp_path: Path) -> Non
             workers = psutil.Process(sweep.pid).children(recursive=True)
             time.sleep(0.2)
         assert len(workers) >= 2
-        time.sleep(1.0)
+        time.sleep(delay_s)
         sweep.send_signal(sig)
         _, err = sweep.communicate(timeout=60)
     finally:

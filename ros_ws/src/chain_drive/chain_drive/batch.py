@@ -23,6 +23,8 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any, Generic, TypeVar
 
+from .signals import held_interrupt
+
 C = TypeVar("C")
 R = TypeVar("R")
 
@@ -96,22 +98,47 @@ def _distributed(name: str) -> Any:
 
 
 @contextlib.contextmanager
+def _whole(make: Callable[[], Any]) -> Iterator[Any]:
+    """``make()``'s cluster or client, made whole before a signal's
+    interrupt is let through (``signals.held_interrupt``), closed on leaving."""
+    made = None
+    try:
+        with held_interrupt():
+            made = make()
+    except KeyboardInterrupt:
+        if made is not None:
+            made.close()
+        raise
+    with made:
+        yield made
+
+
+@contextlib.contextmanager
 def _client(scheduler: str, workers: int | None) -> Iterator[Any]:
     """A Dask client of ``scheduler`` (an address, or ``local`` for a
     LocalCluster of ``workers`` single-threaded processes)."""
-    # distributed's own logging would print each worker's start and stop.
-    logging.getLogger("distributed").setLevel(logging.ERROR)
+    # distributed's own logging would print each worker's start and stop, and
+    # a stopping cluster's lost heartbeats as tracebacks: what fails is the
+    # cases' (their outcomes) or this module's (BatchError), said in one line.
+    logging.getLogger("distributed").setLevel(logging.CRITICAL)
     Client, LocalCluster = _distributed("Client"), _distributed("LocalCluster")
 
     if scheduler == DEFAULT_SCHEDULER:
         n = workers or len(os.sched_getaffinity(0))
-        try:
-            cluster = LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=logging.ERROR
-            )
-        except Exception as exc:  # ports, resources: any reason the cluster cannot start
-            raise BatchError(f"cannot start a local Dask cluster: {_one_line(exc)}") from None
-        with cluster, Client(cluster) as client:
+
+        def local_cluster() -> Any:
+            try:
+                return LocalCluster(
+                    n_workers=n,
+                    threads_per_worker=1,
+                    processes=True,
+                    dashboard_address=None,
+                    silence_logs=logging.CRITICAL,
+                )
+            except Exception as exc:  # ports, resources: any reason the cluster cannot start
+                raise BatchError(f"cannot start a local Dask cluster: {_one_line(exc)}") from None
+
+        with _whole(local_cluster) as cluster, _whole(lambda: Client(cluster)) as client:
             yield client
         return
     try:

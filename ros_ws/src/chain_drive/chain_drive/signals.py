@@ -5,10 +5,12 @@ that a loop polls.  Only stdlib modules are imported here, so that
 
 from __future__ import annotations
 
+import contextlib
 import os
 import signal
 import sys
 import threading
+from collections.abc import Iterator
 from types import FrameType
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -38,11 +40,18 @@ def raise_on_signal() -> None:
         signal.signal(sig, signal.default_int_handler)
 
 
+class _Held:
+    """Whether an interrupt is held (:func:`held_interrupt`) and whether one came meanwhile."""
+
+    depth = 0
+    pending = False
+
+
 def interrupt_on_signal(status: int, line: str) -> None:
     """For work that must be stopped cleanly (a Dask cluster's worker
     processes): the first signal says ``line`` on standard error and raises
-    KeyboardInterrupt, which unwinds the work; a second ends the process at
-    once with ``status``."""
+    KeyboardInterrupt, which unwinds the work (inside :func:`held_interrupt`,
+    at its end); a second ends the process at once with ``status``."""
     signalled = threading.Event()
 
     def handler(_signum: int, _frame: FrameType | None) -> None:
@@ -50,10 +59,30 @@ def interrupt_on_signal(status: int, line: str) -> None:
             os._exit(status)
         signalled.set()
         os.write(2, f"{line}\n".encode())
+        if _Held.depth:
+            _Held.pending = True
+            return
         raise KeyboardInterrupt
 
     for sig in SIGNALS:
         signal.signal(sig, handler)
+
+
+@contextlib.contextmanager
+def held_interrupt() -> Iterator[None]:
+    """A block that :func:`interrupt_on_signal`'s interrupt does not cut
+    short: one that comes during it is raised as it ends.  For starting
+    what a half-start would leave broken: a Dask cluster interrupted while
+    its workers start stays registered with distributed, whose exit hook
+    then fails on it with a traceback."""
+    _Held.depth += 1
+    try:
+        yield
+    finally:
+        _Held.depth -= 1
+    if not _Held.depth and _Held.pending:
+        _Held.pending = False
+        raise KeyboardInterrupt
 
 
 def stop_on_signal(status: int = 0) -> threading.Event:
