@@ -167,17 +167,20 @@ def test_a_cush_drive_at_rest_carries_the_kinematic_wheel_torque(graph: Graph) -
 
 
 def test_over_the_rated_load_is_an_error_and_the_node_runs_on(graph: Graph) -> None:
-    # The chain pulls 1500 N (a tight span near 1750 N); rated at 1200 N once
-    # held there, under the 2400 N that breaks it, which a stretch on the
-    # rating could overshoot on a busy host.
+    # The chain pulls past 1500 N (a tight span from about 1750 N, more on a
+    # busy host, whose probe reads the force late); once it is held there the
+    # rating goes to three quarters of the tight span held: over the rating,
+    # under the twice the rating that breaks it, however far the stretch went.
     graph.start("-p", "drive.mode:=coupled")
     drive = CoupledGraph(graph)
     drive.stretch_to(1500.0)
-    assert graph.probe.set_parameters(**{"drive.rated_tensile_load": 1200.0})[0].successful
     tight = graph.value("chain/tight_span_tension")
-    assert tight is not None and 1200.0 < tight < 2400.0
+    assert tight is not None and tight > 1500.0
+    rated = float(round(0.75 * tight))
+    assert graph.probe.set_parameters(**{"drive.rated_tensile_load": rated})[0].successful
+    assert graph.value("chain/tight_span_tension") == pytest.approx(tight, rel=1e-6)  # held: the same span
     first = graph.status(lambda s: s.level == DiagnosticStatus.ERROR)
-    assert "over the rated tensile load of 1200 N" in first.message
+    assert f"over the rated tensile load of {rated:g} N" in first.message
     later = graph.status(lambda s: float(values(s)["over_rated_s"]) > float(values(first)["over_rated_s"]))
     assert later.level == DiagnosticStatus.ERROR
     assert graph.process is not None and graph.process.alive()
